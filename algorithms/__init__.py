@@ -1,0 +1,1 @@
+"""Learners trained on navsim's segmented-episode interface."""

@@ -1,0 +1,1 @@
+"""The ``navsim`` command line: parses, calls, prints. No logic lives here."""

@@ -1,0 +1,79 @@
+"""The one place that calls ``ti.init`` (once per process).
+
+Taichi invalidates every field, ndarray and kernel when ``ti.init`` runs again, and a process forked after
+``ti.init`` hangs (../shared/reference/perf_ecosystem.md §1.4), so the runtime is initialised lazily, once,
+and a second request with different settings is an error instead of a silent re-init.
+
+Environment overrides: ``NAVSIM_ARCH`` (cpu|cuda), ``NAVSIM_THREADS`` (CPU threads).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from navsim.errors import RuntimeConfigError
+
+_ARCHES = ("cpu", "cuda")
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """How Taichi was initialised in this process."""
+
+    arch: str
+    cpu_threads: int
+
+
+_active: RuntimeConfig | None = None
+
+
+def _cache_dir() -> str:
+    root = os.environ.get("NAVSIM_CACHE_DIR") or str(Path.home() / ".cache" / "navsim" / "taichi")
+    Path(root).mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def ensure_init(arch: str | None = None, cpu_threads: int | None = None) -> RuntimeConfig:
+    """Initialise Taichi once; later calls return the active config.
+
+    ``arch=None`` means "whatever is active, else ``NAVSIM_ARCH`` or cpu". Asking for a different arch after
+    initialisation raises :class:`RuntimeConfigError` (a new process is needed).
+    """
+    global _active
+    requested_arch = arch or os.environ.get("NAVSIM_ARCH")
+    if _active is not None:
+        if requested_arch is not None and requested_arch != _active.arch:
+            raise RuntimeConfigError(
+                f"Taichi is already initialised with arch={_active.arch!r} in this process; "
+                f"arch={requested_arch!r} needs a new process (ti.init runs once per process)"
+            )
+        return _active
+    requested_arch = requested_arch or "cpu"
+    if requested_arch not in _ARCHES:
+        raise RuntimeConfigError(f"unknown arch {requested_arch!r}; choose one of {', '.join(_ARCHES)}")
+    threads = cpu_threads or int(os.environ.get("NAVSIM_THREADS", "0")) or (os.cpu_count() or 1)
+
+    import taichi as ti
+
+    ti_arch = ti.cpu if requested_arch == "cpu" else ti.cuda
+    ti.init(
+        arch=ti_arch,
+        default_fp=ti.f32,
+        cpu_max_num_threads=threads,
+        offline_cache=True,
+        offline_cache_file_path=_cache_dir(),
+        log_level=ti.WARN,
+        random_seed=0,
+    )
+    actual = "cuda" if ti.lang.impl.current_cfg().arch == ti.cuda else "cpu"
+    if actual != requested_arch:
+        raise RuntimeConfigError(f"arch {requested_arch!r} was requested but Taichi fell back to {actual!r}")
+    _active = RuntimeConfig(arch=actual, cpu_threads=threads)
+    return _active
+
+
+def active() -> RuntimeConfig | None:
+    """The active runtime config, or None before initialisation."""
+    return _active
