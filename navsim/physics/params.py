@@ -1,0 +1,153 @@
+"""Model parameters per vessel and depth: shallow-water correction and the packed parameter vector.
+
+The kernel and the numpy reference read the same packed vector, built here once per (vessel, depth), so
+depth-dependent factors are never evaluated on the hot path (physics.md §8.3 step 3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from navsim.errors import SimulationInputError
+from navsim.vessels import Vessel
+
+# --- Shallow water: Taimuri et al. (2020), Ocean Eng. 218:108103, as tabulated for KVLCC2 hull ratios in
+# physics.md §4.1 (identical for the geometrically scaled Suezmax), with the corrections of physics.md §0.1-0.2:
+# columns are multipliers on the deep-water derivative except w_P0, t_P, gammaR- and gammaR+, which are
+# absolute shallow-water values. f_nr (on X'_rr) follows from f_yv = 1.5 f_nr - 0.5. f_yr (on X'_vr) is
+# known only at h/T = 1.2 (2.56, physics.md §0.2); elsewhere f_nr stands in for it (its effect is negligible).
+# gammaR+ > 1 near h/T 1.3-1.5 is an artefact of the regression (physics.md §0.1), kept as published.
+#
+# The published factors blow up below h/T ~ 1.15 (1/(h/T-1)^5 terms, physics.md §4.1), so the depth is clamped
+# to h_eff = max(h, 1.2 T) (physics.md §0.3, as TUD_RL asserts and mmgdynamics advises): the Porto Sudeste
+# channel (19 m over 17.16 m, h/T = 1.107) is simulated at h/T = 1.2 exactly, the table's 1.2 row.
+# Between h/T = 2 and deep water the factors are interpolated linearly in T/h towards the deep values
+# (our approximation; the table stops at h/T = 2). Rows below 1.2 are listed for the record and never used.
+SHALLOW_WATER_MIN_DEPTH_TO_DRAFT = 1.2
+_SW_COLUMNS = ("Yv", "Yr", "Nv", "Nr", "f_yv", "g_nr", "Nvvr", "Nvrr", "wP0", "tP", "gammaR_neg", "gammaR_pos")
+_SW_TABLE = {  # h/T: factors in _SW_COLUMNS order
+    2.0: (1.37, 0.95, 1.40, 0.99, 1.26, 1.19, 0.89, 0.19, 0.465, 0.203, 0.554, 0.898),
+    1.5: (2.03, 1.17, 2.13, 1.21, 1.85, 1.61, 0.82, 1.01, 0.505, 0.192, 0.660, 1.070),
+    1.3: (2.99, 1.39, 3.25, 1.54, 2.77, 2.26, 0.87, 2.35, 0.533, 0.184, 0.599, 0.970),
+    1.2: (4.21, 1.57, 4.47, 1.95, 3.76, 2.95, 0.95, 3.61, 0.552, 0.179, 0.511, 0.828),
+    1.12: (6.63, 1.76, 8.84, 2.69, 7.49, 5.57, 1.07, 5.12, 0.570, 0.173, 0.396, 0.641),
+    1.10: (7.82, 1.82, 17.3, 3.03, 15.0, 10.8, 1.11, 5.59, 0.575, 0.172, 0.359, 0.581),
+}
+_F_YR_AT_1_2 = 2.56
+
+
+def shallow_water_factors(vessel: Vessel, depth_m: float) -> dict[str, float]:
+    """Correction factors (multipliers) and absolute w_P0, t_P, gammaR at ``depth_m`` (inf = deep water).
+
+    Returns keys of ``_SW_COLUMNS`` plus ``f_nr``, ``f_yr`` and ``depth_to_draft_eff`` (after the clamp).
+    """
+    if not (depth_m > 0):
+        raise SimulationInputError(f"depth must be positive (m), got {depth_m!r}")
+    deep = {"Yv": 1.0, "Yr": 1.0, "Nv": 1.0, "Nr": 1.0, "f_yv": 1.0, "g_nr": 1.0, "Nvvr": 1.0, "Nvrr": 1.0,
+            "wP0": vessel.wP0, "tP": vessel.tP, "gammaR_neg": vessel.gammaR_neg, "gammaR_pos": vessel.gammaR_pos}
+    if math.isinf(depth_m):
+        out = dict(deep)
+        out.update(f_nr=1.0, f_yr=1.0, depth_to_draft_eff=math.inf)
+        return out
+    ht = max(depth_m / vessel.draft_m, SHALLOW_WATER_MIN_DEPTH_TO_DRAFT)
+    rows = sorted(k for k in _SW_TABLE if k >= SHALLOW_WATER_MIN_DEPTH_TO_DRAFT)  # 1.2, 1.3, 1.5, 2.0
+    if ht >= rows[-1]:
+        # linear in T/h between h/T = 2 (T/h = 0.5) and deep water (T/h = 0)
+        w = (1.0 / ht) / (1.0 / rows[-1])
+        top = dict(zip(_SW_COLUMNS, _SW_TABLE[rows[-1]], strict=True))
+        out = {k: deep[k] + w * (top[k] - deep[k]) for k in _SW_COLUMNS}
+    else:
+        hi = next(r for r in rows if r >= ht)
+        lo = max(r for r in rows if r <= ht)
+        a = dict(zip(_SW_COLUMNS, _SW_TABLE[lo], strict=True))
+        b = dict(zip(_SW_COLUMNS, _SW_TABLE[hi], strict=True))
+        w = 0.0 if hi == lo else (ht - lo) / (hi - lo)
+        out = {k: a[k] + w * (b[k] - a[k]) for k in _SW_COLUMNS}
+    out["f_nr"] = (out["f_yv"] + 0.5) / 1.5
+    out["f_yr"] = _F_YR_AT_1_2 if abs(ht - 1.2) < 1e-12 else out["f_nr"]
+    out["depth_to_draft_eff"] = ht
+    return out
+
+
+# --- The packed parameter vector read by the kernel and the reference. Dimensional where it saves work.
+PARAM_NAMES = (
+    "rho", "lpp", "draft",
+    "m", "mx", "my", "xg_m_mass",  # m, added masses (kg), m * xG (kg m)
+    "xg",
+    "inv_m11",  # 1 / (m + mx)
+    "i22", "i23", "i33",  # inverse of [[m+my, m xG], [m xG, IzG + m xG^2 + Jz]]
+    "jz",
+    "u_clamp",  # lower bound on U inside the non-dimensional ratios (m/s)
+    "R0", "Xvv", "Xvr", "Xrr", "Xvvvv",
+    "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
+    "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr",
+    "tP", "wP0", "xP", "k0", "k1", "k2", "C1", "C2_pos", "C2_neg", "dp",
+    "tR", "aH", "xH", "xR", "epsilon", "kappa", "lR", "gammaR_neg", "gammaR_pos", "f_alpha", "area_rudder", "eta",
+    "rho_air", "area_frontal", "area_lateral", "loa", "centroid_loa", "CDt", "CDl_bow", "CDl_stern", "delta_B",
+    "delta_max", "delta_rate_max", "delta_tau",
+    "current_yaw_gradient",  # 1: use r_r = r - r_c with the current's rotation along the hull; 0: off
+)
+P = {name: k for k, name in enumerate(PARAM_NAMES)}
+AIR_DENSITY = 1.225  # kg/m^3 (physics.md §6.1)
+LOW_SPEED_CLAMP_FRACTION = 0.05  # U_clamp = 0.05 U_design (physics.md §8.3 step 2)
+
+
+def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool = True) -> np.ndarray:
+    """The packed float64 parameter vector (see PARAM_NAMES) for ``vessel`` in water of ``depth_m`` (inf: deep)."""
+    sw = shallow_water_factors(vessel, depth_m)
+    rho, L, d = vessel.water_density, vessel.lpp_m, vessel.draft_m
+    m = vessel.mass_kg
+    nd_mass = 0.5 * rho * L**2 * d
+    mx, my = vessel.mx * nd_mass, vessel.my * nd_mass
+    jz = vessel.jz * 0.5 * rho * L**4 * d
+    izg = m * (vessel.yaw_radius_of_gyration_lpp * L) ** 2
+    xg = vessel.xg_m
+    a22, a23, a33 = m + my, m * xg, izg + m * xg**2 + jz
+    det = a22 * a33 - a23 * a23
+    values = {
+        "rho": rho, "lpp": L, "draft": d, "m": m, "mx": mx, "my": my, "xg_m_mass": m * xg, "xg": xg,
+        "inv_m11": 1.0 / (m + mx), "i22": a33 / det, "i23": -a23 / det, "i33": a22 / det, "jz": jz,
+        "u_clamp": LOW_SPEED_CLAMP_FRACTION * vessel.design_speed_mps,
+        "R0": vessel.R0,
+        "Xvv": vessel.Xvv * sw["f_yv"], "Xvr": vessel.Xvr * sw["f_yr"], "Xrr": vessel.Xrr * sw["f_nr"],
+        "Xvvvv": vessel.Xvvvv * sw["f_yv"],
+        "Yv": vessel.Yv * sw["Yv"], "Yr": vessel.Yr * sw["Yr"], "Yvvv": vessel.Yvvv * sw["f_yv"],
+        "Yvvr": vessel.Yvvr * sw["f_yv"], "Yvrr": vessel.Yvrr * sw["f_yv"], "Yrrr": vessel.Yrrr * sw["g_nr"],
+        "Nv": vessel.Nv * sw["Nv"], "Nr": vessel.Nr * sw["Nr"], "Nvvv": vessel.Nvvv * sw["f_yv"],
+        "Nvvr": vessel.Nvvr * sw["Nvvr"], "Nvrr": vessel.Nvrr * sw["Nvrr"], "Nrrr": vessel.Nrrr * sw["g_nr"],
+        "tP": sw["tP"], "wP0": sw["wP0"], "xP": vessel.xP, "k0": vessel.k0, "k1": vessel.k1, "k2": vessel.k2,
+        "C1": vessel.C1, "C2_pos": vessel.C2_pos, "C2_neg": vessel.C2_neg, "dp": vessel.propeller_diameter_m,
+        "tR": vessel.tR, "aH": vessel.aH, "xH": vessel.xH, "xR": vessel.xR, "epsilon": vessel.epsilon,
+        "kappa": vessel.kappa, "lR": vessel.lR, "gammaR_neg": sw["gammaR_neg"], "gammaR_pos": sw["gammaR_pos"],
+        "f_alpha": vessel.f_alpha, "area_rudder": vessel.rudder_area_m2, "eta": vessel.eta,
+        "rho_air": AIR_DENSITY, "area_frontal": vessel.frontal_area_m2, "area_lateral": vessel.lateral_area_m2,
+        "loa": vessel.loa_m, "centroid_loa": vessel.lateral_centroid_loa, "CDt": vessel.CDt,
+        "CDl_bow": vessel.CDl_bow, "CDl_stern": vessel.CDl_stern, "delta_B": vessel.delta_B,
+        "delta_max": math.radians(vessel.max_angle_deg), "delta_rate_max": math.radians(vessel.max_rate_deg_s),
+        "delta_tau": vessel.time_constant_s,
+        "current_yaw_gradient": 1.0 if current_yaw_gradient else 0.0,
+    }
+    out = np.array([values[name] for name in PARAM_NAMES], dtype=np.float64)
+    if not np.all(np.isfinite(out)):
+        raise SimulationInputError(f"non-finite model parameter for vessel {vessel.name!r} at depth {depth_m} m")
+    return out
+
+
+def equilibrium_rps(params: np.ndarray, speed_mps: float) -> float:
+    """Shaft speed n (rev/s) for steady straight running at ``speed_mps`` through still water.
+
+    Straight, steady: the hull resistance R'_0 balances the thrust, (1 - t_P) rho n^2 D^4 K_T(J) = 0.5 rho L d U^2 R'_0,
+    with J = U (1 - w_P0) / (n D): a quadratic in n, solved for its positive root.
+    """
+    p = params
+    if speed_mps <= 0:
+        raise SimulationInputError(f"speed must be positive (m/s), got {speed_mps}")
+    resistance = 0.5 * p[P["rho"]] * p[P["lpp"]] * p[P["draft"]] * speed_mps**2 * p[P["R0"]]
+    dp = p[P["dp"]]
+    up = speed_mps * (1.0 - p[P["wP0"]])
+    c = (1.0 - p[P["tP"]]) * p[P["rho"]] * dp**4
+    a2, a1, a0 = c * p[P["k0"]], c * p[P["k1"]] * up / dp, c * p[P["k2"]] * (up / dp) ** 2 - resistance
+    disc = a1 * a1 - 4.0 * a2 * a0
+    return float((-a1 + math.sqrt(disc)) / (2.0 * a2))

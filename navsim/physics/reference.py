@@ -1,0 +1,173 @@
+"""Plain-numpy float64 reference of the 3-DOF model: an independent check of the Taichi kernel.
+
+Vectorised over N vessels; it implements the same equations as :mod:`navsim.physics.kernels`, written
+separately from them. State columns (``STATE_COLUMNS``): x (m, east), y (m, north), psi (rad, heading
+clockwise from north), u (m/s, surge), v (m/s, sway to starboard, at midship), r (rad/s, yaw rate, clockwise
+positive), delta (rad, effective rudder angle, positive = starboard turn).
+
+Equations (physics.md §3, §6.2, §8.3; the paper's Eq. 4 with Y_rdot = 0 as in MMG):
+    (M_RB + M_A) nu_dot = F_H(nu_r) + F_P(nu_r) + F_R(nu_r) + F_W(nu) - C_RB(nu) nu - C_A(nu_r) nu_r + M_A nu_c_dot
+with nu_r = nu - nu_c the velocity relative to the water, the rigid-body terms in ground velocity and
+nu_c_dot = (r v_c, -r u_c) + R^T (grad V_c . [x_dot, y_dot]) for a spatially varying current.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navsim.fields.grid import FieldSet
+from navsim.physics.params import P
+
+STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r", "delta")
+N_STATE = len(STATE_COLUMNS)
+
+
+def derivatives(
+    state: np.ndarray,
+    delta_cmd: np.ndarray,
+    rps: np.ndarray,
+    params: np.ndarray,
+    current: np.ndarray,
+    current_grad: np.ndarray,
+    wind: np.ndarray,
+) -> np.ndarray:
+    """Time derivative of the state (N, 7) given the current (N,2), its gradient (N,2,2) and wind (N,2)."""
+    p = params
+    x_, y_, psi, u, v, r, delta = (state[:, k] for k in range(N_STATE))
+    sn, cs = np.sin(psi), np.cos(psi)
+
+    # kinematics (x east, y north, psi clockwise from north)
+    x_dot = u * sn + v * cs
+    y_dot = u * cs - v * sn
+
+    # current in body axes, its rate of change seen by the ship, its rotation along the hull
+    ce, cn = current[:, 0], current[:, 1]
+    u_c = ce * sn + cn * cs
+    v_c = ce * cs - cn * sn
+    g = current_grad
+    a_e = g[:, 0, 0] * x_dot + g[:, 0, 1] * y_dot
+    a_n = g[:, 1, 0] * x_dot + g[:, 1, 1] * y_dot
+    u_c_dot = r * v_c + a_e * sn + a_n * cs
+    v_c_dot = -r * u_c + a_e * cs - a_n * sn
+    dvc_dxi_e = g[:, 0, 0] * sn + g[:, 0, 1] * cs  # derivative along the hull axis of the east component
+    dvc_dxi_n = g[:, 1, 0] * sn + g[:, 1, 1] * cs
+    r_c = (dvc_dxi_e * cs - dvc_dxi_n * sn) * p[P["current_yaw_gradient"]]
+
+    u_r, v_r, r_r = u - u_c, v - v_c, r - r_c
+    L, d, rho = p[P["lpp"]], p[P["draft"]], p[P["rho"]]
+    U = np.sqrt(u_r**2 + v_r**2)
+    Uc = np.maximum(U, p[P["u_clamp"]])
+    vp = v_r / Uc
+    rp = r_r * L / Uc
+    beta = np.arctan2(-v_r, u_r)
+
+    # hull (MMG, at midship); scaled by the true U^2
+    q = 0.5 * rho * L * d * U**2
+    X_H = q * (-p[P["R0"]] + p[P["Xvv"]] * vp**2 + p[P["Xvr"]] * vp * rp + p[P["Xrr"]] * rp**2
+               + p[P["Xvvvv"]] * vp**4)
+    Y_H = q * (p[P["Yv"]] * vp + p[P["Yr"]] * rp + p[P["Yvvv"]] * vp**3 + p[P["Yvvr"]] * vp**2 * rp
+               + p[P["Yvrr"]] * vp * rp**2 + p[P["Yrrr"]] * rp**3)
+    N_H = q * L * (p[P["Nv"]] * vp + p[P["Nr"]] * rp + p[P["Nvvv"]] * vp**3 + p[P["Nvvr"]] * vp**2 * rp
+                   + p[P["Nvrr"]] * vp * rp**2 + p[P["Nrrr"]] * rp**3)
+
+    # propeller: wake changes with the drift at the propeller, J from the through-water surge
+    beta_p = beta - p[P["xP"]] * rp
+    c2 = np.where(beta_p > 0, p[P["C2_pos"]], p[P["C2_neg"]])
+    one_minus_wp = (1.0 - p[P["wP0"]]) * (1.0 + (1.0 - np.exp(-p[P["C1"]] * np.abs(beta_p))) * (c2 - 1.0))
+    u_p = u_r * one_minus_wp
+    dp = p[P["dp"]]
+    n_safe = np.where(rps > 1e-9, rps, 1.0)
+    J = np.where(rps > 1e-9, u_p / (n_safe * dp), 0.0)
+    KT = p[P["k0"]] + p[P["k1"]] * J + p[P["k2"]] * J**2
+    X_P = (1.0 - p[P["tP"]]) * rho * rps**2 * dp**4 * KT
+
+    # rudder (singularity-free u_R, physics.md §3.4)
+    eta, kappa = p[P["eta"]], p[P["kappa"]]
+    slip = np.sqrt(np.maximum(u_p**2 + 8.0 * np.maximum(KT, 0.0) * rps**2 * dp**2 / np.pi, 0.0))
+    u_R = p[P["epsilon"]] * np.sqrt(eta * (u_p + kappa * (slip - u_p)) ** 2 + (1.0 - eta) * u_p**2)
+    beta_R = beta - p[P["lR"]] * rp
+    gamma_R = np.where(beta_R < 0, p[P["gammaR_neg"]], p[P["gammaR_pos"]])
+    v_R = U * gamma_R * beta_R
+    alpha_R = delta - np.arctan2(v_R, u_R)
+    F_N = 0.5 * rho * p[P["area_rudder"]] * (u_R**2 + v_R**2) * p[P["f_alpha"]] * np.sin(alpha_R)
+    X_R = -(1.0 - p[P["tR"]]) * F_N * np.sin(delta)
+    Y_R = -(1.0 + p[P["aH"]]) * F_N * np.cos(delta)
+    N_R = -(p[P["xR"]] + p[P["aH"]] * p[P["xH"]]) * L * F_N * np.cos(delta)
+
+    # wind (Blendermann 1994, loaded tanker), apparent wind from the ground velocity
+    we, wn = wind[:, 0], wind[:, 1]
+    u_a = we * sn + wn * cs - u
+    v_a = we * cs - wn * sn - v
+    V2 = u_a**2 + v_a**2
+    gamma = np.arctan2(-v_a, -u_a)  # angle the wind comes from, from the bow, + from starboard
+    ga = np.abs(gamma)
+    sgn = np.where(gamma >= 0, 1.0, -1.0)
+    cdl_af = np.where(ga < 0.5 * np.pi, p[P["CDl_bow"]], p[P["CDl_stern"]])
+    cdl = cdl_af * p[P["area_frontal"]] / p[P["area_lateral"]]
+    denom = 1.0 - 0.5 * p[P["delta_B"]] * (1.0 - cdl / p[P["CDt"]]) * np.sin(2.0 * ga) ** 2
+    CX = -cdl_af * np.cos(ga) / denom
+    CY = p[P["CDt"]] * np.sin(ga) / denom
+    CN = (p[P["centroid_loa"]] - 0.18 * (ga - 0.5 * np.pi)) * CY
+    qa = 0.5 * p[P["rho_air"]] * V2
+    X_W = qa * p[P["area_frontal"]] * CX
+    Y_W = -sgn * qa * p[P["area_lateral"]] * CY
+    N_W = -sgn * qa * p[P["area_lateral"]] * p[P["loa"]] * CN
+
+    # equations of motion
+    m, mx, my, mxg = p[P["m"]], p[P["mx"]], p[P["my"]], p[P["xg_m_mass"]]
+    rhs_x = X_H + X_P + X_R + X_W + m * v * r + mxg * r**2 + my * v_r * r + mx * u_c_dot
+    rhs_y = Y_H + Y_R + Y_W - m * u * r - mx * u_r * r + my * v_c_dot
+    rhs_n = N_H + N_R + N_W - mxg * u * r
+    u_dot = rhs_x * p[P["inv_m11"]]
+    v_dot = p[P["i22"]] * rhs_y + p[P["i23"]] * rhs_n
+    r_dot = p[P["i23"]] * rhs_y + p[P["i33"]] * rhs_n
+
+    # steering gear: first-order lag, rate limited
+    delta_dot = np.clip((delta_cmd - delta) / p[P["delta_tau"]], -p[P["delta_rate_max"]], p[P["delta_rate_max"]])
+
+    return np.stack([x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot], axis=1)
+
+
+def rk4_step(
+    state: np.ndarray,
+    delta_cmd: np.ndarray,
+    rps: np.ndarray,
+    params: np.ndarray,
+    fields: FieldSet,
+    current_ids: np.ndarray,
+    wind_ids: np.ndarray,
+    dt: float,
+) -> np.ndarray:
+    """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position."""
+
+    def f(s: np.ndarray) -> np.ndarray:
+        cur, grad = fields.sample_numpy(current_ids, s[:, 0], s[:, 1])
+        wind, _ = fields.sample_numpy(wind_ids, s[:, 0], s[:, 1])
+        return derivatives(s, delta_cmd, rps, params, cur, grad, wind)
+
+    k1 = f(state)
+    k2 = f(state + 0.5 * dt * k1)
+    k3 = f(state + 0.5 * dt * k2)
+    k4 = f(state + dt * k3)
+    out = state + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    dmax = params[P["delta_max"]]
+    out[:, 6] = np.clip(out[:, 6], -dmax, dmax)
+    return out
+
+
+def advance(
+    state: np.ndarray,
+    delta_cmd: np.ndarray,
+    rps: np.ndarray,
+    params: np.ndarray,
+    fields: FieldSet,
+    current_ids: np.ndarray,
+    wind_ids: np.ndarray,
+    dt: float,
+    n_substeps: int,
+) -> np.ndarray:
+    """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s)."""
+    s = np.array(state, dtype=np.float64, copy=True)
+    for _ in range(n_substeps):
+        s = rk4_step(s, delta_cmd, rps, params, fields, current_ids, wind_ids, dt)
+    return s
