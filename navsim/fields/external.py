@@ -1,0 +1,334 @@
+"""External current or wind grids: load a real hydrodynamic (or atmospheric) model's output.
+
+Formats (``navsim/fields/README.md`` has the details), chosen by the file suffix:
+
+- ``.npz``: arrays ``x`` (nx,), ``y`` (ny,), ``u`` (ny, nx), ``v`` (ny, nx); optional ``name``.
+- ``.csv``: a header row naming at least ``x,y,u,v``, then one row per node of a regular grid, in any order.
+- ``.nc``, ``.nc4``, ``.cdf``, ``.netcdf``: NetCDF read through xarray (``pip install navsim[netcdf]``).
+
+Frames: x east, y north, metres (the same local frame as the channel); ``u`` east and ``v`` north
+components in m/s of the medium's velocity (water: towards where it flows; air: towards where it blows).
+Axes must be strictly increasing and evenly spaced.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from navsim.errors import NavsimError, SimulationInputError
+from navsim.fields.grid import FieldGrid
+
+__all__ = [
+    "AXIS_RTOL",
+    "NETCDF_SUFFIXES",
+    "check_extent",
+    "load_field_grid",
+    "save_field_grid_npz",
+]
+
+#: Allowed deviation of an axis from even spacing, relative to the spacing.
+AXIS_RTOL = 1e-6
+
+NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf")
+
+
+def _fail(path: Path, message: str) -> SimulationInputError:
+    return SimulationInputError(f"field file {path}: {message}")
+
+
+def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, float]:
+    """(origin, spacing) in m of a 1-D coordinate array; raises unless strictly increasing and even.
+
+    A single-node axis gets spacing 1.0 (it is never used: the field is constant along that axis).
+    Tolerance: ``AXIS_RTOL`` times the spacing, plus a few float ulps of the coordinates' magnitude
+    (so float32 UTM coordinates still pass).
+    """
+    a = np.asarray(values)
+    if a.ndim != 1 or a.size < 1:
+        raise _fail(path, f"axis {axis!r} must be a non-empty 1-D array, got shape {a.shape}")
+    eps = float(np.finfo(a.dtype).eps) if np.issubdtype(a.dtype, np.floating) else 0.0
+    try:
+        a = a.astype(np.float64)
+    except (TypeError, ValueError):
+        raise _fail(path, f"axis {axis!r} is not numeric") from None
+    if not np.all(np.isfinite(a)):
+        raise _fail(path, f"axis {axis!r} contains NaN or inf")
+    if a.size == 1:
+        return float(a[0]), 1.0
+    steps = np.diff(a)
+    if np.any(steps <= 0.0):
+        k = int(np.flatnonzero(steps <= 0.0)[0])
+        pair = f"{axis}[{k}]={a[k]:g}, {axis}[{k + 1}]={a[k + 1]:g}"
+        raise _fail(path, f"axis {axis!r} is not strictly increasing ({pair})")
+    spacing = (a[-1] - a[0]) / (a.size - 1)
+    error = np.abs(a - (a[0] + spacing * np.arange(a.size)))
+    tol = AXIS_RTOL * spacing + 4.0 * eps * float(np.max(np.abs(a)))
+    if np.max(error) > tol:
+        k = int(np.argmax(error))
+        raise _fail(
+            path,
+            f"axis {axis!r} is not evenly spaced: mean spacing {spacing:g} m but {axis}[{k}]={a[k]:g} is "
+            f"{error[k]:.3g} m off the regular axis (steps range {steps.min():g}..{steps.max():g} m); "
+            "resample it onto a regular grid first",
+        )
+    return float(a[0]), float(spacing)
+
+
+def _build(
+    path: Path,
+    axes: tuple[np.ndarray, np.ndarray],
+    comps: tuple[np.ndarray, np.ndarray],
+    names: tuple[str, ...],
+    name: str,
+    fill_value: float | None,
+) -> FieldGrid:
+    """FieldGrid from axes (x, y), components (u, v) of shape (ny, nx); ``names`` = (x, y, u, v) labels."""
+    x, y = axes
+    x0, dx = _regular_axis(x, path, names[0])
+    y0, dy = _regular_axis(y, path, names[1])
+    shape = (np.size(x), np.size(y))[::-1]
+    out = []
+    for var, arr in zip(names[2:], comps, strict=True):
+        a = np.asarray(arr, dtype=np.float64)
+        if a.shape != shape:
+            raise _fail(path, f"variable {var!r} has shape {a.shape}, expected (ny, nx) = {shape}")
+        bad = ~np.isfinite(a)
+        if np.any(bad):
+            if fill_value is None:
+                raise _fail(
+                    path,
+                    f"variable {var!r} has {int(bad.sum())} NaN/inf node(s) (dry or land cells?); "
+                    "pass fill_value=0.0 to replace them",
+                )
+            a = np.where(bad, float(fill_value), a)
+        out.append(a)
+    return FieldGrid(x0, y0, dx, dy, np.stack(out, axis=-1), name=name or path.stem)
+
+
+def load_field_grid(
+    path: str | Path,
+    *,
+    name: str = "",
+    variables: Sequence[str] = ("u", "v"),
+    coords: Sequence[str] = ("x", "y"),
+    fill_value: float | None = None,
+) -> FieldGrid:
+    """Load a regular-grid vector field (current or wind) from an NPZ, CSV or NetCDF file.
+
+    ``variables`` names the east and north components (m/s) and ``coords`` the east and north axes
+    (m, local channel frame). ``name`` defaults to the name stored in an NPZ file, else the file stem.
+    NaN/inf values are an error unless ``fill_value`` (m/s) is given to replace them. Raises
+    :class:`SimulationInputError` naming the file (and the axis or variable) on any problem, and
+    :class:`NavsimError` when NetCDF support is not installed.
+    """
+    path = Path(path)
+    variables = tuple(variables)
+    coords = tuple(coords)
+    if len(variables) != 2 or len(coords) != 2:
+        raise SimulationInputError(
+            f"variables and coords must name two entries each, got {variables}, {coords}"
+        )
+    if fill_value is not None and not math.isfinite(fill_value):
+        raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
+    if not path.is_file():
+        raise _fail(path, "not found")
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return _load_npz(path, name, variables, coords, fill_value)
+    if suffix == ".csv":
+        return _load_csv(path, name, variables, coords, fill_value)
+    if suffix in NETCDF_SUFFIXES:
+        return _load_netcdf(path, name, variables, coords, fill_value)
+    raise _fail(
+        path, f"unknown format {suffix!r}; expected .npz, .csv or one of {', '.join(NETCDF_SUFFIXES)}"
+    )
+
+
+def _load_npz(
+    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
+) -> FieldGrid:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise _fail(path, f"not a readable NPZ archive ({exc})") from None
+    missing = [k for k in (*coords, *variables) if k not in arrays]
+    if missing:
+        raise _fail(
+            path, f"missing array(s) {', '.join(missing)}; found {', '.join(sorted(arrays)) or 'none'}"
+        )
+    stored = str(arrays["name"]) if "name" in arrays and arrays["name"].ndim == 0 else ""
+    x, y = (arrays[c] for c in coords)
+    u, v = (arrays[k] for k in variables)
+    return _build(path, (x, y), (u, v), (*coords, *variables), name or stored, fill_value)
+
+
+def _merge_close(values: np.ndarray) -> np.ndarray:
+    """Sorted distinct coordinates, merging values closer than 1e-6 of the total range (float noise)."""
+    uniq = np.unique(values)
+    if uniq.size < 2:
+        return uniq
+    tol = 1e-6 * (uniq[-1] - uniq[0])
+    group = np.concatenate([[0], np.cumsum(np.diff(uniq) > tol)])
+    return np.bincount(group, weights=uniq) / np.bincount(group)
+
+
+def _load_csv(
+    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
+) -> FieldGrid:
+    with path.open(newline="") as fh:
+        rows = [
+            (n, r) for n, r in enumerate(csv.reader(fh), start=1) if r and not r[0].lstrip().startswith("#")
+        ]
+    if not rows:
+        raise _fail(path, "empty CSV")
+    header_line, header = rows[0]
+    header = [h.strip() for h in header]
+    wanted = (*coords, *variables)
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        raise _fail(path, f"header (line {header_line}) lacks column(s) {', '.join(missing)}; found {header}")
+    cols = [header.index(c) for c in wanted]
+    body = rows[1:]
+    if not body:
+        raise _fail(path, "no data rows")
+    try:
+        table = np.array([[float(r[c]) for c in cols] for _, r in body], dtype=np.float64)
+    except (ValueError, IndexError):
+        for line, r in body:
+            try:
+                [float(r[c]) for c in cols]
+            except (ValueError, IndexError):
+                raise _fail(path, f"line {line}: cannot read {len(cols)} numbers from {r}") from None
+        raise
+    x, y = table[:, 0], table[:, 1]
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise _fail(path, "x or y contains NaN or inf")
+    xs, ys = _merge_close(x), _merge_close(y)
+    x0, dx = _regular_axis(xs, path, coords[0])
+    y0, dy = _regular_axis(ys, path, coords[1])
+    i = np.rint((x - x0) / dx).astype(np.int64)
+    j = np.rint((y - y0) / dy).astype(np.int64)
+    nx, ny = xs.size, ys.size
+    flat = j * nx + i
+    counts = np.bincount(flat, minlength=nx * ny)
+    if np.any(counts > 1):
+        node = int(np.flatnonzero(counts > 1)[0])
+        lines = [body[k][0] for k in np.flatnonzero(flat == node)]
+        raise _fail(
+            path, f"node x={xs[node % nx]:g}, y={ys[node // nx]:g} appears more than once (lines {lines})"
+        )
+    if np.any(counts == 0):
+        holes = np.flatnonzero(counts == 0)
+        node = int(holes[0])
+        raise _fail(
+            path,
+            f"grid is incomplete: {holes.size} of {nx} x {ny} = {nx * ny} nodes missing, "
+            f"e.g. x={xs[node % nx]:g}, y={ys[node // nx]:g}",
+        )
+    u = np.empty(nx * ny)
+    v = np.empty(nx * ny)
+    u[flat] = table[:, 2]
+    v[flat] = table[:, 3]
+    comps = (u.reshape(ny, nx), v.reshape(ny, nx))
+    return _build(path, (xs, ys), comps, (*coords, *variables), name, fill_value)
+
+
+def _load_netcdf(
+    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
+) -> FieldGrid:
+    try:
+        import xarray as xr
+    except ImportError:
+        raise NavsimError(
+            f"field file {path}: reading NetCDF needs xarray and netCDF4: pip install navsim[netcdf]"
+        ) from None
+    try:
+        ds = xr.open_dataset(path)
+    except (ImportError, ValueError) as exc:
+        raise NavsimError(
+            f"field file {path}: xarray could not open it ({exc}); "
+            "for NetCDF support: pip install navsim[netcdf]"
+        ) from None
+    except OSError as exc:
+        raise _fail(path, f"not a readable NetCDF file ({exc})") from None
+    try:
+        missing = [k for k in (*coords, *variables) if k not in ds]
+        if missing:
+            raise _fail(path, f"missing variable(s) {', '.join(missing)}")
+        xname, yname = coords
+        x = np.asarray(ds[xname].values)
+        y = np.asarray(ds[yname].values)
+        comps = [_grid_variable(path, var, ds[var], xname, yname) for var in variables]
+    finally:
+        ds.close()
+    return _build(path, (x, y), (comps[0], comps[1]), (*coords, *variables), name, fill_value)
+
+
+def _grid_variable(path: Path, var: str, da: object, xname: str, yname: str) -> np.ndarray:
+    """A NetCDF variable as a (ny, nx) array: any other dimension must have length 1 (one time, one level)."""
+    dims = tuple(getattr(da, "dims", ()))
+    arr = np.asarray(da.values)  # type: ignore[attr-defined]
+    if xname not in dims or yname not in dims:
+        raise _fail(
+            path, f"variable {var!r} has dimensions {dims}, expected to include {yname!r} and {xname!r}"
+        )
+    extra = [k for k, d in enumerate(dims) if d not in (xname, yname)]
+    for k in extra:
+        if arr.shape[k] != 1:
+            raise _fail(
+                path,
+                f"variable {var!r} has {arr.shape[k]} entries along {dims[k]!r}; select one "
+                "(one time, one depth level) before loading",
+            )
+    arr = arr.squeeze(axis=tuple(extra)) if extra else arr
+    kept = [d for d in dims if d in (xname, yname)]
+    return arr if kept == [yname, xname] else arr.T
+
+
+def save_field_grid_npz(grid: FieldGrid, path: str | Path) -> Path:
+    """Write ``grid`` in the NPZ format :func:`load_field_grid` reads; returns the path written.
+
+    Stores ``x`` (nx,), ``y`` (ny,) node coordinates in m, ``u``, ``v`` (ny, nx) in m/s and ``name``.
+    A ``.npz`` suffix is added when missing.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".npz":
+        path = path.with_name(path.name + ".npz")
+    x = grid.x0 + grid.dx * np.arange(grid.nx)
+    y = grid.y0 + grid.dy * np.arange(grid.ny)
+    np.savez(path, x=x, y=y, u=grid.values[..., 0], v=grid.values[..., 1], name=np.array(grid.name))
+    return path
+
+
+def check_extent(
+    grid: FieldGrid, points_xy: np.ndarray, *, what: str = "channel", tolerance_m: float = 0.0
+) -> None:
+    """Raise :class:`SimulationInputError` if any point (m, shape (..., 2)) lies outside the grid's extent.
+
+    Outside its extent a grid is clamped to its edge values, which for a hydrodynamic model's output is
+    rarely what the user meant. The message names the grid, how many points fall outside and how far
+    (m). A 1 x 1 (uniform) grid covers everything; an axis with a single node is not checked.
+    """
+    if grid.nx == 1 and grid.ny == 1:
+        return
+    pts = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+    if pts.shape[0] == 0:
+        return
+    xmin, xmax, ymin, ymax = grid.extent
+    out_x = np.maximum(np.maximum(xmin - pts[:, 0], pts[:, 0] - xmax), 0.0) * (grid.nx > 1)
+    out_y = np.maximum(np.maximum(ymin - pts[:, 1], pts[:, 1] - ymax), 0.0) * (grid.ny > 1)
+    beyond = np.hypot(out_x, out_y)
+    outside = beyond > tolerance_m
+    if np.any(outside):
+        k = int(np.argmax(beyond))
+        raise SimulationInputError(
+            f"{what} extends outside field {grid.name!r}: {int(outside.sum())} of {pts.shape[0]} point(s) "
+            f"outside x [{xmin:g}, {xmax:g}] m, y [{ymin:g}, {ymax:g}] m, up to {beyond[k]:.1f} m beyond it "
+            f"(at x={pts[k, 0]:g}, y={pts[k, 1]:g}); the field would be clamped to its edge values there"
+        )
