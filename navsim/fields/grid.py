@@ -46,7 +46,9 @@ class FieldGrid:
         if not np.all(np.isfinite(v)):
             raise SimulationInputError(f"field {self.name!r}: values contain NaN or inf")
         if not (self.dx > 0 and self.dy > 0):
-            raise SimulationInputError(f"field {self.name!r}: grid spacing must be positive (dx={self.dx}, dy={self.dy})")
+            raise SimulationInputError(
+                f"field {self.name!r}: grid spacing must be positive (dx={self.dx}, dy={self.dy})"
+            )
         object.__setattr__(self, "values", v)
 
     @property

@@ -14,7 +14,7 @@ grids (F, NY, NX, 2) and meta (F, 6) from :class:`navsim.fields.FieldSet`.
 
 
 import math
-from functools import lru_cache
+from functools import cache
 from types import SimpleNamespace
 
 import taichi as ti
@@ -25,7 +25,7 @@ STATE_WIDTH = 8  # x, y, psi, u, v, r, delta, valid
 VALID = 7
 
 
-@lru_cache(maxsize=None)
+@cache
 def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
     """Build (once per process and dtype) the Taichi functions and kernels for ``real`` = f32 or f64."""
     real = {"float32": ti.f32, "float64": ti.f64}[real_name]

@@ -138,13 +138,15 @@ def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool =
 def equilibrium_rps(params: np.ndarray, speed_mps: float) -> float:
     """Shaft speed n (rev/s) for steady straight running at ``speed_mps`` through still water.
 
-    Straight, steady: the hull resistance R'_0 balances the thrust, (1 - t_P) rho n^2 D^4 K_T(J) = 0.5 rho L d U^2 R'_0,
-    with J = U (1 - w_P0) / (n D): a quadratic in n, solved for its positive root.
+    Straight, steady, calm air: the hull resistance R'_0 plus the air drag of the head wind the ship makes
+    (Blendermann at 0 deg: 0.5 rho_a U^2 A_F CDl_bow) balance the thrust (1 - t_P) rho n^2 D^4 K_T(J), with
+    J = U (1 - w_P0) / (n D): a quadratic in n, solved for its positive root.
     """
     p = params
     if speed_mps <= 0:
         raise SimulationInputError(f"speed must be positive (m/s), got {speed_mps}")
     resistance = 0.5 * p[P["rho"]] * p[P["lpp"]] * p[P["draft"]] * speed_mps**2 * p[P["R0"]]
+    resistance += 0.5 * p[P["rho_air"]] * speed_mps**2 * p[P["area_frontal"]] * p[P["CDl_bow"]]
     dp = p[P["dp"]]
     up = speed_mps * (1.0 - p[P["wP0"]])
     c = (1.0 - p[P["tP"]]) * p[P["rho"]] * dp**4

@@ -94,7 +94,31 @@ def derivatives(
     Y_R = -(1.0 + p[P["aH"]]) * F_N * np.cos(delta)
     N_R = -(p[P["xR"]] + p[P["aH"]] * p[P["xH"]]) * L * F_N * np.cos(delta)
 
-    # wind (Blendermann 1994, loaded tanker), apparent wind from the ground velocity
+    X_W, Y_W, N_W = wind_forces(params, psi, u, v, wind)
+
+    # equations of motion
+    m, mx, my, mxg = p[P["m"]], p[P["mx"]], p[P["my"]], p[P["xg_m_mass"]]
+    rhs_x = X_H + X_P + X_R + X_W + m * v * r + mxg * r**2 + my * v_r * r + mx * u_c_dot
+    rhs_y = Y_H + Y_R + Y_W - m * u * r - mx * u_r * r + my * v_c_dot
+    rhs_n = N_H + N_R + N_W - mxg * u * r
+    u_dot = rhs_x * p[P["inv_m11"]]
+    v_dot = p[P["i22"]] * rhs_y + p[P["i23"]] * rhs_n
+    r_dot = p[P["i23"]] * rhs_y + p[P["i33"]] * rhs_n
+
+    # steering gear: first-order lag, rate limited
+    delta_dot = np.clip((delta_cmd - delta) / p[P["delta_tau"]], -p[P["delta_rate_max"]], p[P["delta_rate_max"]])
+
+    return np.stack([x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot], axis=1)
+
+
+def wind_forces(params: np.ndarray, psi: np.ndarray, u: np.ndarray, v: np.ndarray, wind: np.ndarray):
+    """Blendermann (1994) wind forces X, Y (N) and moment N (N m) on the ship, body axes.
+
+    The apparent wind is formed from the ship's *ground* velocity (u, v) and the air velocity ``wind``
+    (N, 2) east/north m/s. A wind from starboard pushes the ship to port (Y < 0).
+    """
+    p = params
+    sn, cs = np.sin(psi), np.cos(psi)
     we, wn = wind[:, 0], wind[:, 1]
     u_a = we * sn + wn * cs - u
     v_a = we * cs - wn * sn - v
@@ -112,20 +136,7 @@ def derivatives(
     X_W = qa * p[P["area_frontal"]] * CX
     Y_W = -sgn * qa * p[P["area_lateral"]] * CY
     N_W = -sgn * qa * p[P["area_lateral"]] * p[P["loa"]] * CN
-
-    # equations of motion
-    m, mx, my, mxg = p[P["m"]], p[P["mx"]], p[P["my"]], p[P["xg_m_mass"]]
-    rhs_x = X_H + X_P + X_R + X_W + m * v * r + mxg * r**2 + my * v_r * r + mx * u_c_dot
-    rhs_y = Y_H + Y_R + Y_W - m * u * r - mx * u_r * r + my * v_c_dot
-    rhs_n = N_H + N_R + N_W - mxg * u * r
-    u_dot = rhs_x * p[P["inv_m11"]]
-    v_dot = p[P["i22"]] * rhs_y + p[P["i23"]] * rhs_n
-    r_dot = p[P["i23"]] * rhs_y + p[P["i33"]] * rhs_n
-
-    # steering gear: first-order lag, rate limited
-    delta_dot = np.clip((delta_cmd - delta) / p[P["delta_tau"]], -p[P["delta_rate_max"]], p[P["delta_rate_max"]])
-
-    return np.stack([x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot], axis=1)
+    return X_W, Y_W, N_W
 
 
 def rk4_step(

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass, fields
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -149,7 +149,7 @@ def list_vessels() -> list[str]:
     return sorted(p.stem for p in _DATA_DIR.glob("*.toml"))
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_vessel(name_or_path: str = DEFAULT_VESSEL) -> Vessel:
     """A built-in vessel by name (``suezmax``, ``kvlcc2``) or a vessel TOML file by path."""
     path = Path(name_or_path)
