@@ -1,0 +1,253 @@
+"""Loading and validating channel TOML files (format: ``channels/README.md``), and GeoJSON export.
+
+Built-in channels live in ``channels/data``; their names are the file stems with ``_`` written ``-``
+(``porto_sudeste.toml`` is ``"porto-sudeste"``). Any other ``.toml`` path works too.
+
+Every problem raises :class:`~channels.errors.ChannelFileError` whose message names the file, the field
+and the problem; nothing is silently repaired or defaulted beyond the documented defaults.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from channels.errors import ChannelFileError, NavsimError
+from channels.model import Channel, Frame, TidalCurrentParams
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+
+_REQUIRED, _OPTIONAL = True, False
+
+#: Allowed keys per table: key -> (expected kind, required). Kinds: "str", "number", "table", "polyline",
+#: "direction" (a number or a list of [station_m, deg] pairs).
+_TOP_KEYS = {
+    "name": ("str", _REQUIRED),
+    "title": ("str", _REQUIRED),
+    "source": ("str", _REQUIRED),
+    "provenance": ("str", _REQUIRED),
+    "notes": ("str", _OPTIONAL),
+    "geometry": ("table", _REQUIRED),
+    "frame": ("table", _OPTIONAL),
+    "tidal_current": ("table", _OPTIONAL),
+}
+_GEOMETRY_KEYS = {
+    "min_depth_m": ("number", _REQUIRED),
+    "waypoint_spacing_m": ("number", _OPTIONAL),
+    "centerline": ("polyline", _REQUIRED),
+    "left_margin": ("polyline", _REQUIRED),
+    "right_margin": ("polyline", _REQUIRED),
+}
+_FRAME_KEYS = {
+    "crs": ("str", _REQUIRED),
+    "origin_easting_m": ("number", _OPTIONAL),
+    "origin_northing_m": ("number", _OPTIONAL),
+    "origin_lat_deg": ("number", _OPTIONAL),
+    "origin_lon_deg": ("number", _OPTIONAL),
+}
+_TIDAL_KEYS = {
+    "flood_towards_deg": ("direction", _REQUIRED),
+    "ebb_towards_deg": ("direction", _REQUIRED),
+    "reference_station_m": ("number", _REQUIRED),
+    "decay_length_m": ("number", _REQUIRED),
+    "min_speed_ratio": ("number", _REQUIRED),
+    "grid_resolution_m": ("number", _OPTIONAL),
+    "grid_margin_m": ("number", _OPTIONAL),
+}
+
+
+def list_channels() -> list[str]:
+    """Names of the built-in channels, sorted."""
+    return sorted(p.stem.replace("_", "-") for p in DATA_DIR.glob("*.toml"))
+
+
+def channel_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """The file behind a built-in name (``porto-sudeste`` or ``porto_sudeste``) or a ``.toml`` path."""
+    text = os.fspath(name_or_path)
+    if isinstance(name_or_path, os.PathLike) or text.endswith(".toml") or os.sep in text or "/" in text:
+        path = Path(text)
+        if not path.is_file():
+            raise ChannelFileError(f"{path}: no such channel file")
+        return path
+    path = DATA_DIR / f"{text.replace('-', '_')}.toml"
+    if not path.is_file():
+        raise ChannelFileError(
+            f"unknown channel {text!r}; built-in channels: {', '.join(list_channels())} "
+            "(or give a path to a .toml file)"
+        )
+    return path
+
+
+def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None = None) -> Channel:
+    """Load, validate and return a channel (built-in name or ``.toml`` path).
+
+    With ``beam_m`` (vessel beam, m) the minimum channel width must be at least the beam.
+    """
+    path = channel_path(name_or_path)
+    try:
+        with path.open("rb") as handle:
+            document = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise ChannelFileError(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ChannelFileError(f"{path}: cannot read: {exc.strerror}") from None
+    channel = channel_from_document(document, path)
+    if beam_m is not None:
+        if not (isinstance(beam_m, (int, float)) and math.isfinite(beam_m) and beam_m > 0):
+            raise NavsimError(f"beam_m must be a finite number > 0, got {beam_m!r}")
+        if channel.min_width_m < beam_m:
+            raise ChannelFileError(
+                f"{path}: geometry.left_margin/right_margin: minimum width {channel.min_width_m:.1f} m is below the "
+                f"vessel beam {beam_m:g} m"
+            )
+    return channel
+
+
+def channel_from_document(document: dict[str, Any], path: Path | None = None) -> Channel:
+    """Build a :class:`Channel` from a parsed TOML document (dict); ``path`` only labels messages."""
+    label = str(path) if path is not None else "<document>"
+    top = _checked_table(document, _TOP_KEYS, "", label)
+    geometry = _checked_table(top["geometry"], _GEOMETRY_KEYS, "geometry.", label)
+    frame = None
+    if "frame" in top:
+        frame = Frame(**_checked_table(top["frame"], _FRAME_KEYS, "frame.", label))
+    tidal = None
+    if "tidal_current" in top:
+        tidal = TidalCurrentParams(**_checked_table(top["tidal_current"], _TIDAL_KEYS, "tidal_current.", label))
+    return Channel(
+        name=top["name"],
+        title=top["title"],
+        source=top["source"],
+        provenance=top["provenance"],
+        notes=top.get("notes", ""),
+        centerline=geometry["centerline"],
+        left_margin=geometry["left_margin"],
+        right_margin=geometry["right_margin"],
+        min_depth_m=geometry["min_depth_m"],
+        waypoint_spacing_m=geometry.get("waypoint_spacing_m", 650.0),
+        frame=frame,
+        tidal_current=tidal,
+        path=path,
+    )
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _checked_table(table: object, schema: dict[str, tuple[str, bool]], prefix: str, label: str) -> dict[str, Any]:
+    """``table`` with its keys checked against ``schema`` and values converted (numbers to float)."""
+    where = prefix.rstrip(".") or "top level"
+    if not isinstance(table, dict):
+        raise ChannelFileError(f"{label}: {where}: must be a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise ChannelFileError(f"{label}: {prefix}{unknown[0]}: unknown key in {where} (allowed: {', '.join(schema)})")
+    missing = [key for key, (_, required) in schema.items() if required and key not in table]
+    if missing:
+        raise ChannelFileError(f"{label}: {prefix}{missing[0]}: missing required key in {where}")
+    checked: dict[str, Any] = {}
+    for key, value in table.items():
+        kind = schema[key][0]
+        name = f"{prefix}{key}"
+        if kind == "str":
+            if not isinstance(value, str):
+                raise ChannelFileError(f"{label}: {name}: must be a string, got {_describe(value)}")
+            checked[key] = value
+        elif kind == "number":
+            if not _is_number(value):
+                raise ChannelFileError(f"{label}: {name}: must be a number, got {_describe(value)}")
+            checked[key] = float(value)
+        elif kind == "table":
+            if not isinstance(value, dict):
+                raise ChannelFileError(f"{label}: {name}: must be a table [{key}], got {_describe(value)}")
+            checked[key] = value
+        elif kind == "polyline":
+            checked[key] = _checked_pairs(value, name, label, "[x, y]")
+        else:  # direction
+            checked[key] = float(value) if _is_number(value) else _checked_pairs(value, name, label, "[station_m, deg]")
+    return checked
+
+
+def _checked_pairs(value: object, name: str, label: str, what: str) -> tuple[tuple[float, float], ...]:
+    """A list of number pairs as a tuple of float tuples (values are range-checked by :class:`Channel`)."""
+    if not isinstance(value, list):
+        raise ChannelFileError(f"{label}: {name}: must be a list of {what} pairs, got {_describe(value)}")
+    pairs = []
+    for k, item in enumerate(value):
+        if not (isinstance(item, list) and len(item) == 2 and all(_is_number(v) for v in item)):
+            raise ChannelFileError(f"{label}: {name}[{k}]: must be a {what} pair of numbers, got {_describe(item)}")
+        pairs.append((float(item[0]), float(item[1])))
+    return tuple(pairs)
+
+
+def _describe(value: object) -> str:
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+
+
+def to_geojson(channel: Channel, *, in_crs: bool = False) -> dict[str, Any]:
+    """The channel as a GeoJSON FeatureCollection (dict, ready for ``json.dump``).
+
+    Features: ``left_margin``, ``right_margin`` and ``centerline`` LineStrings and one Point per way-point
+    (``index``, ``station_m``). Coordinates are local metres (x east, y north) unless ``in_crs`` is true,
+    which adds the ``[frame]`` origin easting/northing (requires them). The collection's ``properties``
+    carry the channel metadata, ``units`` and, when the file has a ``[frame]``, ``crs`` and ``origin``.
+    """
+    dx = dy = 0.0
+    frame = channel.frame
+    if in_crs:
+        if frame is None or frame.origin_easting_m is None or frame.origin_northing_m is None:
+            raise ChannelFileError(
+                f"{channel.path or channel.name}: frame: in_crs needs [frame] origin_easting_m/origin_northing_m"
+            )
+        dx, dy = frame.origin_easting_m, frame.origin_northing_m
+
+    def coords(points: Any) -> list[list[float]]:
+        return [[float(x) + dx, float(y) + dy] for x, y in points]
+
+    def line(kind: str, points: Any, **properties: Any) -> dict[str, Any]:
+        return {
+            "type": "Feature",
+            "geometry": {"type": "LineString", "coordinates": coords(points)},
+            "properties": {"kind": kind, **properties},
+        }
+
+    features = [
+        line("left_margin", channel.left_margin),
+        line("right_margin", channel.right_margin),
+        line("centerline", channel.centerline, length_m=channel.length_m),
+    ]
+    for index, ((x, y), station) in enumerate(zip(channel.waypoints, channel.waypoint_stations_m, strict=True)):
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [float(x) + dx, float(y) + dy]},
+                "properties": {"kind": "waypoint", "index": index, "station_m": float(station)},
+            }
+        )
+    properties: dict[str, Any] = {
+        "name": channel.name,
+        "title": channel.title,
+        "source": channel.source,
+        "provenance": channel.provenance,
+        "units": "m",
+        "coordinates": "projected (frame crs)" if in_crs else "local metres: x east, y north from the frame origin",
+    }
+    if frame is not None:
+        properties["crs"] = frame.crs
+        properties["origin"] = {
+            "easting_m": frame.origin_easting_m,
+            "northing_m": frame.origin_northing_m,
+            "lat_deg": frame.origin_lat_deg,
+            "lon_deg": frame.origin_lon_deg,
+        }
+    return {"type": "FeatureCollection", "properties": properties, "features": features}
