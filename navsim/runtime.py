@@ -9,11 +9,17 @@ Environment overrides: ``NAVSIM_ARCH`` (cpu|cuda), ``NAVSIM_THREADS`` (CPU threa
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from navsim.errors import RuntimeConfigError
+
+# Taichi prints a banner on import and on ti.init; send it to stderr so stdout stays clean (--json output).
+with contextlib.redirect_stdout(sys.stderr):
+    import taichi as ti
 
 _ARCHES = ("cpu", "cuda")
 
@@ -55,18 +61,17 @@ def ensure_init(arch: str | None = None, cpu_threads: int | None = None) -> Runt
         raise RuntimeConfigError(f"unknown arch {requested_arch!r}; choose one of {', '.join(_ARCHES)}")
     threads = cpu_threads or int(os.environ.get("NAVSIM_THREADS", "0")) or (os.cpu_count() or 1)
 
-    import taichi as ti
-
     ti_arch = ti.cpu if requested_arch == "cpu" else ti.cuda
-    ti.init(
+    with contextlib.redirect_stdout(sys.stderr):
+        ti.init(
         arch=ti_arch,
-        default_fp=ti.f32,
-        cpu_max_num_threads=threads,
-        offline_cache=True,
-        offline_cache_file_path=_cache_dir(),
-        log_level=ti.WARN,
-        random_seed=0,
-    )
+            default_fp=ti.f32,
+            cpu_max_num_threads=threads,
+            offline_cache=True,
+            offline_cache_file_path=_cache_dir(),
+            log_level=ti.WARN,
+            random_seed=0,
+        )
     actual = "cuda" if ti.lang.impl.current_cfg().arch == ti.cuda else "cpu"
     if actual != requested_arch:
         raise RuntimeConfigError(f"arch {requested_arch!r} was requested but Taichi fell back to {actual!r}")
@@ -77,3 +82,6 @@ def ensure_init(arch: str | None = None, cpu_threads: int | None = None) -> Runt
 def active() -> RuntimeConfig | None:
     """The active runtime config, or None before initialisation."""
     return _active
+
+
+__all__ = ["ti", "ensure_init", "active", "RuntimeConfig"]

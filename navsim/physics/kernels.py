@@ -17,9 +17,8 @@ import math
 from functools import cache
 from types import SimpleNamespace
 
-import taichi as ti
-
 from navsim.physics.params import P
+from navsim.runtime import ti
 
 STATE_WIDTH = 8  # x, y, psi, u, v, r, delta, valid
 VALID = 7

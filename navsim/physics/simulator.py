@@ -16,7 +16,7 @@ from navsim.fields.grid import FieldGrid, FieldSet
 from navsim.physics.kernels import STATE_WIDTH, VALID, physics_kernels
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
-from navsim.runtime import ensure_init
+from navsim.runtime import ensure_init, ti
 from navsim.vessels import Vessel, load_vessel
 
 CONTROL_INTERVAL_S = 10.0  # T_transition, paper III-C
@@ -78,7 +78,6 @@ class BatchSimulator:
         if precision not in _PRECISIONS:
             raise SimulationInputError(f"precision must be one of {sorted(_PRECISIONS)}, got {precision!r}")
         ensure_init(arch)
-        import taichi as ti
 
         self.n = int(n_vessels)
         self.vessel = load_vessel(vessel) if isinstance(vessel, str) else vessel
@@ -211,8 +210,6 @@ class BatchSimulator:
                         self._meta, n, h)
 
     def sync(self) -> None:
-        import taichi as ti
-
         ti.sync()
 
     # ---- kernel-side handles for fused environment kernels ------------------------------------------

@@ -1,0 +1,181 @@
+"""The ``navsim`` click group: every command parses, calls into the packages, prints. No logic here."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import sys
+
+import click
+
+from channels.errors import NavsimError
+
+
+def reports_errors(fn):
+    """Turn a NavsimError into one line on stderr and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except NavsimError as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(2)
+
+    return wrapper
+
+
+@click.group()
+@click.version_option(package_name="navsim")
+def cli() -> None:
+    """navsim: fast-time ship-maneuvering simulation with learned rudder control."""
+
+
+def _depth(value: str) -> float:
+    if value.lower() in ("inf", "deep"):
+        return math.inf
+    try:
+        depth = float(value)
+    except ValueError as exc:
+        raise click.BadParameter(f"depth must be a number of metres or 'inf', got {value!r}") from exc
+    if not depth > 0:
+        raise click.BadParameter(f"depth must be positive, got {value!r}")
+    return depth
+
+
+@cli.group()
+def maneuver() -> None:
+    """IMO standard maneuvers (MSC.137(76)) from steady straight running."""
+
+
+_common_maneuver_options = [
+    click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML"),
+    click.option("--speed-kn", type=float, default=7.78, show_default=True, help="approach speed (kn)"),
+    click.option("--depth", "depth", default="inf", show_default=True, help="water depth in m, or 'inf'"),
+    click.option("--dt", type=float, default=0.5, show_default=True, help="RK4 step (s)"),
+    click.option("--json", "as_json", is_flag=True, help="print the result as JSON"),
+    click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="draw the track to this PNG"),
+]
+
+
+def _with_options(options):
+    def decorate(fn):
+        for option in reversed(options):
+            fn = option(fn)
+        return fn
+
+    return decorate
+
+
+def _print_result(result, as_json: bool, keys: list[str]) -> None:
+    data = result.to_json_dict()
+    if as_json:
+        click.echo(json.dumps(data, indent=2))
+        return
+    for key in keys:
+        value = data[key]
+        click.echo(f"{key:>22}: {value:.3f}" if isinstance(value, float) else f"{key:>22}: {value}")
+
+
+@maneuver.command("turning-circle")
+@_with_options(_common_maneuver_options)
+@click.option("--rudder", type=float, default=35.0, show_default=True, help="rudder angle (deg, + = starboard)")
+@reports_errors
+def turning_circle_cmd(vessel, speed_kn, depth, dt, as_json, plot_path, rudder):
+    """Turning circle: advance, transfer, tactical diameter, steady speed ratio."""
+    from navsim.maneuvers import turning_circle
+
+    result = turning_circle(vessel, speed_kn=speed_kn, rudder_deg=rudder, depth_m=_depth(depth), dt=dt)
+    if plot_path:
+        from paper_figures.maneuver_plot import plot_turning_circle
+
+        plot_turning_circle(result, plot_path)
+    _print_result(result, as_json, ["vessel", "speed_kn", "rudder_deg", "rps", "advance_m", "transfer_m",
+                                    "tactical_diameter_m", "advance_L", "transfer_L", "tactical_diameter_L",
+                                    "steady_speed_ratio", "imo_pass"])
+
+
+@maneuver.command("zigzag")
+@_with_options(_common_maneuver_options)
+@click.option("--angle", type=click.Choice(["10", "20"]), default="10", show_default=True, help="zig-zag angle (deg)")
+@reports_errors
+def zigzag_cmd(vessel, speed_kn, depth, dt, as_json, plot_path, angle):
+    """Zig-zag 10/10 or 20/20: first and second overshoot angles."""
+    from navsim.maneuvers import zigzag
+
+    result = zigzag(vessel, angle_deg=float(angle), speed_kn=speed_kn, depth_m=_depth(depth), dt=dt)
+    if plot_path:
+        from paper_figures.maneuver_plot import plot_zigzag
+
+        plot_zigzag(result, plot_path)
+    _print_result(result, as_json, ["vessel", "speed_kn", "angle_deg", "rps", "overshoot1_deg", "overshoot2_deg",
+                                    "imo_pass"])
+
+
+@cli.group()
+def bench() -> None:
+    """Benchmarks that print throughput figures."""
+
+
+@bench.command("physics")
+@click.option("--sizes", default="1,64,1024,16384,65536", show_default=True, help="comma-separated batch sizes")
+@click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
+@click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
+@click.option("--json", "as_json", is_flag=True)
+@reports_errors
+def bench_physics_cmd(sizes, arch, min_time, as_json):
+    """Transitions/s (10 s at dt = 2 s) of the Taichi kernel against the vectorised numpy reference."""
+    from dataclasses import asdict
+
+    from navsim.bench import bench_physics
+
+    try:
+        ns = [int(s) for s in sizes.split(",") if s.strip()]
+    except ValueError as exc:
+        raise NavsimError(f"--sizes must be comma-separated integers, got {sizes!r}") from exc
+    rows = bench_physics(ns, arch=arch, min_time_s=min_time)
+    if as_json:
+        click.echo(json.dumps([asdict(r) for r in rows], indent=2))
+        return
+    click.echo(f"{'n':>7} {'taichi trans/s':>16} {'numpy trans/s':>15} {'ratio':>7}   (arch={arch})")
+    for r in rows:
+        click.echo(f"{r.n:>7} {r.taichi_transitions_per_s:>16,.0f} {r.numpy_transitions_per_s:>15,.0f} {r.ratio:>7.1f}")
+
+
+@cli.command("simulate")
+@click.option("--out", "out_path", default="simulate_tracks.png", show_default=True, type=click.Path(dir_okay=False))
+@click.option("--duration", type=float, default=1800.0, show_default=True, help="simulated time (s)")
+@click.option("--current-kn", type=float, default=1.0, show_default=True, help="uniform current speed (kn)")
+@click.option("--current-towards", type=float, default=90.0, show_default=True, help="current sets towards (deg)")
+@click.option("--wind-kn", type=float, default=20.0, show_default=True, help="uniform wind speed (kn)")
+@click.option("--wind-from", type=float, default=0.0, show_default=True, help="wind comes from (deg)")
+@click.option("--json", "as_json", is_flag=True, help="print final positions as JSON")
+@reports_errors
+def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_from, as_json):
+    """Demo: a few Suezmax tankers with fixed rudder programs in uniform current and wind; plots the tracks."""
+    from navsim.demo import run_demo
+
+    result = run_demo(duration_s=duration, current_kn=current_kn, current_towards_deg=current_towards,
+                      wind_kn=wind_kn, wind_from_deg=wind_from, plot_path=out_path)
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+    else:
+        for name, final in result["final"].items():
+            click.echo(f"{name:>28}: x={final['x_m']:9.1f} m  y={final['y_m']:9.1f} m  "
+                       f"heading={final['heading_deg']:6.1f} deg  speed={final['speed_mps']:.2f} m/s")
+        click.echo(f"tracks drawn to {out_path}")
+
+
+def _register_optional_commands() -> None:
+    """Command families living in their own modules."""
+    from cli import channels as channel_commands
+
+    cli.add_command(channel_commands.channels)
+    cli.add_command(channel_commands.scenarios)
+
+
+_register_optional_commands()
+
+if __name__ == "__main__":  # pragma: no cover
+    cli()
