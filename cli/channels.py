@@ -1,0 +1,109 @@
+"""``navsim channels ...`` and ``navsim scenarios``: parse, call, print (no logic here)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from functools import wraps
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+
+from channels.errors import NavsimError
+from channels.loader import list_channels, load_channel, to_geojson
+from channels.report import channel_report, scenario_table
+from channels.scenarios import all_scenarios, get_scenario
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _one_line_errors(command: F) -> F:
+    """Turn a NavsimError into ``error: ...`` on stderr and exit code 2.
+
+    (``cli.main.reports_errors`` does the same, but importing it here would be circular: ``cli.main``
+    imports this module to register the commands.)
+    """
+
+    @wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except NavsimError as exc:
+            click.echo(f"error: {exc}", err=True)
+            raise SystemExit(2) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+@click.group("channels")
+def channels() -> None:
+    """Channel files: list, check, show."""
+
+
+@channels.command("list")
+@_one_line_errors
+def list_command() -> None:
+    """List the built-in channels."""
+    for name in list_channels():
+        channel = load_channel(name)
+        click.echo(f"{name:<16} {channel.length_m:8.1f} m  {channel.provenance:<11} {channel.title}")
+
+
+@channels.command("check")
+@click.argument("file")
+@click.option("--beam-m", type=float, default=None, help="Vessel beam (m): fail when the channel is narrower.")
+@_one_line_errors
+def check_command(file: str, beam_m: float | None) -> None:
+    """Validate a channel FILE (or built-in name) and print its geometry."""
+    click.echo(channel_report(load_channel(file, beam_m=beam_m)))
+
+
+@channels.command("show")
+@click.argument("channel_name")
+@click.option("--scenario", "scenario_name", default=None, help="Scenario name (e.g. E08) or scenario .toml.")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="PNG to write (default: <channel name>.png).",
+)
+@click.option(
+    "--geojson",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write the channel as GeoJSON (local metres).",
+)
+@_one_line_errors
+def show_command(channel_name: str, scenario_name: str | None, output: Path | None, geojson: Path | None) -> None:
+    """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions."""
+    from paper_figures.channel_plot import channel_figure
+
+    channel = load_channel(channel_name)
+    scenario = get_scenario(scenario_name) if scenario_name else None
+    output = output or Path(f"{channel.name}.png")
+    channel_figure(channel, scenario=scenario).savefig(output)
+    click.echo(f"wrote {output}")
+    if geojson is not None:
+        geojson.write_text(json.dumps(to_geojson(channel), indent=1), encoding="utf-8")
+        click.echo(f"wrote {geojson}")
+
+
+@click.command("scenarios")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@click.option(
+    "--file",
+    "scenario_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also list the scenarios of this TOML file.",
+)
+@_one_line_errors
+def scenarios(as_json: bool, scenario_file: Path | None) -> None:
+    """List the environmental scenarios (current towards at the main curve, wind from)."""
+    found = all_scenarios(scenario_file)
+    if as_json:
+        click.echo(json.dumps([s.to_dict() for s in found], indent=1))
+    else:
+        click.echo(scenario_table(found))
