@@ -53,7 +53,8 @@ def wrap_angle(angle_rad: np.ndarray | float) -> np.ndarray:
 
 def nautical_heading(dx: np.ndarray | float, dy: np.ndarray | float) -> np.ndarray:
     """Nautical heading of the vector (dx east, dy north), rad clockwise from north in [0, 2 pi)."""
-    return np.mod(np.arctan2(dx, dy), 2.0 * np.pi)
+    heading = np.mod(np.arctan2(dx, dy), 2.0 * np.pi)
+    return np.where(heading >= 2.0 * np.pi, 0.0, heading)  # mod of a tiny negative angle rounds to 2 pi
 
 
 @dataclass(frozen=True)
@@ -267,7 +268,8 @@ class Channel:
             raise fail("provenance", f"must be one of {', '.join(PROVENANCES)}, got {self.provenance!r}")
         for key in ("min_depth_m", "waypoint_spacing_m"):
             value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not (is_number and math.isfinite(value) and value > 0):
                 raise fail(f"geometry.{key}", f"must be a finite number > 0, got {value!r}")
 
         polylines = {}
@@ -493,7 +495,7 @@ def _legs_and_bends(center: np.ndarray, stations: np.ndarray) -> tuple[tuple[Leg
     for gap in range(0, len(boundaries), 2):
         first_seg, last_seg = boundaries[gap] + 1, boundaries[gap + 1] - 1  # curved segments, inclusive
         v_first, v_last = first_seg, last_seg + 1  # vertices bounding the stretch
-        inner = [v for v in range(max(v_first, 1), min(v_last, len(center) - 2) + 1)]
+        inner = list(range(max(v_first, 1), min(v_last, len(center) - 2) + 1))
         deflection = float(np.sum(turns[[v - 1 for v in inner]])) if inner else 0.0
         if abs(deflection) <= tol:
             continue
