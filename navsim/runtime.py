@@ -18,6 +18,8 @@ from pathlib import Path
 from navsim.errors import RuntimeConfigError
 
 # Taichi prints a banner on import and on ti.init; send it to stderr so stdout stays clean (--json output).
+# TI_ENABLE_PYBUF=0 keeps Taichi from treating the redirected stdout as a notebook shell.
+os.environ.setdefault("TI_ENABLE_PYBUF", "0")
 with contextlib.redirect_stdout(sys.stderr):
     import taichi as ti
 
