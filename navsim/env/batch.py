@@ -1,0 +1,258 @@
+"""The batched segmented-episode environment (paper Section III) that every learner uses.
+
+N vessels of one ship type in one Taichi batch, each with its own scenario (so one batch mixes E04, E08,
+F04 and F08 as in the paper's training), its own episode and SAME_STEP auto-reset: when an episode ends,
+``step`` returns the next episode's first observation and puts the terminal one in ``info["final_obs"]``.
+
+Episode ends (paper III-B, III-E):
+* collision with a margin -> ``terminated``; the vessel restarts at a random way-point;
+* the channel end -> ``terminated``; restart at a random way-point;
+* the second way-point ahead reached (segment mode) -> ``truncated``: the value is bootstrapped, because the
+  ship is not in an absorbing state; the next episode starts from the same state on the next segments;
+* the time limit -> ``truncated``; restart at a random way-point.
+In full-channel mode (evaluation) an episode runs from the entrance to the end of the channel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from channels.loader import load_channel
+from channels.model import Channel
+from channels.scenarios import Scenario, get_scenario
+from navsim.env import kernels as K
+from navsim.env.spec import (
+    APPROACH_SPEED_MPS,
+    COLLISION_PENALTY,
+    DEFAULT_FULL_MAX_STEPS,
+    DEFAULT_SEGMENT_MAX_STEPS,
+    N_ACTIONS,
+    OBS_DIM,
+    OBS_NAMES,
+    REASON_NAMES,
+    REWARD_K,
+    SEGMENTS_PER_EPISODE,
+    T_TRANSITION_S,
+)
+from navsim.errors import SimulationInputError
+from navsim.fields.scenario import build_scenario_fields
+from navsim.geometry import ChannelGeometry
+from navsim.physics.simulator import TRAIN_DT_S, BatchSimulator, substeps_for
+from navsim.vessels import Vessel, load_vessel
+
+MODES = ("segment", "full")
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """What a learner needs to know of the environment."""
+
+    obs_dim: int = OBS_DIM
+    n_actions: int = N_ACTIONS
+    obs_names: tuple[str, ...] = OBS_NAMES
+    control_interval_s: float = T_TRANSITION_S
+
+
+EPISODE_KEYS = ("return", "length", "fraction", "min_margin_m", "min_margin_at_fraction", "collided", "reason",
+                "max_drift_rad", "rudder_changes")
+_EPISODE_COLUMNS = (K.O_RETURN, K.O_LENGTH, K.O_FRACTION, K.O_MIN_MARGIN, K.O_MIN_MARGIN_AT, K.O_COLLIDED,
+                    K.O_REASON, K.O_MAX_DRIFT, K.O_CHANGES)
+
+
+def _resolve_scenarios(scenarios: Sequence[str | Scenario]) -> list[Scenario]:
+    if isinstance(scenarios, (str, Scenario)):
+        scenarios = [scenarios]
+    out = [s if isinstance(s, Scenario) else get_scenario(s) for s in scenarios]
+    if not out:
+        raise SimulationInputError("at least one scenario is needed")
+    return out
+
+
+class BatchChannelEnv:
+    """N vessels sailing one channel, each in its own scenario and episode.
+
+    Args:
+        channel: a :class:`Channel`, a built-in channel name or a channel file path.
+        scenarios: scenario names/files/objects; vessel i sails ``scenarios[i % len(scenarios)]`` unless
+            ``vessel_scenarios`` (one per vessel) is given.
+        n_vessels: batch size N.
+        mode: ``"segment"`` (training episodes of two path segments) or ``"full"`` (entrance to end).
+        dt: RK4 step (s): 2 s in training, 0.1 s in evaluation (paper IV-C).
+        checks_per_action: geometry checks (collision, way-point passing, records) per 10 s action: 1 in
+            training; 10 (every second) in evaluation.
+        reward_k: K of Eqs. 7-9. max_episode_steps: time limit in actions.
+        autoreset: SAME_STEP auto-reset (True) or stop each vessel at its episode end (False).
+        record: keep per-check time series rows (``last_records``) for the evaluation runner.
+    """
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        channel: Channel | str = "porto-sudeste",
+        scenarios: Sequence[str | Scenario] = ("E04", "E08", "F04", "F08"),
+        n_vessels: int = 64,
+        *,
+        vessel: Vessel | str = "suezmax",
+        mode: str = "segment",
+        dt: float = TRAIN_DT_S,
+        checks_per_action: int = 1,
+        reward_k: float = REWARD_K,
+        collision_penalty: float = COLLISION_PENALTY,
+        max_episode_steps: int | None = None,
+        autoreset: bool = True,
+        record: bool = False,
+        vessel_scenarios: Sequence[str] | None = None,
+        start_waypoint: int = 0,
+        precision: str = "float32",
+        arch: str | None = None,
+        seed: int = 0,
+    ):
+        if mode not in MODES:
+            raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
+        if not (isinstance(checks_per_action, int) and checks_per_action >= 1):
+            raise SimulationInputError(f"checks_per_action must be a positive integer, got {checks_per_action!r}")
+        self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
+        self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
+        self.scenarios = _resolve_scenarios(scenarios)
+        self.n = int(n_vessels)
+        self.mode = mode
+        self.spec = EnvSpec()
+        self.scenario_fields = build_scenario_fields(self.channel, self.scenarios)
+        self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
+                                  fields=self.scenario_fields.fields, dt=dt, control_interval_s=T_TRANSITION_S,
+                                  precision=precision, arch=arch)
+        self.geometry = ChannelGeometry(self.channel, precision=precision)
+        if vessel_scenarios is None:
+            names = [self.scenarios[i % len(self.scenarios)].name for i in range(self.n)]
+        else:
+            names = [str(s) for s in vessel_scenarios]
+            if len(names) != self.n:
+                raise SimulationInputError(f"vessel_scenarios needs {self.n} names, got {len(names)}")
+        self.vessel_scenarios = np.array(names)
+        cur, wind = self.scenario_fields.ids_for(names)
+        self.sim.set_field_ids(cur, wind)
+        self.checks_per_action = checks_per_action
+        check_s = T_TRANSITION_S / checks_per_action
+        substeps, h = substeps_for(check_s, dt)
+        n_seg = self.geometry.n_segments
+        if mode == "segment":
+            start_lo, start_n = 0, max(1, n_seg - SEGMENTS_PER_EPISODE + 1)
+            limit = DEFAULT_SEGMENT_MAX_STEPS if max_episode_steps is None else max_episode_steps
+        else:
+            if not 0 <= start_waypoint < n_seg:
+                raise SimulationInputError(f"start_waypoint must be in [0, {n_seg}), got {start_waypoint}")
+            start_lo, start_n = int(start_waypoint), 1
+            limit = DEFAULT_FULL_MAX_STEPS if max_episode_steps is None else max_episode_steps
+        if not (isinstance(limit, int) and limit >= 1):
+            raise SimulationInputError(f"max_episode_steps must be a positive integer, got {limit!r}")
+        self.max_episode_steps = limit
+        self.dtype = self.sim.dtype
+        self._env_f = np.array([reward_k, collision_penalty, APPROACH_SPEED_MPS, self.vessel.loa_m,
+                                self.vessel.beam_m, check_s, h], dtype=self.dtype)
+        self._env_i = np.zeros(K.ENV_I_WIDTH, dtype=np.int32)
+        self._env_i[[K.I_MODE, K.I_AUTORESET, K.I_MAX_STEPS, K.I_CHECKS, K.I_SUBSTEPS, K.I_SEED, K.I_RECORD,
+                     K.I_START_LO, K.I_START_N]] = [
+            K.MODE_SEGMENT if mode == "segment" else K.MODE_FULL, int(autoreset), limit, checks_per_action,
+            substeps, seed, int(record), start_lo, start_n]
+        self._ep_i = np.zeros((self.n, K.EI_WIDTH), dtype=np.int32)
+        self._ep_f = np.zeros((self.n, K.EF_WIDTH), dtype=self.dtype)
+        self._out = np.zeros((self.n, K.OUT_WIDTH), dtype=self.dtype)
+        self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
+        self._actions = np.zeros(self.n, dtype=np.int32)
+        self._k = K.env_kernels(precision)
+        self.record = record
+        self.step_count = 0
+        self._reset_done = False
+
+    # ------------------------------------------------------------------ API
+    @property
+    def num_envs(self) -> int:
+        return self.n
+
+    def reset(self, seed: int | None = None, mask: np.ndarray | None = None) -> np.ndarray:
+        """Start new episodes (all vessels, or those in ``mask``); returns the (N, 7) float32 observations.
+
+        The same seed gives the same start way-points and trajectories.
+        """
+        if seed is not None:
+            if not isinstance(seed, (int, np.integer)):
+                raise SimulationInputError(f"seed must be an integer, got {seed!r}")
+            self._env_i[K.I_SEED] = int(seed) & 0x7FFFFFFF
+            self._ep_i[:, K.EI_EPISODE] = 0
+        m = np.ones(self.n, dtype=np.int32) if mask is None else np.asarray(mask, dtype=np.int32)
+        if m.shape != (self.n,):
+            raise SimulationInputError(f"reset mask: expected shape ({self.n},), got {m.shape}")
+        d = self.sim.device_arrays
+        self._k.reset(d["state"], d["command"], d["field_ids"], d["grids"], d["meta"], self.geometry.geo_f,
+                      self.geometry.geo_i, self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
+        self._reset_done = True
+        self.step_count = 0
+        return self._out[:, :OBS_DIM].astype(np.float32)
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Apply one rudder action per vessel for 10 s; returns obs, reward, terminated, truncated, info.
+
+        ``info`` holds ``final_obs`` (N, 7) and ``episode`` (a dict of (N,) arrays) with the boolean mask
+        ``_final`` of the vessels whose episode ended in this step.
+        """
+        if not self._reset_done:
+            raise SimulationInputError("call reset() before step()")
+        a = self._check_actions(actions)
+        self._actions[:] = a
+        d = self.sim.device_arrays
+        t0 = self.step_count * T_TRANSITION_S
+        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
+                     self.geometry.geo_f, self.geometry.geo_i, self._ep_i, self._ep_f, self._actions, self._env_f,
+                     self._env_i, self._out, self._rec, t0)
+        self.step_count += 1
+        out = self._out
+        obs = out[:, :OBS_DIM].astype(np.float32)
+        reward = out[:, K.O_REWARD].astype(np.float32)
+        terminated = out[:, K.O_TERMINATED] > 0.5
+        truncated = out[:, K.O_TRUNCATED] > 0.5
+        done = terminated | truncated
+        info = {"_final": done, "final_obs": out[:, K.O_FINAL_OBS:K.O_FINAL_OBS + OBS_DIM].astype(np.float32),
+                "episode": {key: out[:, col].copy() for key, col in zip(EPISODE_KEYS, _EPISODE_COLUMNS, strict=True)},
+                "progress": out[:, K.O_PROGRESS].copy()}
+        return obs, reward, terminated, truncated, info
+
+    @property
+    def last_records(self) -> np.ndarray:
+        """(N, checks_per_action, REC_WIDTH) rows of the last step (``record=True`` only)."""
+        if not self.record:
+            raise SimulationInputError("this environment was built with record=False")
+        return self._rec.copy()
+
+    @property
+    def active(self) -> np.ndarray:
+        """(N,) bool: vessels whose episode is running (all, with auto-reset)."""
+        return self._ep_i[:, K.EI_ACTIVE] == 1
+
+    @property
+    def segment_index(self) -> np.ndarray:
+        return self._ep_i[:, K.EI_SEG].copy()
+
+    @staticmethod
+    def reason_name(code: float) -> str:
+        return REASON_NAMES[int(code)]
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        if hasattr(actions, "detach"):
+            actions = actions.detach().cpu().numpy()
+        a = np.asarray(actions)
+        if a.shape != (self.n,):
+            raise SimulationInputError(f"actions: expected shape ({self.n},), got {a.shape}")
+        if not np.issubdtype(a.dtype, np.integer):
+            if np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
+                a = a.astype(np.int64)
+            else:
+                raise SimulationInputError(f"actions must be integers in [0, {N_ACTIONS}), got dtype {a.dtype}")
+        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
+            bad = int(np.flatnonzero((a < 0) | (a >= N_ACTIONS))[0])
+            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {N_ACTIONS})")
+        return a.astype(np.int32)

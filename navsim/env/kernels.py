@@ -1,0 +1,312 @@
+"""The fused environment step: physics, geometry, observation, reward, episode logic and auto-reset for
+every vessel in one Taichi kernel launch (no per-vessel Python loop).
+
+Per-vessel episode state lives in two ndarrays:
+
+* ``ep_i`` (N, EI_WIDTH) int32: current path segment, first way-point of the episode, steps in the
+  episode, episode counter (keys the reset RNG), active flag, number of rudder-command changes, previous
+  action;
+* ``ep_f`` (N, EF_WIDTH) real: return, minimum hull-to-margin distance (m), furthest progress (fraction of
+  the channel), maximum |drift| (rad).
+
+``env_f`` / ``env_i`` hold the batch settings (reward K, hull size, mode, time limit, ...). The output row of
+each vessel (``out``, N x OUT_WIDTH) holds the new observation, reward, flags, the final observation and the
+episode statistics when an episode ended (auto-reset, Gymnasium's SAME_STEP semantics).
+"""
+
+import math
+from functools import cache
+from types import SimpleNamespace
+
+from navsim.env.spec import (
+    DIVIDING_FACTORS,
+    REASON_CHANNEL_END,
+    REASON_COLLISION,
+    REASON_INVALID,
+    REASON_NONE,
+    REASON_SEGMENT_DONE,
+    REASON_TIME_LIMIT,
+    RUDDER_LEVELS,
+    SEGMENTS_PER_EPISODE,
+)
+from navsim.geometry import H_N_SEG, H_WP, geometry_funcs
+from navsim.physics.kernels import VALID, physics_kernels
+from navsim.physics.params import P
+from navsim.runtime import ti
+
+# ep_i columns
+EI_SEG, EI_START, EI_STEPS, EI_EPISODE, EI_ACTIVE, EI_CHANGES, EI_PREV_ACTION, EI_SCENARIO = range(8)
+EI_WIDTH = 8
+# ep_f columns
+EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS = range(5)
+EF_WIDTH = 5
+# env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s)
+F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H = range(7)
+ENV_F_WIDTH = 7
+# env_i: mode (0 segment, 1 full), autoreset, max steps, checks per action, substeps per check, seed, record,
+#        first start way-point, number of start way-points
+I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N = range(9)
+ENV_I_WIDTH = 9
+MODE_SEGMENT, MODE_FULL = 0, 1
+# out columns
+O_OBS = 0
+O_REWARD = 7
+O_TERMINATED = 8
+O_TRUNCATED = 9
+O_FINAL_OBS = 10
+O_RETURN, O_LENGTH, O_FRACTION, O_MIN_MARGIN, O_COLLIDED, O_REASON, O_MAX_DRIFT, O_CHANGES, O_PROGRESS = \
+    range(17, 26)
+O_MIN_MARGIN_AT = 26
+OUT_WIDTH = 27
+# record columns (one row per check: every control step in training, every second in evaluation)
+R_T, R_X, R_Y, R_PSI, R_COG, R_SOG, R_DRIFT, R_DELTA_CMD, R_DELTA, R_ACTION, R_LEFT, R_RIGHT, R_CROSS, \
+    R_PROGRESS, R_SEG, R_U, R_V, R_R = range(18)
+REC_WIDTH = 18
+
+
+@cache
+def env_kernels(real_name: str = "float32") -> SimpleNamespace:
+    """Build (once per dtype) the environment kernels."""
+    phys = physics_kernels(real_name)
+    geo = geometry_funcs(real_name)
+    real = phys.real
+    PI = math.pi
+    levels = tuple(float(x) for x in RUDDER_LEVELS)
+    scale = tuple(float(x) for x in DIVIDING_FACTORS)
+
+    @ti.func
+    def wrap(a: real) -> real:
+        """Wrap an angle to (-pi, pi]."""
+        return a - 2.0 * PI * ti.floor((a + PI) / (2.0 * PI))
+
+    @ti.func
+    def hash_u32(x: ti.u32) -> ti.u32:
+        """Integer finaliser (lowbias32): a counter-based RNG, reproducible across threads and backends."""
+        x ^= x >> 16
+        x *= ti.u32(0x7FEB352D)
+        x ^= x >> 15
+        x *= ti.u32(0x846CA68B)
+        x ^= x >> 16
+        return x
+
+    @ti.func
+    def random_index(seed: ti.i32, vessel: ti.i32, episode: ti.i32, n: ti.i32) -> ti.i32:
+        h = hash_u32(ti.cast(seed, ti.u32) * ti.u32(0x9E3779B1) ^ hash_u32(ti.cast(vessel, ti.u32) + ti.u32(0x632BE5AB)))
+        h = hash_u32(h ^ hash_u32(ti.cast(episode, ti.u32) * ti.u32(0x85EBCA77)))
+        return ti.cast(h % ti.cast(n, ti.u32), ti.i32)
+
+    @ti.func
+    def observe(i: ti.i32, k: ti.i32, state: ti.template(), field_ids: ti.template(), grids: ti.template(),
+                meta: ti.template(), gf: ti.template(), gi: ti.template(), out: ti.template(), col: ti.i32):
+        """Write the scaled observation of vessel i relative to path segment k into out[i, col:col+7]."""
+        x = state[i, 0]
+        y = state[i, 1]
+        psi = state[i, 2]
+        u = state[i, 3]
+        v = state[i, 4]
+        sn = ti.sin(psi)
+        cs = ti.cos(psi)
+        cross, along, dist_end = geo.segment_frame(gf, gi, k, x, y)
+        vx = u * sn + v * cs
+        vy = u * cs - v * sn
+        cog = psi
+        if vx * vx + vy * vy > 1e-8:
+            cog = ti.atan2(vx, vy)
+        cog_error = wrap(geo.segment_heading(gf, gi, k) - cog)
+        wind, _ = phys.sample_field(grids, meta, field_ids[i, 1], x, y)
+        cur, _g = phys.sample_field(grids, meta, field_ids[i, 0], x, y)
+        out[i, col + 0] = cross / scale[0]
+        out[i, col + 1] = cog_error / scale[1]
+        out[i, col + 2] = state[i, 5] / scale[2]
+        out[i, col + 3] = (wind[0] * cs - wind[1] * sn) / scale[3]
+        out[i, col + 4] = (cur[0] * cs - cur[1] * sn) / scale[4]
+        out[i, col + 5] = dist_end / scale[5]
+        out[i, col + 6] = geo.next_segment_diff(gf, gi, k) / scale[6]
+
+    @ti.func
+    def start_episode(i: ti.i32, state: ti.template(), command: ti.template(), gf: ti.template(),
+                      gi: ti.template(), ep_i: ti.template(), ep_f: ti.template(), env_f: ti.template(),
+                      env_i: ti.template(), teleport: ti.i32):
+        """Begin a new episode for vessel i: at a random way-point (segment mode) or the entrance (full mode),
+        on the path at the approach speed and segment heading; or, when teleport == 0, from where it is."""
+        k = ep_i[i, EI_SEG]
+        if teleport == 1:
+            k = env_i[I_START_LO]
+            if env_i[I_MODE] == MODE_SEGMENT:
+                k = env_i[I_START_LO] + random_index(env_i[I_SEED], i, ep_i[i, EI_EPISODE], env_i[I_START_N])
+            wp = gi[H_WP]
+            state[i, 0] = gf[wp + 2 * k]
+            state[i, 1] = gf[wp + 2 * k + 1]
+            state[i, 2] = geo.segment_heading(gf, gi, k)
+            state[i, 3] = env_f[F_SPEED]
+            state[i, 4] = 0.0
+            state[i, 5] = 0.0
+            state[i, 6] = 0.0
+            state[i, VALID] = 1.0
+            command[i, 0] = 0.0
+            ep_i[i, EI_PREV_ACTION] = 2  # rudder amidships
+        ep_i[i, EI_SEG] = k
+        ep_i[i, EI_START] = k
+        ep_i[i, EI_STEPS] = 0
+        ep_i[i, EI_ACTIVE] = 1
+        ep_i[i, EI_CHANGES] = 0
+        ep_f[i, EF_RETURN] = 0.0
+        ep_f[i, EF_MIN_MARGIN] = 1e9
+        ep_f[i, EF_MIN_MARGIN_PROGRESS] = 0.0
+        ep_f[i, EF_PROGRESS] = geo.progress_fraction(gf, gi, k, 0.0)
+        ep_f[i, EF_MAX_DRIFT] = 0.0
+
+    @ti.func
+    def step_one(i: ti.i32, state: ti.template(), command: ti.template(), field_ids: ti.template(),
+                 params: ti.template(), grids: ti.template(), meta: ti.template(), gf: ti.template(),
+                 gi: ti.template(), ep_i: ti.template(), ep_f: ti.template(), actions: ti.template(),
+                 env_f: ti.template(), env_i: ti.template(), out: ti.template(), rec: ti.template(),
+                 t0: real):
+        n_seg = gi[H_N_SEG]
+        out[i, O_TERMINATED] = 0.0
+        out[i, O_TRUNCATED] = 0.0
+        out[i, O_REWARD] = 0.0
+        if ep_i[i, EI_ACTIVE] == 1:
+            a = actions[i]
+            level = ti.cast(0.0, real)
+            for m in ti.static(range(5)):
+                if a == m:
+                    level = levels[m]
+            command[i, 0] = level * params[P["delta_max"]]
+            if a != ep_i[i, EI_PREV_ACTION]:
+                ep_i[i, EI_CHANGES] += 1
+            ep_i[i, EI_PREV_ACTION] = a
+            k = ep_i[i, EI_SEG]
+            collided = 0
+            invalid = 0
+            for c in range(env_i[I_CHECKS]):
+                if collided == 0 and invalid == 0:
+                    phys.advance_one(i, state, command, field_ids, params, grids, meta, env_i[I_SUBSTEPS],
+                                     env_f[F_H])
+                    if state[i, VALID] < 0.5:
+                        invalid = 1
+                    x = state[i, 0]
+                    y = state[i, 1]
+                    psi = state[i, 2]
+                    # way-point passing: the along-track position passed the segment's end way-point
+                    for _ in range(4):
+                        if k < n_seg:
+                            cr, al, de = geo.segment_frame(gf, gi, k, x, y)
+                            if al >= geo.segment_length(gf, gi, k):
+                                k += 1
+                    kk = ti.min(k, n_seg - 1)
+                    cross, along, dist_end = geo.segment_frame(gf, gi, kk, x, y)
+                    dl, dr, col = geo.margin_clearance(gf, gi, kk, x, y, psi, env_f[F_LOA], env_f[F_BEAM])
+                    if col == 1:
+                        collided = 1
+                    prog = geo.progress_fraction(gf, gi, kk, along)
+                    if k >= n_seg:
+                        prog = 1.0
+                    dmin = ti.min(dl, dr)
+                    if dmin < ep_f[i, EF_MIN_MARGIN]:
+                        ep_f[i, EF_MIN_MARGIN] = dmin
+                        ep_f[i, EF_MIN_MARGIN_PROGRESS] = prog
+                    ep_f[i, EF_PROGRESS] = ti.max(ep_f[i, EF_PROGRESS], prog)
+                    u = state[i, 3]
+                    v = state[i, 4]
+                    drift = ti.atan2(v, ti.max(u, 1e-6))
+                    ep_f[i, EF_MAX_DRIFT] = ti.max(ep_f[i, EF_MAX_DRIFT], ti.abs(drift))
+                    if env_i[I_RECORD] == 1:
+                        sn = ti.sin(psi)
+                        cs = ti.cos(psi)
+                        vx = u * sn + v * cs
+                        vy = u * cs - v * sn
+                        rec[i, c, R_T] = t0 + (c + 1) * env_f[F_CHECK_S]
+                        rec[i, c, R_X] = x
+                        rec[i, c, R_Y] = y
+                        rec[i, c, R_PSI] = psi
+                        rec[i, c, R_COG] = ti.atan2(vx, vy)
+                        rec[i, c, R_SOG] = ti.sqrt(vx * vx + vy * vy)
+                        rec[i, c, R_DRIFT] = drift
+                        rec[i, c, R_DELTA_CMD] = command[i, 0]
+                        rec[i, c, R_DELTA] = state[i, 6]
+                        rec[i, c, R_ACTION] = ti.cast(a, real)
+                        rec[i, c, R_LEFT] = dl
+                        rec[i, c, R_RIGHT] = dr
+                        rec[i, c, R_CROSS] = cross
+                        rec[i, c, R_PROGRESS] = prog
+                        rec[i, c, R_SEG] = ti.cast(kk, real)
+                        rec[i, c, R_U] = u
+                        rec[i, c, R_V] = v
+                        rec[i, c, R_R] = state[i, 5]
+                elif env_i[I_RECORD] == 1:
+                    rec[i, c, R_T] = -1.0  # no sample: the vessel stopped in an earlier check
+            ep_i[i, EI_SEG] = k
+            ep_i[i, EI_STEPS] += 1
+            kk = ti.min(k, n_seg - 1)
+            observe(i, kk, state, field_ids, grids, meta, gf, gi, out, O_OBS)
+            reward = (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 1])))
+            reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 0])))
+            reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 2])))
+            reason = REASON_NONE
+            if invalid == 1:
+                reason = REASON_INVALID
+                reward = env_f[F_PENALTY]
+                for m in ti.static(range(7)):
+                    out[i, O_OBS + m] = 0.0
+            elif collided == 1:
+                reason = REASON_COLLISION
+                reward += env_f[F_PENALTY]
+            elif k >= n_seg:
+                reason = REASON_CHANNEL_END
+            elif env_i[I_MODE] == MODE_SEGMENT and k >= ep_i[i, EI_START] + SEGMENTS_PER_EPISODE:
+                reason = REASON_SEGMENT_DONE
+            elif ep_i[i, EI_STEPS] >= env_i[I_MAX_STEPS]:
+                reason = REASON_TIME_LIMIT
+            out[i, O_REWARD] = reward
+            ep_f[i, EF_RETURN] += reward
+            if reason != REASON_NONE:
+                terminated = reason == REASON_COLLISION or reason == REASON_CHANNEL_END or reason == REASON_INVALID
+                out[i, O_TERMINATED] = ti.cast(terminated, real)
+                out[i, O_TRUNCATED] = ti.cast(not terminated, real)
+                for m in ti.static(range(7)):
+                    out[i, O_FINAL_OBS + m] = out[i, O_OBS + m]
+                out[i, O_RETURN] = ep_f[i, EF_RETURN]
+                out[i, O_LENGTH] = ti.cast(ep_i[i, EI_STEPS], real)
+                out[i, O_FRACTION] = ep_f[i, EF_PROGRESS]
+                out[i, O_MIN_MARGIN] = ep_f[i, EF_MIN_MARGIN]
+                out[i, O_MIN_MARGIN_AT] = ep_f[i, EF_MIN_MARGIN_PROGRESS]
+                out[i, O_COLLIDED] = ti.cast(reason == REASON_COLLISION, real)
+                out[i, O_REASON] = ti.cast(reason, real)
+                out[i, O_MAX_DRIFT] = ep_f[i, EF_MAX_DRIFT]
+                out[i, O_CHANGES] = ti.cast(ep_i[i, EI_CHANGES], real)
+                ep_i[i, EI_EPISODE] += 1
+                if env_i[I_AUTORESET] == 1:
+                    teleport = 1
+                    if reason == REASON_SEGMENT_DONE:
+                        teleport = 0  # the same ship sails on: the next episode starts where this one ended
+                    start_episode(i, state, command, gf, gi, ep_i, ep_f, env_f, env_i, teleport)
+                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, out, O_OBS)
+                else:
+                    ep_i[i, EI_ACTIVE] = 0
+        out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
+
+    @ti.kernel
+    def step(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
+             params: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
+             gf: ti.types.ndarray(), gi: ti.types.ndarray(), ep_i: ti.types.ndarray(), ep_f: ti.types.ndarray(),
+             actions: ti.types.ndarray(), env_f: ti.types.ndarray(), env_i: ti.types.ndarray(),
+             out: ti.types.ndarray(), rec: ti.types.ndarray(), t0: real):
+        for i in range(state.shape[0]):
+            step_one(i, state, command, field_ids, params, grids, meta, gf, gi, ep_i, ep_f, actions, env_f,
+                     env_i, out, rec, t0)
+
+    @ti.kernel
+    def reset(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
+              grids: ti.types.ndarray(), meta: ti.types.ndarray(), gf: ti.types.ndarray(),
+              gi: ti.types.ndarray(), ep_i: ti.types.ndarray(), ep_f: ti.types.ndarray(),
+              env_f: ti.types.ndarray(), env_i: ti.types.ndarray(), mask: ti.types.ndarray(),
+              out: ti.types.ndarray()):
+        """Start a new episode (teleporting to the start way-point) for every vessel with mask[i] == 1."""
+        for i in range(state.shape[0]):
+            if mask[i] == 1:
+                start_episode(i, state, command, gf, gi, ep_i, ep_f, env_f, env_i, 1)
+            observe(i, ti.min(ep_i[i, EI_SEG], gi[H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, out, O_OBS)
+            out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
+
+    return SimpleNamespace(step=step, reset=reset, real=real)

@@ -1,0 +1,61 @@
+"""The RL problem of the paper's Section III: one source of truth for its constants.
+
+Observation (7 float32, in this order): the six state variables of Table 1, each divided by its Table 2
+factor, then the context variable (III-B):
+
+* ``dist_to_path`` (m / 100): signed distance from midship to the path segment, negative on the left of the
+  path looking towards the channel end;
+* ``cog_error`` (rad / 0.15 pi): path-segment heading minus course over ground, wrapped to (-pi, pi];
+  positive when the path lies clockwise (to starboard) of the course;
+* ``rate_of_turn`` (rad/s / 0.0015 pi): yaw rate, positive clockwise;
+* ``lat_wind_vel`` (m/s / 4): true wind velocity component across the ship, positive towards starboard;
+* ``lat_curr_vel`` (m/s / 0.2): water velocity component across the ship, positive towards starboard;
+* ``dist_to_waypoint`` (m / 1000): distance from midship to the path segment's end way-point;
+* ``next_seg_diff_angle`` (rad, not scaled: Table 2 lists no factor for it): signed smallest difference
+  between the heading of the segment after the next way-point and the current segment's heading,
+  positive = turn to starboard; zero on the last segment.
+
+Actions: index 0..4 into :data:`RUDDER_LEVELS` (fraction of the 35 deg maximum; + = starboard), held for
+T_transition = 10 s; the propeller stays at the vessel's fixed 60 % power setting (III-C).
+
+Reward (Eqs. 6-10): R = R_cog R_dist R_rot + R_collision with R_x = 1 / (1 + K |scaled x|) on the scaled
+cog_error, dist_to_path and rate_of_turn, K = 10, and R_collision = -10 on collision.
+"""
+
+from __future__ import annotations
+
+import math
+
+OBS_NAMES = (
+    "dist_to_path", "cog_error", "rate_of_turn", "lat_wind_vel", "lat_curr_vel", "dist_to_waypoint",
+    "next_seg_diff_angle",
+)
+#: Table 2 dividing factors, in OBS_NAMES order (the context variable is not scaled: factor 1).
+DIVIDING_FACTORS = (100.0, 0.15 * math.pi, 0.0015 * math.pi, 4.0, 0.2, 1000.0, 1.0)
+OBS_DIM = len(OBS_NAMES)
+
+#: Rudder levels of paper III-C as a fraction of the maximum angle (35 deg): -50, -20, 0, +20, +50 %.
+RUDDER_LEVELS = (-0.5, -0.2, 0.0, 0.2, 0.5)
+N_ACTIONS = len(RUDDER_LEVELS)
+T_TRANSITION_S = 10.0  # paper III-C
+
+REWARD_K = 10.0  # paper III-D (Fig. 6: K = 10 adopted)
+COLLISION_PENALTY = -10.0  # Eq. 10
+APPROACH_SPEED_MPS = 4.0  # paper IV-C: the navigation speed of 4 m/s; start speed of every episode
+
+SEGMENTS_PER_EPISODE = 2  # paper III-B: three way-points, two path segments
+DEFAULT_SEGMENT_MAX_STEPS = 100  # time limit of a segmented episode (1000 s, about 3x its nominal 325 s)
+DEFAULT_FULL_MAX_STEPS = 1500  # time limit of a full-channel run (15,000 s)
+
+# Why segment ends are `truncated`, not terminal: the vessel's situation after the second way-point is
+# not an absorbing state, the same ship keeps sailing and the next episode starts exactly there, so its
+# value must be bootstrapped; only a collision or the channel end ends the return (terminated).
+
+#: Why an episode ended (episode statistics column ``reason``).
+REASON_NONE, REASON_COLLISION, REASON_CHANNEL_END, REASON_SEGMENT_DONE, REASON_TIME_LIMIT, REASON_INVALID = range(6)
+REASON_NAMES = ("running", "collision", "channel_end", "segment_done", "time_limit", "invalid_state")
+
+
+def reward_term(scaled_value: float, k: float = REWARD_K) -> float:
+    """One factor of Eqs. 7-9: 1 / (1 + K |scaled value|)."""
+    return 1.0 / (1.0 + k * abs(scaled_value))
