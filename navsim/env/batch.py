@@ -24,7 +24,7 @@ import numpy as np
 from channels.loader import load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario, get_scenario
-from navsim.env import kernels as K
+from navsim.env import kernels as K  # noqa: N812 (short alias for the column constants)
 from navsim.env.spec import (
     APPROACH_SPEED_MPS,
     COLLISION_PENALTY,

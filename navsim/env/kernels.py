@@ -91,7 +91,8 @@ def env_kernels(real_name: str = "float32") -> SimpleNamespace:
 
     @ti.func
     def random_index(seed: ti.i32, vessel: ti.i32, episode: ti.i32, n: ti.i32) -> ti.i32:
-        h = hash_u32(ti.cast(seed, ti.u32) * ti.u32(0x9E3779B1) ^ hash_u32(ti.cast(vessel, ti.u32) + ti.u32(0x632BE5AB)))
+        h = hash_u32(ti.cast(vessel, ti.u32) + ti.u32(0x632BE5AB))
+        h = hash_u32(ti.cast(seed, ti.u32) * ti.u32(0x9E3779B1) ^ h)
         h = hash_u32(h ^ hash_u32(ti.cast(episode, ti.u32) * ti.u32(0x85EBCA77)))
         return ti.cast(h % ti.cast(n, ti.u32), ti.i32)
 
