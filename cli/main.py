@@ -130,17 +130,47 @@ def bench_physics_cmd(sizes, arch, min_time, as_json):
 
     from navsim.bench import bench_physics
 
-    try:
-        ns = [int(s) for s in sizes.split(",") if s.strip()]
-    except ValueError as exc:
-        raise NavsimError(f"--sizes must be comma-separated integers, got {sizes!r}") from exc
-    rows = bench_physics(ns, arch=arch, min_time_s=min_time)
+    rows = bench_physics(_parse_sizes(sizes), arch=arch, min_time_s=min_time)
     if as_json:
         click.echo(json.dumps([asdict(r) for r in rows], indent=2))
         return
     click.echo(f"{'n':>7} {'taichi trans/s':>16} {'numpy trans/s':>15} {'ratio':>7}   (arch={arch})")
     for r in rows:
         click.echo(f"{r.n:>7} {r.taichi_transitions_per_s:>16,.0f} {r.numpy_transitions_per_s:>15,.0f} {r.ratio:>7.1f}")
+
+
+@bench.command("env")
+@click.option("--sizes", default="1,256,4096,16384", show_default=True, help="comma-separated batch sizes")
+@click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
+@click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
+@click.option("--json", "as_json", is_flag=True)
+@reports_errors
+def bench_env_cmd(sizes, arch, min_time, as_json):
+    """Environment transitions/s (observations, rewards, geometry, auto-reset) and single-env steps/s."""
+    from dataclasses import asdict
+
+    from navsim.bench import bench_env, bench_gym_env
+
+    rows = bench_env(_parse_sizes(sizes), arch=arch, min_time_s=min_time)
+    gym_rate = bench_gym_env(min_time_s=min_time)
+    if as_json:
+        click.echo(json.dumps({"batch": [asdict(r) for r in rows], "gym_single_env_steps_per_s": gym_rate},
+                              indent=2))
+        return
+    click.echo(f"{'n':>7} {'transitions/s':>15}   (arch={arch}, Porto Sudeste, E04/E08/F04/F08, dt = 2 s)")
+    for r in rows:
+        click.echo(f"{r.n:>7} {r.transitions_per_s:>15,.0f}")
+    click.echo(f"single Gymnasium env (navsim/Channel-v0): {gym_rate:,.0f} steps/s")
+
+
+def _parse_sizes(sizes: str) -> list[int]:
+    try:
+        ns = [int(s) for s in sizes.split(",") if s.strip()]
+    except ValueError as exc:
+        raise NavsimError(f"--sizes must be comma-separated integers, got {sizes!r}") from exc
+    if not ns or min(ns) < 1:
+        raise NavsimError(f"--sizes must be positive integers, got {sizes!r}")
+    return ns
 
 
 @cli.command("simulate")

@@ -85,3 +85,45 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
         taichi_rate = n / t_taichi
         rows.append(PhysicsBenchRow(n, taichi_rate, numpy_rate, taichi_rate / numpy_rate))
     return rows
+
+
+@dataclass
+class EnvBenchRow:
+    n: int
+    transitions_per_s: float
+
+
+def bench_env(sizes=(1, 256, 4096, 16384), *, arch: str | None = None, min_time_s: float = 1.0,
+              channel: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08")) -> list[EnvBenchRow]:
+    """Environment transitions/s: physics, observations, rewards, geometry and auto-reset included."""
+    from navsim.env.batch import BatchChannelEnv
+
+    rows = []
+    for n in sizes:
+        env = BatchChannelEnv(channel, list(scenarios), n_vessels=n, arch=arch, seed=0)
+        env.reset(seed=0)
+        actions = np.random.default_rng(0).integers(0, 5, size=(64, n))
+        counter = [0]
+
+        def run(env=env, actions=actions, counter=counter):
+            env.step(actions[counter[0] % 64])
+            counter[0] += 1
+
+        rows.append(EnvBenchRow(n, n / _timed(run, min_time_s)))
+    return rows
+
+
+def bench_gym_env(*, min_time_s: float = 1.0) -> float:
+    """Steps/s of the single-vessel Gymnasium env (random actions, auto-reset by the caller)."""
+    from navsim.env.gym_env import ChannelEnv
+
+    env = ChannelEnv()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+
+    def run():
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(0, 5)))
+        if terminated or truncated:
+            env.reset()
+
+    return 1.0 / _timed(run, min_time_s)

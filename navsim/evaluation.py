@@ -1,0 +1,179 @@
+"""Evaluation runner: any policy through the full channel, for a list of scenarios, at dt = 0.1 s.
+
+A policy is a callable from an (N, 7) float32 observation batch to N action indices. Every vessel sails
+from the entrance to the end of the channel (full-channel mode), tracking the path segment by segment;
+time series are recorded every second (and flagged at every 10 s control step): t, x, y, heading, course
+over ground, speed over ground, drift angle, rudder commanded and effective, action, distance from the hull
+to each margin, cross-track error, progress. Results are saved as CSV (one row per time per vessel) and as
+a compact NPZ, and summarised per vessel.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from channels.model import Channel
+from channels.scenarios import Scenario
+from navsim.env import kernels as K  # noqa: N812 (column constants)
+from navsim.env.batch import BatchChannelEnv
+from navsim.env.spec import REASON_NAMES, T_TRANSITION_S
+from navsim.physics.simulator import EVAL_DT_S
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+SERIES_COLUMNS = ("t_s", "x_m", "y_m", "heading_deg", "cog_deg", "sog_mps", "drift_deg", "rudder_cmd_deg",
+                  "rudder_deg", "action", "dist_left_m", "dist_right_m", "cross_track_m", "fraction", "segment",
+                  "control_step")
+
+
+@dataclass
+class TransitSummary:
+    """One vessel's full-channel transit."""
+
+    scenario: str
+    fraction_reached: float
+    collided: bool
+    reason: str
+    min_margin_distance_m: float
+    min_margin_at_t_s: float
+    min_margin_at_x_m: float
+    min_margin_at_y_m: float
+    max_drift_deg: float
+    rudder_changes: int
+    duration_s: float
+    rudder_changes_per_min: float
+    mean_abs_rudder_deg: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class EvaluationResult:
+    summaries: list[TransitSummary]
+    series: list[np.ndarray]  # per vessel: (T, len(SERIES_COLUMNS))
+    dt: float
+
+    def by_scenario(self) -> dict[str, dict]:
+        return {s.scenario: s.to_dict() for s in self.summaries}
+
+    def save(self, directory: str | Path, stem: str = "evaluation") -> tuple[Path, Path]:
+        """Write ``<stem>.csv`` (one row per time per vessel) and ``<stem>.npz``; returns both paths."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        csv_path = directory / f"{stem}.csv"
+        with csv_path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(("vessel", "scenario") + SERIES_COLUMNS)
+            for v, (summary, rows) in enumerate(zip(self.summaries, self.series, strict=True)):
+                for row in rows:
+                    writer.writerow([v, summary.scenario] + [f"{x:.6g}" for x in row])
+        npz_path = directory / f"{stem}.npz"
+        arrays = {f"series_{v}": rows.astype(np.float32) for v, rows in enumerate(self.series)}
+        np.savez_compressed(npz_path, columns=np.array(SERIES_COLUMNS), scenarios=np.array(
+            [s.scenario for s in self.summaries]), dt=self.dt, **arrays)
+        return csv_path, npz_path
+
+
+def evaluate_policy(
+    policy: Policy,
+    channel: Channel | str,
+    scenarios: Sequence[str | Scenario],
+    *,
+    dt: float = EVAL_DT_S,
+    vessel: str = "suezmax",
+    record_every_s: float = 1.0,
+    max_steps: int | None = None,
+    record: bool = True,
+    seed: int = 0,
+) -> EvaluationResult:
+    """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch)."""
+    if isinstance(scenarios, (str, Scenario)):
+        scenarios = [scenarios]
+    checks = max(1, int(round(T_TRANSITION_S / record_every_s)))
+    env = BatchChannelEnv(channel, scenarios, n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
+                          checks_per_action=checks, autoreset=False, record=record,
+                          max_episode_steps=max_steps, seed=seed)
+    names = [str(n) for n in env.vessel_scenarios]
+    obs = env.reset(seed=seed)
+    n = env.num_envs
+    rows: list[list[np.ndarray]] = [[] for _ in range(n)]
+    state0 = env.sim.state_numpy()
+    if record:
+        for v in range(n):
+            rows[v].append(_initial_row(state0[v]))
+    final = np.zeros((n, K.OUT_WIDTH))
+    done = np.zeros(n, dtype=bool)
+    while not done.all():
+        actions = np.asarray(policy(obs)).astype(np.int64).reshape(n)
+        actions = np.where(done, 2, actions)
+        obs, _, terminated, truncated, info = env.step(actions)
+        if record:
+            rec = env.last_records
+            for v in np.flatnonzero(~done):
+                valid = rec[v, :, K.R_T] >= 0
+                block = _series_rows(rec[v, valid])
+                if len(block):
+                    block[-1, -1] = 1.0  # the last sample of each step is the control step
+                rows[v].append(block)
+        ended = (terminated | truncated) & ~done
+        final[ended] = env._out[ended]
+        done |= ended
+    summaries = []
+    for v in range(n):
+        series = np.concatenate(rows[v]) if record else np.zeros((0, len(SERIES_COLUMNS)))
+        out = final[v]
+        duration = float(out[K.O_LENGTH]) * T_TRANSITION_S
+        changes = int(out[K.O_CHANGES])
+        at = _min_margin_location(series)
+        summaries.append(TransitSummary(
+            scenario=names[v], fraction_reached=float(out[K.O_FRACTION]), collided=bool(out[K.O_COLLIDED] > 0.5),
+            reason=REASON_NAMES[int(out[K.O_REASON])], min_margin_distance_m=float(out[K.O_MIN_MARGIN]),
+            min_margin_at_t_s=at[0], min_margin_at_x_m=at[1], min_margin_at_y_m=at[2],
+            max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
+            rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
+            mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan))
+    return EvaluationResult(summaries, [np.concatenate(r) if r else np.zeros((0, 16)) for r in rows], dt)
+
+
+def _initial_row(state: np.ndarray) -> np.ndarray:
+    row = np.full((1, len(SERIES_COLUMNS)), np.nan)
+    row[0, :4] = 0.0, state[0], state[1], math.degrees(state[2]) % 360.0
+    row[0, -1] = 1.0
+    return row
+
+
+def _series_rows(rec: np.ndarray) -> np.ndarray:
+    """Convert kernel record rows to SERIES_COLUMNS (degrees at the edge)."""
+    out = np.zeros((len(rec), len(SERIES_COLUMNS)))
+    out[:, 0] = rec[:, K.R_T]
+    out[:, 1] = rec[:, K.R_X]
+    out[:, 2] = rec[:, K.R_Y]
+    out[:, 3] = np.degrees(rec[:, K.R_PSI]) % 360.0
+    out[:, 4] = np.degrees(rec[:, K.R_COG]) % 360.0
+    out[:, 5] = rec[:, K.R_SOG]
+    out[:, 6] = np.degrees(rec[:, K.R_DRIFT])
+    out[:, 7] = np.degrees(rec[:, K.R_DELTA_CMD])
+    out[:, 8] = np.degrees(rec[:, K.R_DELTA])
+    out[:, 9] = rec[:, K.R_ACTION]
+    out[:, 10] = rec[:, K.R_LEFT]
+    out[:, 11] = rec[:, K.R_RIGHT]
+    out[:, 12] = rec[:, K.R_CROSS]
+    out[:, 13] = rec[:, K.R_PROGRESS]
+    out[:, 14] = rec[:, K.R_SEG]
+    return out
+
+
+def _min_margin_location(series: np.ndarray) -> tuple[float, float, float]:
+    if not len(series):
+        return (math.nan, math.nan, math.nan)
+    d = np.minimum(series[:, 10], series[:, 11])
+    d = np.where(np.isnan(d), np.inf, d)
+    k = int(np.argmin(d))
+    return float(series[k, 0]), float(series[k, 1]), float(series[k, 2])
