@@ -2,28 +2,13 @@
 
 from __future__ import annotations
 
-import functools
 import json
 import math
-import sys
 
 import click
 
 from channels.errors import NavsimError
-
-
-def reports_errors(fn):
-    """Turn a NavsimError into one line on stderr and exit code 2."""
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except NavsimError as exc:
-            click.echo(f"error: {exc}", err=True)
-            sys.exit(2)
-
-    return wrapper
+from cli.errors import reports_errors
 
 
 @click.group()
@@ -200,9 +185,13 @@ def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_
 def _register_optional_commands() -> None:
     """Command families living in their own modules."""
     from cli import channels as channel_commands
+    from cli import train as train_commands
 
     cli.add_command(channel_commands.channels)
     cli.add_command(channel_commands.scenarios)
+    cli.add_command(train_commands.train)
+    cli.add_command(train_commands.evaluate)
+    cli.add_command(train_commands.algos)
 
 
 _register_optional_commands()

@@ -1,0 +1,185 @@
+"""The learner interface every algorithm implements, and the run-level settings shared by all.
+
+A learner is built from (environment spec, its config dataclass, seed), acts on observation batches, and
+trains in *iterations*: each :meth:`Learner.run_iteration` consumes at least ``steps_per_iteration``
+environment steps (1,000 collected experiences, paper IV-C) and reports what happened. The driver
+(:mod:`algorithms.runner`) owns the run directory, metrics, evaluation, checkpoints and resume, so a
+learner only knows the environment interface (``make_env``) and never the physics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from channels.errors import NavsimError
+
+#: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
+#: RLlib-based training most likely used (learners.md §6.2: an effective horizon of ~100 actions, 17 min).
+DEFAULT_GAMMA = 0.99
+
+
+class ConfigError(NavsimError):
+    """A bad configuration key or value (``--set``, ``--config``)."""
+
+
+@dataclass
+class RunConfig:
+    """Run-level settings shared by every learner; the defaults reproduce the paper's IV-D training."""
+
+    channel: str = "porto-sudeste"  # paper IV-A
+    scenarios: tuple[str, ...] = ("E04", "E08", "F04", "F08")  # paper IV-D multi-scenario training
+    steps: int = 6_000_000  # paper IV-D: 6e6 collected experiences
+    seed: int = 0
+    n_vessels: int = 64  # vessels stepped together in the batch environment
+    dt: float = 2.0  # Delta T_train, paper IV-C
+    steps_per_iteration: int = 1000  # N_step-per-iter, paper IV-C
+    eval_every_iterations: int = 10  # paper IV-D: evaluation every 10 training iterations
+    eval_scenario: str = "E10"  # paper IV-D: unseen, among the most critical
+    eval_dt: float = 0.1  # Delta T_eval, paper IV-C
+    checkpoint_every_iterations: int = 50
+    gamma: float = DEFAULT_GAMMA
+
+
+@dataclass
+class IterationResult:
+    """What one training iteration did.
+
+    ``env_steps``: total environment steps (experiences) collected so far; ``episode_returns`` and
+    ``episode_lengths``: episodes that ended during the iteration; ``diagnostics``: the learner's own
+    columns (loss, TD error, epsilon, ...), all floats.
+    """
+
+    env_steps: int
+    episode_returns: list[float] = field(default_factory=list)
+    episode_lengths: list[float] = field(default_factory=list)
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+
+MakeEnv = Callable[..., Any]
+
+
+class Learner(ABC):
+    """Base of every learner. Subclasses set ``name``, ``description`` and ``Config`` (a dataclass)."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    Config: ClassVar[type]
+    #: diagnostics columns this learner always writes (so metrics.csv has a fixed header)
+    diagnostic_keys: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, spec: Any, config: Any, seed: int, run: RunConfig | None = None):
+        self.spec = spec
+        self.config = config
+        self.seed = int(seed)
+        self.run = run or RunConfig(seed=seed)
+
+    @abstractmethod
+    def act(self, observations: np.ndarray, explore: bool = False) -> np.ndarray:
+        """Action indices (N,) int64 for an (N, 7) float32 observation batch."""
+
+    @abstractmethod
+    def setup(self, make_env: MakeEnv) -> None:
+        """Create the training environment(s); ``make_env(n_vessels=..., seed=...)`` builds a batch env."""
+
+    @abstractmethod
+    def run_iteration(self) -> IterationResult:
+        """Collect at least ``run.steps_per_iteration`` experiences and learn from them."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue training (weights, optimiser, buffers, counters, RNG states)."""
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore from :meth:`state_dict`."""
+
+    def close(self) -> None:  # noqa: B027 - a no-op by default; learners with worker processes override it
+        """Release environments and worker processes."""
+
+
+# ------------------------------------------------------------------ config helpers
+def config_fields(cls: type) -> dict[str, dataclasses.Field]:
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
+def parse_value(cls: type, key: str, raw: Any) -> Any:
+    """Convert ``raw`` (a string from --set, or a TOML value) to the type of ``cls.key``."""
+    fields = config_fields(cls)
+    if key not in fields:
+        raise ConfigError(f"unknown setting {key!r}; valid: {', '.join(sorted(fields))}")
+    hints = typing.get_type_hints(cls)
+    target = hints[key]
+    try:
+        return _convert(target, raw)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"setting {key!r}: cannot use {raw!r} as {_type_name(target)} ({exc})") from None
+
+
+def _type_name(t: Any) -> str:
+    return getattr(t, "__name__", str(t))
+
+
+def _convert(target: Any, raw: Any) -> Any:
+    origin = typing.get_origin(target)
+    if origin is tuple:
+        args = typing.get_args(target)
+        items = raw.split(",") if isinstance(raw, str) else list(raw)
+        inner = args[0] if args else str
+        return tuple(_convert(inner, x.strip() if isinstance(x, str) else x) for x in items if x != "")
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        args = [a for a in typing.get_args(target) if a is not type(None)]
+        if isinstance(raw, str) and raw.lower() in ("none", "null"):
+            return None
+        return _convert(args[0], raw)
+    if target is bool:
+        if isinstance(raw, bool):
+            return raw
+        if str(raw).lower() in ("1", "true", "yes", "on"):
+            return True
+        if str(raw).lower() in ("0", "false", "no", "off"):
+            return False
+        raise ValueError("expected true or false")
+    if target is int:
+        if isinstance(raw, bool):
+            raise ValueError("expected an integer")
+        if isinstance(raw, float):
+            if not raw.is_integer():
+                raise ValueError("expected an integer")
+            return int(raw)
+        value = float(raw) if isinstance(raw, str) and ("e" in raw.lower() or "." in raw) else raw
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ValueError("expected an integer")
+            return int(value)
+        return int(value)
+    if target is float:
+        value = float(raw)
+        if value != value:
+            raise ValueError("NaN is not allowed")
+        return value
+    if target is str:
+        return str(raw)
+    return raw
+
+
+def apply_settings(obj: Any, settings: dict[str, Any]) -> Any:
+    """A copy of dataclass ``obj`` with ``settings`` (key -> raw value) converted and applied."""
+    converted = {k: parse_value(type(obj), k, v) for k, v in settings.items()}
+    return dataclasses.replace(obj, **converted)
+
+
+def to_plain(obj: Any) -> dict[str, Any]:
+    """A dataclass as a TOML-friendly dict (tuples as lists, None dropped)."""
+    out = {}
+    for k, v in dataclasses.asdict(obj).items():
+        if v is None:
+            continue
+        out[k] = list(v) if isinstance(v, tuple) else v
+    return out

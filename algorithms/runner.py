@@ -1,0 +1,394 @@
+"""The training driver shared by every learner: run directory, metrics, evaluation, checkpoints, resume.
+
+Run directory layout::
+
+    RUN/config.toml          resolved settings: [run], [algo_config], algo = NAME
+    RUN/meta.json            versions, host, start time
+    RUN/metrics.csv          one row per training iteration (every 1,000 experiences, paper IV-C)
+    RUN/checkpoints/latest.pt  the last checkpoint (every K iterations, on Ctrl-C and at the end)
+    RUN/tb/                  TensorBoard events, when tensorboard is installed
+
+A run killed with SIGKILL loses at most one checkpoint interval: ``--resume`` continues from the last
+checkpoint, first truncating metrics.csv to the rows that checkpoint covers (no duplicated or lost rows).
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import json
+import math
+import os
+import platform
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from algorithms.base import ConfigError, Learner, RunConfig, apply_settings, to_plain
+from algorithms.registry import get_learner_class
+from channels.errors import NavsimError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
+                "epsilon", "env_steps_per_s")
+CHECKPOINT_VERSION = 1
+
+
+class RunDirectoryError(NavsimError):
+    pass
+
+
+class CheckpointError(NavsimError):
+    pass
+
+
+@dataclass
+class EnvFactory:
+    """Builds the training environment (picklable, so worker processes can build their own)."""
+
+    channel: str
+    scenarios: tuple[str, ...]
+    dt: float
+    n_vessels: int
+    seed: int
+
+    def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, **kwargs):
+        from navsim.env.batch import BatchChannelEnv
+
+        return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n_vessels or self.n_vessels,
+                               dt=self.dt, seed=self.seed if seed is None else seed, **kwargs)
+
+
+@dataclass
+class ResolvedConfig:
+    algo: str
+    run: RunConfig
+    algo_config: Any
+
+    def to_toml_dict(self) -> dict:
+        return {"algo": self.algo, "run": to_plain(self.run), "algo_config": to_plain(self.algo_config)}
+
+
+def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[str, str] | None = None,
+                   overrides: dict[str, Any] | None = None) -> ResolvedConfig:
+    """Defaults <- config file ([run], [algo_config]) <- CLI overrides <- --set key=value.
+
+    A ``--set`` key is looked up in the learner's config first, then in the run settings.
+    """
+    cls = get_learner_class(algo)
+    run = RunConfig()
+    default_steps = getattr(cls, "default_steps", None)
+    if default_steps is not None:
+        run = apply_settings(run, {"steps": default_steps})
+    algo_cfg = cls.Config()
+    if config_file:
+        path = Path(config_file)
+        if not path.is_file():
+            raise ConfigError(f"config file {config_file!r} does not exist")
+        try:
+            doc = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{config_file}: not valid TOML ({exc})") from None
+        unknown = set(doc) - {"run", "algo_config", "algo"}
+        if unknown:
+            raise ConfigError(f"{config_file}: unknown table(s) {sorted(unknown)}; use [run] and [algo_config]")
+        if "algo" in doc and doc["algo"] != algo:
+            raise ConfigError(f"{config_file}: algo = {doc['algo']!r} but --algo {algo!r} was given")
+        run = apply_settings(run, doc.get("run", {}))
+        algo_cfg = apply_settings(algo_cfg, doc.get("algo_config", {}))
+    if overrides:
+        run = apply_settings(run, {k: v for k, v in overrides.items() if v is not None})
+    run_keys = set(RunConfig.__dataclass_fields__)
+    algo_keys = set(type(algo_cfg).__dataclass_fields__)
+    for key, value in (settings or {}).items():
+        if key in algo_keys:
+            algo_cfg = apply_settings(algo_cfg, {key: value})
+        elif key in run_keys:
+            run = apply_settings(run, {key: value})
+        else:
+            raise ConfigError(f"unknown setting {key!r} for {algo}; valid: {', '.join(sorted(algo_keys | run_keys))}")
+    _validate_run(run)
+    return ResolvedConfig(algo, run, algo_cfg)
+
+
+def _validate_run(run: RunConfig) -> None:
+    from channels.scenarios import get_scenario
+
+    for name in (*run.scenarios, run.eval_scenario):
+        get_scenario(name)  # raises ScenarioError listing the known ones
+    checks = {"steps": run.steps, "n_vessels": run.n_vessels, "steps_per_iteration": run.steps_per_iteration,
+              "eval_every_iterations": run.eval_every_iterations,
+              "checkpoint_every_iterations": run.checkpoint_every_iterations}
+    for key, value in checks.items():
+        if value < 1:
+            raise ConfigError(f"setting {key!r} must be >= 1, got {value}")
+    if not (0.0 < run.gamma <= 1.0):
+        raise ConfigError(f"setting 'gamma' must be in (0, 1], got {run.gamma}")
+    if not (run.dt > 0 and run.eval_dt > 0):
+        raise ConfigError("settings 'dt' and 'eval_dt' must be positive")
+
+
+def load_run_config(run_dir: Path) -> ResolvedConfig:
+    path = run_dir / "config.toml"
+    if not path.is_file():
+        raise RunDirectoryError(f"{run_dir} is not a navsim run directory (no config.toml)")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise RunDirectoryError(f"{path}: not valid TOML ({exc})") from None
+    algo = doc.get("algo")
+    cls = get_learner_class(algo)
+    run = apply_settings(RunConfig(), doc.get("run", {}))
+    algo_cfg = apply_settings(cls.Config(), doc.get("algo_config", {}))
+    return ResolvedConfig(algo, run, algo_cfg)
+
+
+# ------------------------------------------------------------------ checkpoints
+def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: ResolvedConfig) -> None:
+    """Write atomically (temporary file + rename), so a crash mid-write never destroys the last checkpoint."""
+    import torch
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save({"version": CHECKPOINT_VERSION, "algo": resolved.algo, "learner": learner.state_dict(),
+                "driver": driver_state, "config": resolved.to_toml_dict()}, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    import torch
+
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {str(path)!r} does not exist")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure means the file is unusable
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or unreadable ({type(exc).__name__})") from None
+    if not isinstance(data, dict) or data.get("version") != CHECKPOINT_VERSION or "learner" not in data:
+        raise CheckpointError(f"checkpoint {str(path)!r} is not a navsim checkpoint of version {CHECKPOINT_VERSION}")
+    return data
+
+
+def build_learner(resolved: ResolvedConfig) -> Learner:
+    from navsim.env.batch import EnvSpec
+
+    cls = get_learner_class(resolved.algo)
+    return cls(EnvSpec(), resolved.algo_config, resolved.run.seed, resolved.run)
+
+
+def load_policy(run_dir: str | Path, checkpoint: str | Path | None = None) -> tuple[Learner, ResolvedConfig]:
+    """The learner of a run, restored from its latest (or the given) checkpoint, ready to ``act``."""
+    run_dir = Path(run_dir)
+    resolved = load_run_config(run_dir)
+    path = Path(checkpoint) if checkpoint else run_dir / "checkpoints" / "latest.pt"
+    data = load_checkpoint(path)
+    if data["algo"] != resolved.algo:
+        raise CheckpointError(f"checkpoint {path} is for {data['algo']!r}, the run is {resolved.algo!r}")
+    learner = build_learner(resolved)
+    try:
+        learner.load_state_dict(data["learner"])
+    except NavsimError:
+        raise
+    except Exception as exc:  # noqa: BLE001
+        raise CheckpointError(f"checkpoint {path} does not fit this learner ({type(exc).__name__}: {exc})") from None
+    return learner, resolved
+
+
+# ------------------------------------------------------------------ the driver
+@dataclass
+class TrainResult:
+    run_dir: Path
+    iterations: int
+    env_steps: int
+    wall_s: float
+    interrupted: bool = False
+    last_eval_fraction: float = math.nan
+    metrics_path: Path = field(default=Path())
+
+
+def _metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
+    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}"]
+    for key in learner_cls.diagnostic_keys:
+        if key not in cols:
+            cols.append(key)
+    return cols
+
+
+def prepare_run_dir(out: Path, *, force: bool) -> None:
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            raise RunDirectoryError(f"run directory {out} exists and is not empty; use --resume {out} to continue "
+                                    f"it or --force to overwrite it")
+        if not (out / "config.toml").is_file():
+            raise RunDirectoryError(f"refusing to --force over {out}: it is not a navsim run directory")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _write_meta(out: Path) -> None:
+    import importlib.metadata as md
+
+    versions = {}
+    for pkg in ("navsim", "taichi", "torch", "numpy", "gymnasium", "scikit-learn"):
+        try:
+            versions[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            versions[pkg] = None
+    meta = {"versions": versions, "python": platform.python_version(), "host": platform.node(),
+            "started_unix": time.time()}
+    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+
+
+def _truncate_metrics(path: Path, last_iteration: int) -> None:
+    if not path.exists():
+        return
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        return
+    header, body = rows[0], rows[1:]
+    keep = [r for r in body if r and int(r[0]) <= last_iteration]
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(keep)
+    os.replace(tmp, path)
+
+
+def _tensorboard(out: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except Exception:  # noqa: BLE001 - tensorboard is optional
+        return None
+    return SummaryWriter(str(out / "tb"))
+
+
+def _progress(total: int, initial: int):
+    if os.environ.get("CI") or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
+
+
+def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
+    """Greedy policy, full channel, the run's eval scenario (E10), dt = 0.1 s: the fraction reached (Fig. 15)."""
+    from navsim.evaluation import evaluate_policy
+
+    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
+                             dt=run.eval_dt, record=False, seed=run.seed)
+    return float(result.summaries[0].fraction_reached)
+
+
+def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, resume: bool = False,
+          quiet: bool = False, stop_after_iterations: int | None = None) -> TrainResult:
+    """Train ``resolved.algo`` into run directory ``out`` (or continue it with ``resume=True``).
+
+    ``stop_after_iterations`` stops (with a checkpoint) after that many iterations in this call: used by
+    tests to interrupt a run deterministically.
+    """
+    out = Path(out)
+    cls = get_learner_class(resolved.algo)
+    metrics_path = out / "metrics.csv"
+    ckpt_path = out / "checkpoints" / "latest.pt"
+    learner = build_learner(resolved)
+    driver: dict[str, Any] = {"iteration": 0, "env_steps": 0, "wall_s": 0.0, "episodes": 0, "returns": [],
+                              "lengths": [], "last_eval": math.nan}
+    if resume:
+        data = load_checkpoint(ckpt_path)
+        if data["algo"] != resolved.algo:
+            raise CheckpointError(f"{ckpt_path} is for {data['algo']!r}, not {resolved.algo!r}")
+        learner.load_state_dict(data["learner"])
+        driver.update(data["driver"])
+        _truncate_metrics(metrics_path, int(driver["iteration"]))
+    else:
+        prepare_run_dir(out, force=force)
+        import tomli_w
+
+        (out / "config.toml").write_text(tomli_w.dumps(resolved.to_toml_dict()))
+        _write_meta(out)
+    run = resolved.run
+    columns = _metric_columns(cls, run)
+    new_file = not metrics_path.exists()
+    fh = metrics_path.open("a", newline="")
+    writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore", restval="")
+    if new_file:
+        writer.writeheader()
+        fh.flush()
+    returns = collections.deque(driver["returns"], maxlen=100)
+    lengths = collections.deque(driver["lengths"], maxlen=100)
+    tb = _tensorboard(out)
+    bar = None if quiet else _progress(run.steps, int(driver["env_steps"]))
+    factory = EnvFactory(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed)
+    interrupted = False
+    iterations_this_call = 0
+
+    def snapshot() -> dict:
+        return {**driver, "returns": list(returns), "lengths": list(lengths)}
+
+    previous_sigterm = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    start = time.perf_counter() - float(driver["wall_s"])
+    try:
+        learner.setup(factory)
+        while driver["env_steps"] < run.steps:
+            steps_before = driver["env_steps"]
+            t_iter = time.perf_counter()
+            result = learner.run_iteration()
+            driver["iteration"] += 1
+            driver["env_steps"] = int(result.env_steps)
+            driver["episodes"] += len(result.episode_returns)
+            returns.extend(result.episode_returns)
+            lengths.extend(result.episode_lengths)
+            driver["wall_s"] = time.perf_counter() - start
+            row = {"iteration": driver["iteration"], "env_steps": driver["env_steps"],
+                   "wall_s": round(driver["wall_s"], 3), "episodes": driver["episodes"],
+                   "reward_mean_100": float(np.mean(returns)) if returns else math.nan,
+                   "episode_len_mean_100": float(np.mean(lengths)) if lengths else math.nan,
+                   "epsilon": result.diagnostics.get("epsilon", math.nan),
+                   "env_steps_per_s": (driver["env_steps"] - steps_before) / max(time.perf_counter() - t_iter, 1e-9)}
+            row.update(result.diagnostics)
+            eval_key = f"eval_fraction_{run.eval_scenario}"
+            if driver["iteration"] % run.eval_every_iterations == 0:
+                driver["last_eval"] = evaluate_fraction(learner, run)
+                row[eval_key] = driver["last_eval"]
+            writer.writerow(row)
+            fh.flush()
+            if tb is not None:
+                for key, value in row.items():
+                    if isinstance(value, (int, float)) and key != "iteration" and not math.isnan(float(value)):
+                        tb.add_scalar(key, value, driver["env_steps"])
+            if bar is not None:
+                bar.update(driver["env_steps"] - bar.n)
+                bar.set_postfix(sps=f"{row['env_steps_per_s']:.0f}", R100=f"{row['reward_mean_100']:.2f}",
+                                evalE10=f"{driver['last_eval']:.2f}")
+            iterations_this_call += 1
+            if driver["iteration"] % run.checkpoint_every_iterations == 0:
+                save_checkpoint(ckpt_path, learner, snapshot(), resolved)
+            if stop_after_iterations is not None and iterations_this_call >= stop_after_iterations:
+                interrupted = True
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, previous_sigterm)
+        fh.close()
+        if bar is not None:
+            bar.close()
+        if tb is not None:
+            tb.close()
+    save_checkpoint(ckpt_path, learner, snapshot(), resolved)
+    learner.close()
+    return TrainResult(out, int(driver["iteration"]), int(driver["env_steps"]), float(driver["wall_s"]),
+                       interrupted, float(driver["last_eval"]), metrics_path)

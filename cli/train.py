@@ -1,0 +1,113 @@
+"""``navsim train``, ``navsim evaluate`` and ``navsim algos``: parse, call algorithms.runner, print."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import click
+
+from channels.errors import NavsimError
+from cli.errors import reports_errors
+
+
+def _parse_sets(values: tuple[str, ...]) -> dict[str, str]:
+    out = {}
+    for item in values:
+        if "=" not in item:
+            raise NavsimError(f"--set expects key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+@click.command("algos")
+def algos() -> None:
+    """List the registered learners."""
+    from algorithms.registry import available
+
+    for name, description in sorted(available().items()):
+        click.echo(f"{name:<12} {description}")
+
+
+@click.command("train")
+@click.option("--algo", required=True, help="learner name (see `navsim algos`)")
+@click.option("--scenarios", default=None, help="comma-separated training scenarios [E04,E08,F04,F08]")
+@click.option("--channel", default=None, help="built-in channel name or channel file [porto-sudeste]")
+@click.option("--steps", type=int, default=None, help="budget in environment steps (experiences) [6e6]")
+@click.option("--seed", type=int, default=None, help="seed of environments and learner [0]")
+@click.option("--set", "sets", multiple=True, help="key=value for the learner's or the run's settings")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False), help="TOML with [run] and [algo_config]")
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="run directory [runs/ALGO-sSEED-TIME]")
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None, help="continue this run")
+@click.option("--force", is_flag=True, help="overwrite an existing run directory")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default=None, help="Ape-X actors: local or ray")
+@click.option("--ray-address", default=None, help="Ray cluster address (auto or HOST:PORT)")
+@click.option("--actors", type=int, default=None, help="number of Ape-X actors")
+@reports_errors
+def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_dir, force, backend, ray_address,
+          actors) -> None:
+    """Train a learner on the segmented-episode environment (defaults: the paper's IV-D training)."""
+    from algorithms.runner import load_run_config, resolve_config
+    from algorithms.runner import train as run_training
+
+    settings = _parse_sets(sets)
+    for key, value in (("backend", backend), ("ray_address", ray_address), ("n_actors", actors)):
+        if value is not None:
+            settings[key] = str(value)
+    if resume_dir:
+        resolved = load_run_config(Path(resume_dir))
+        if resolved.algo != algo:
+            raise NavsimError(f"{resume_dir} is a {resolved.algo!r} run, not {algo!r}")
+        if steps is not None:
+            from algorithms.base import apply_settings
+
+            resolved.run = apply_settings(resolved.run, {"steps": steps})
+        target = Path(resume_dir)
+    else:
+        overrides = {"scenarios": scenarios, "channel": channel, "steps": steps, "seed": seed}
+        resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
+        target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+    result = run_training(resolved, target, force=force, resume=bool(resume_dir))
+    state = "interrupted (checkpoint saved)" if result.interrupted else "finished"
+    click.echo(f"{state}: {result.iterations} iterations, {result.env_steps:,} env steps in {result.wall_s:.1f} s; "
+               f"last eval fraction {result.last_eval_fraction:.3f}; run directory {result.run_dir}")
+
+
+@click.command("evaluate")
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--scenarios", default=None, help="comma-separated scenarios [the run's eval scenario]")
+@click.option("--dt", type=float, default=0.1, show_default=True, help="integration step (s)")
+@click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="a checkpoint file [latest]")
+@click.option("--json", "as_json", is_flag=True)
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="draw the tracks")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="series dir [RUN/eval]")
+@reports_errors
+def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir) -> None:
+    """Run a trained policy through the full channel and report per-scenario results."""
+    from algorithms.runner import load_policy
+    from navsim.evaluation import evaluate_policy
+
+    learner, resolved = load_policy(run_dir, checkpoint)
+    names = [s.strip() for s in scenarios.split(",")] if scenarios else [resolved.run.eval_scenario]
+    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, names, dt=dt,
+                             seed=resolved.run.seed)
+    result.save(Path(out_dir) if out_dir else Path(run_dir) / "eval")
+    keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")
+    report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,
+                                                               "rudder_changes_per_min": s.rudder_changes_per_min,
+                                                               "mean_abs_rudder_deg": s.mean_abs_rudder_deg}
+              for s in result.summaries}
+    if plot_path:
+        from paper_figures.tracks import plot_tracks
+
+        plot_tracks(result, resolved.run.channel, plot_path)
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+        return
+    click.echo(f"{'scenario':<10} {'fraction':>8} {'collided':>8} {'min margin m':>12} {'max drift':>9} "
+               f"{'rudder chg':>10}")
+    for name, r in report.items():
+        click.echo(f"{name:<10} {r['fraction_reached']:>8.3f} {str(r['collided']):>8} "
+                   f"{r['min_margin_distance_m']:>12.1f} {r['max_drift_deg']:>9.2f} {r['rudder_changes']:>10d}")
