@@ -10,6 +10,7 @@ learners register through the ``navsim.learners`` entry-point group, e.g. in the
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from importlib.metadata import entry_points
 
 from channels.errors import NavsimError
@@ -41,7 +42,11 @@ def available() -> dict[str, str]:
     out = {}
     for name, (target, description) in BUILTIN.items():
         module = target.split(":")[0]
-        if importlib.util.find_spec(module) is not None:
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ModuleNotFoundError:
+            found = False
+        if found:
             out[name] = description
     for name, ep in _entry_points().items():
         out.setdefault(name, f"(plugin) {ep.value}")
