@@ -3,37 +3,14 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
-from functools import wraps
 from pathlib import Path
-from typing import Any, TypeVar
 
 import click
 
-from channels.errors import NavsimError
 from channels.loader import list_channels, load_channel, to_geojson
 from channels.report import channel_report, scenario_table
 from channels.scenarios import all_scenarios, get_scenario
-
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def _one_line_errors(command: F) -> F:
-    """Turn a NavsimError into ``error: ...`` on stderr and exit code 2.
-
-    (``cli.main.reports_errors`` does the same, but importing it here would be circular: ``cli.main``
-    imports this module to register the commands.)
-    """
-
-    @wraps(command)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return command(*args, **kwargs)
-        except NavsimError as exc:
-            click.echo(f"error: {exc}", err=True)
-            raise SystemExit(2) from None
-
-    return wrapper  # type: ignore[return-value]
+from cli.errors import reports_errors
 
 
 @click.group("channels")
@@ -42,7 +19,7 @@ def channels() -> None:
 
 
 @channels.command("list")
-@_one_line_errors
+@reports_errors
 def list_command() -> None:
     """List the built-in channels."""
     for name in list_channels():
@@ -53,7 +30,7 @@ def list_command() -> None:
 @channels.command("check")
 @click.argument("file")
 @click.option("--beam-m", type=float, default=None, help="Vessel beam (m): fail when the channel is narrower.")
-@_one_line_errors
+@reports_errors
 def check_command(file: str, beam_m: float | None) -> None:
     """Validate a channel FILE (or built-in name) and print its geometry."""
     click.echo(channel_report(load_channel(file, beam_m=beam_m)))
@@ -75,7 +52,7 @@ def check_command(file: str, beam_m: float | None) -> None:
     default=None,
     help="Also write the channel as GeoJSON (local metres).",
 )
-@_one_line_errors
+@reports_errors
 def show_command(channel_name: str, scenario_name: str | None, output: Path | None, geojson: Path | None) -> None:
     """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions."""
     from paper_figures.channel_plot import channel_figure
@@ -99,7 +76,7 @@ def show_command(channel_name: str, scenario_name: str | None, output: Path | No
     default=None,
     help="Also list the scenarios of this TOML file.",
 )
-@_one_line_errors
+@reports_errors
 def scenarios(as_json: bool, scenario_file: Path | None) -> None:
     """List the environmental scenarios (current towards at the main curve, wind from)."""
     found = all_scenarios(scenario_file)
