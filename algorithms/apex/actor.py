@@ -1,0 +1,186 @@
+"""Ape-X actors (paper Algorithm 1): slices of a batched environment acting eps-greedily with their own
+copies of the Q-network, computing initial priorities (Eq. 11) and flushing local buffers of b experiences.
+
+:class:`ActorWorker` is used in-process (deterministic mode) and inside actor processes
+(:func:`actor_process_main`, async mode). One worker drives one batch environment whose vessels are split
+into ``n_actors`` logical actors; each has its own parameters, synchronised every ``actor_sync_every`` of
+its experiences, and (optionally) its own eps.
+"""
+
+from __future__ import annotations
+
+import queue as queue_module
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from algorithms.apex.config import ApexConfig
+from algorithms.common.networks import NumpyMLP
+from algorithms.common.schedules import linear_schedule, per_actor_epsilons
+
+Weights = list[tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass
+class ActorMessage:
+    """A flushed local buffer: transitions with initial priorities, and the episodes that ended."""
+
+    batch: dict[str, np.ndarray]
+    priorities: np.ndarray
+    episode_returns: list[float] = field(default_factory=list)
+    episode_lengths: list[float] = field(default_factory=list)
+    epsilon_mean: float = float("nan")
+
+    @property
+    def size(self) -> int:
+        return int(len(self.priorities))
+
+
+def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.ndarray], gamma: float,
+                    q_online_next: Callable | None = None) -> np.ndarray:
+    """One-step TD errors r + gamma (1 - terminated) max_a Q(s', a) - Q(s, a) (Eq. 11).
+
+    Truncated transitions (segment ends, time limits) bootstrap from ``next_obs`` (the final observation).
+    With ``q_online_next`` the double-Q target is used: argmax from it, value from ``net_q_next``.
+    """
+    q = net_q(batch["obs"])
+    q_sa = q[np.arange(len(q)), batch["action"]]
+    q_next = net_q_next(batch["next_obs"])
+    if q_online_next is None:
+        best = q_next.max(axis=1)
+    else:
+        best = q_next[np.arange(len(q_next)), q_online_next(batch["next_obs"]).argmax(axis=1)]
+    target = batch["reward"] + gamma * (1.0 - batch["terminated"].astype(np.float32)) * best
+    return (target - q_sa).astype(np.float32)
+
+
+class ActorWorker:
+    """One batch environment split into logical actors."""
+
+    def __init__(self, make_env: Callable, config: ApexConfig, *, n_vessels: int, seed: int, gamma: float,
+                 weights: Weights, first_actor: int = 0, n_actors_total: int | None = None, n_local: int | None = None):
+        self.config = config
+        self.gamma = float(gamma)
+        self.env = make_env(n_vessels=n_vessels, seed=seed)
+        self.n = self.env.num_envs
+        self.n_local = n_local or min(config.n_actors, self.n)
+        # vessel -> logical actor (contiguous slices)
+        self.actor_of = (np.arange(self.n) * self.n_local) // self.n
+        self.slices = [np.flatnonzero(self.actor_of == a) for a in range(self.n_local)]
+        self.nets = [NumpyMLP(weights) for _ in range(self.n_local)]
+        self.since_sync = np.zeros(self.n_local, dtype=np.int64)
+        total = n_actors_total or self.n_local
+        eps_all = per_actor_epsilons(total, config.per_actor_base, config.per_actor_alpha)
+        self.fixed_eps = np.asarray(eps_all[first_actor:first_actor + self.n_local], dtype=np.float64)
+        self.rng = np.random.default_rng(seed + 7919)
+        self.obs = self.env.reset(seed=seed)
+        self._pending: list[dict[str, np.ndarray]] = []
+        self._pending_prio: list[np.ndarray] = []
+        self._pending_size = 0
+        self._returns: list[float] = []
+        self._lengths: list[float] = []
+        self._eps_trace: list[float] = []
+
+    def epsilon(self, global_steps: int) -> np.ndarray:
+        """eps per vessel: the shared linear schedule (paper Fig. 12) or the fixed per-actor values."""
+        if self.config.exploration == "per-actor":
+            return self.fixed_eps[self.actor_of]
+        eps = float(linear_schedule(self.config.epsilon_start, self.config.epsilon_end,
+                                    self.config.epsilon_decay_steps, global_steps))
+        return np.full(self.n, eps)
+
+    def _q(self, obs: np.ndarray) -> np.ndarray:
+        out = np.empty((len(obs), self.nets[0].out_dim), dtype=np.float32)
+        for a, idx in enumerate(self.slices):
+            out[idx] = self.nets[a](obs[idx])
+        return out
+
+    def needs_sync(self) -> np.ndarray:
+        return self.since_sync >= self.config.actor_sync_every
+
+    def sync(self, weights: Weights, actors: np.ndarray | None = None) -> None:
+        """theta_actor <- theta for the given logical actors (Algorithm 1, line 17)."""
+        for a in np.flatnonzero(np.ones(self.n_local, bool) if actors is None else actors):
+            self.nets[a].set_weights(weights)
+            self.since_sync[a] = 0
+
+    def collect(self, global_steps: int) -> ActorMessage | None:
+        """Step every vessel once; return a flushed local buffer when it holds >= b experiences."""
+        obs = self.obs
+        q = self._q(obs)
+        eps = self.epsilon(global_steps)
+        greedy = q.argmax(axis=1)
+        explore = self.rng.random(self.n) < eps
+        actions = np.where(explore, self.rng.integers(0, q.shape[1], self.n), greedy).astype(np.int64)
+        next_obs, reward, terminated, truncated, info = self.env.step(actions)
+        done = terminated | truncated
+        bootstrap_obs = np.where(done[:, None], info["final_obs"], next_obs).astype(np.float32)
+        batch = {"obs": obs.astype(np.float32), "action": actions, "reward": reward.astype(np.float32),
+                 "next_obs": bootstrap_obs, "terminated": terminated.astype(bool), "truncated": truncated.astype(bool)}
+        # initial priorities with the actor's own parameters (Eq. 11)
+        q_next = self._q(bootstrap_obs)
+        target = batch["reward"] + self.gamma * (1.0 - batch["terminated"]) * q_next.max(axis=1)
+        td = target - q[np.arange(self.n), actions]
+        self._pending.append(batch)
+        self._pending_prio.append(np.abs(td).astype(np.float32))
+        self._pending_size += self.n
+        if done.any():
+            self._returns.extend(info["episode"]["return"][done].tolist())
+            self._lengths.extend(info["episode"]["length"][done].tolist())
+        self._eps_trace.append(float(eps.mean()))
+        self.obs = next_obs
+        self.since_sync += np.bincount(self.actor_of, minlength=self.n_local)
+        if self._pending_size < self.config.local_buffer:
+            return None
+        message = ActorMessage({k: np.concatenate([b[k] for b in self._pending]) for k in batch},
+                               np.concatenate(self._pending_prio), self._returns, self._lengths,
+                               float(np.mean(self._eps_trace)))
+        self._pending, self._pending_prio, self._pending_size = [], [], 0
+        self._returns, self._lengths, self._eps_trace = [], [], []
+        return message
+
+
+def flatten_weights(weights: Weights) -> np.ndarray:
+    return np.concatenate([np.concatenate([w.ravel(), b.ravel()]) for w, b in weights]).astype(np.float32)
+
+
+def unflatten_weights(flat: np.ndarray, template: Weights) -> Weights:
+    out, k = [], 0
+    for w, b in template:
+        nw, nb = w.size, b.size
+        out.append((flat[k:k + nw].reshape(w.shape).copy(), flat[k + nw:k + nw + nb].reshape(b.shape).copy()))
+        k += nw + nb
+    return out
+
+
+def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, template: Weights,
+                       first_actor: int, n_actors_total: int, n_local: int, shared_weights, weights_version,
+                       global_steps, out_queue, stop_event) -> None:
+    """Entry point of an actor process (spawned: Taichi is initialised here, never inherited)."""
+    import os
+
+    os.environ.setdefault("NAVSIM_THREADS", "1")
+    from navsim.runtime import ensure_init
+
+    ensure_init("cpu", cpu_threads=1)
+    weights = unflatten_weights(np.frombuffer(shared_weights.get_obj(), dtype=np.float32).copy(), template)
+    worker = ActorWorker(make_env, config, n_vessels=n_vessels, seed=seed, gamma=gamma, weights=weights,
+                         first_actor=first_actor, n_actors_total=n_actors_total, n_local=n_local)
+    seen_version = weights_version.value
+    while not stop_event.is_set():
+        due = worker.needs_sync()
+        if due.any() and weights_version.value != seen_version:
+            with shared_weights.get_lock():
+                flat = np.frombuffer(shared_weights.get_obj(), dtype=np.float32).copy()
+                seen_version = weights_version.value
+            worker.sync(unflatten_weights(flat, template), due)
+        message = worker.collect(int(global_steps.value))
+        if message is None:
+            continue
+        while not stop_event.is_set():
+            try:
+                out_queue.put(message, timeout=0.5)
+                break
+            except queue_module.Full:
+                continue

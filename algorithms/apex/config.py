@@ -1,0 +1,66 @@
+"""Ape-X DQN settings: the paper's values (IV-C) as defaults, each with its source and interpretation.
+
+How each paper setting is interpreted (learners.md §1.3 lists the ambiguities of RLlib's Ape-X):
+
+* ``target_update_every = 800_000`` (T_theta = 8e5 "steps of experience tuples"): counted in *trained
+  samples* (gradient steps x batch size), as RLlib's Ape-X counts it. At the default replay ratio of 1
+  trained sample per collected experience this equals 8e5 collected experiences, so both readings agree:
+  a 6e6-experience run makes about 7 target copies.
+* ``epsilon``: the paper's linear decay from 100 % to 10 % over 2e6 steps (Fig. 12), evaluated at the total
+  number of collected experiences and shared by every actor. RLlib's PerWorkerEpsilonGreedy would override
+  such a schedule; ``exploration = "per-actor"`` gives Ape-X's fixed eps_i = 0.4^(1 + 7 i / (N - 1)) instead.
+* Segment ends bootstrap (they are ``truncated``); only collisions and the channel end are terminal.
+* ``local_buffer = 50`` (b): an actor flushes its local buffer (with priorities from its own parameters,
+  Eq. 11) once it holds at least b experiences; an actor steps all its vessels at once, so with >= 50
+  vessels per actor every step is a flush.
+* ``actor_sync_every = 400``: T_actor is not given in the paper; RLlib's Ape-X default
+  (max_weight_sync_delay = 400 experiences) is used.
+* One-step targets with a plain max (Eqs. 11 and 13): ``double_q = False``. Ape-X's double-Q target (argmax
+  from the online net, value from the target net) is an option; n-step returns are not implemented.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# Settings the paper shares between Ape-X and PPO (IV-D: "same hyperparameters that are common to both").
+SHARED_LEARNING_RATE = 1e-3  # paper IV-C: l_r = 0.001
+SHARED_BATCH_SIZE = 128  # paper IV-C: B = 128
+SHARED_HIDDEN = (64, 32)  # paper IV-C: 7-64-32-5 MLP, ReLU
+SHARED_N_ACTORS = 4  # logical actors (paper: one per core of 48); slices of the batched environment
+
+
+@dataclass
+class ApexConfig:
+    """Ape-X DQN hyperparameters (defaults: paper IV-C unless the comment names another source)."""
+
+    hidden: tuple[int, ...] = SHARED_HIDDEN
+    learning_rate: float = SHARED_LEARNING_RATE
+    adam_eps: float = 1e-8  # torch / RLlib DQN default
+    batch_size: int = SHARED_BATCH_SIZE
+    replay_capacity: int = 480_000  # N_buf = 4.8e5, FIFO removal of the oldest
+    priority_alpha: float = 0.6  # Ape-X paper / RLlib prioritized_replay_alpha
+    priority_beta: float = 0.4  # Ape-X paper / RLlib prioritized_replay_beta (fixed, no annealing)
+    priority_eps: float = 1e-6  # RLlib prioritized_replay_eps
+    replay_ratio: float = 1.0  # trained samples per collected experience (RLlib Ape-X training_intensity = 1)
+    learning_starts: int = 50_000  # RLlib Ape-X num_steps_sampled_before_learning_starts
+    target_update_every: int = 800_000  # T_theta, in trained samples (see module docstring)
+    grad_clip_norm: float = 40.0  # RLlib DQN grad_clip
+    huber_delta: float = 1.0  # Eq. 12 + DQN: squared inside +-1, absolute outside
+    double_q: bool = False  # Eq. 13 uses max_a Q(s', a; theta-)
+    exploration: str = "linear"  # "linear" (paper Fig. 12) or "per-actor" (Ape-X eps_i)
+    epsilon_start: float = 1.0  # paper IV-C
+    epsilon_end: float = 0.1  # paper IV-C
+    epsilon_decay_steps: int = 2_000_000  # paper IV-C
+    per_actor_base: float = 0.4  # Ape-X eps (Horgan et al. 2018)
+    per_actor_alpha: float = 7.0  # Ape-X alpha
+    n_actors: int = SHARED_N_ACTORS  # logical actors, each a slice of the vessels with its own parameters
+    local_buffer: int = 50  # b, paper IV-C
+    actor_sync_every: int = 400  # T_actor in experiences per actor (RLlib max_weight_sync_delay)
+    mode: str = "async"  # "async": actor process(es) + learner run concurrently; "sync": deterministic, one process
+    actor_processes: int = 1  # async mode: processes hosting the logical actors (each its own Taichi runtime)
+    queue_size: int = 16  # async mode: batches in flight between actors and learner (back-pressure)
+    backend: str = "local"  # "local" or "ray" (actors as Ray actors)
+    ray_address: str = ""  # Ray cluster address; "" starts a local Ray instance
+    ray_replay_shards: int = 1  # Ray backend: replay memory shards
+    torch_threads: int = 1  # learners.md §5.2: 1 thread is fastest for this MLP

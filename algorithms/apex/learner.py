@@ -1,0 +1,307 @@
+"""Ape-X DQN: asynchronous actors, one prioritized replay memory, one learner (paper III-E, Algorithm 2).
+
+Two ways to run, same learner:
+
+* ``mode = "async"`` (default): actor process(es) step their Taichi batch environments and push flushed
+  local buffers through a bounded queue while this process trains; parameters reach the actors through
+  shared memory. The queue's bound is the back-pressure that holds the replay ratio.
+* ``mode = "sync"``: actors and learner alternate in one process, deterministically (tests).
+
+The learner (Algorithm 2): sample a prioritized batch of B = 128, Huber loss on the TD error with
+importance-sampling weights (Eqs. 12-13), Adam, priorities written back, target network copied every
+T_theta trained samples; one iteration per 1,000 collected experiences (N_step-per-iter, paper IV-C).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import queue as queue_module
+import time
+from typing import Any
+
+import numpy as np
+
+from algorithms.apex.actor import ActorMessage, ActorWorker, actor_process_main, flatten_weights
+from algorithms.apex.config import ApexConfig
+from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
+from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_weights, set_torch_threads
+from algorithms.common.replay import PrioritizedReplay
+from algorithms.common.schedules import linear_schedule
+
+
+class ApexDQN(Learner):
+    name = "apex-dqn"
+    description = "Ape-X DQN: async actors, prioritized replay (the paper's method)"
+    Config = ApexConfig
+    default_steps = 6_000_000  # paper IV-D
+    diagnostic_keys = ("loss", "td_error", "learner_updates_per_s", "experiences_per_s", "replay_size",
+                       "mean_priority", "target_updates", "trained_samples", "actor_restarts")
+
+    def __init__(self, spec: Any, config: ApexConfig, seed: int, run: RunConfig | None = None):
+        super().__init__(spec, config, seed, run)
+        import torch
+
+        _validate(config)
+        set_torch_threads(config.torch_threads)
+        torch.manual_seed(seed)
+        self.torch = torch
+        self.online = mlp(spec.obs_dim, config.hidden, spec.n_actions)
+        self.target = copy.deepcopy(self.online)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate, eps=config.adam_eps)
+        self.replay = PrioritizedReplay(config.replay_capacity, spec.obs_dim, alpha=config.priority_alpha,
+                                        eps=config.priority_eps)
+        self.rng = np.random.default_rng(seed)
+        self.env_steps = 0
+        self.updates = 0
+        self.trained_samples = 0
+        self.last_target_at = 0
+        self.target_updates = 0
+        self.owed_updates = 0.0
+        self.actor_restarts = 0
+        self._backend = None
+
+    # ------------------------------------------------------------------ acting
+    def epsilon(self) -> float:
+        c = self.config
+        return float(linear_schedule(c.epsilon_start, c.epsilon_end, c.epsilon_decay_steps, self.env_steps))
+
+    def act(self, observations: np.ndarray, explore: bool = False) -> np.ndarray:
+        with self.torch.no_grad():
+            q = self.online(self.torch.as_tensor(np.asarray(observations, dtype=np.float32)))
+        actions = q.argmax(dim=1).numpy().astype(np.int64)
+        if explore:
+            mask = self.rng.random(len(actions)) < self.epsilon()
+            actions = np.where(mask, self.rng.integers(0, self.spec.n_actions, len(actions)), actions)
+        return actions
+
+    # ------------------------------------------------------------------ set-up
+    def setup(self, make_env: MakeEnv) -> None:
+        weights = numpy_weights(self.online)
+        if self.config.backend == "ray":
+            from algorithms.apex.ray_backend import RayActors
+
+            self._backend = RayActors(make_env, self.config, self.run, weights, self.env_steps)
+        elif self.config.mode == "sync":
+            self._backend = _InProcessActors(make_env, self.config, self.run, weights)
+        else:
+            self._backend = _ProcessActors(make_env, self.config, self.run, weights, self.env_steps)
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+            self._backend = None
+
+    # ------------------------------------------------------------------ learning
+    def run_iteration(self) -> IterationResult:
+        if self._backend is None:
+            raise RuntimeError("setup() must be called before run_iteration()")
+        goal = self.env_steps + self.run.steps_per_iteration
+        returns: list[float] = []
+        lengths: list[float] = []
+        losses: list[float] = []
+        tds: list[float] = []
+        eps: list[float] = []
+        updates_before, t0 = self.updates, time.perf_counter()
+        steps_before = self.env_steps
+        while self.env_steps < goal:
+            message = self._backend.next_message(self.env_steps)
+            self.replay.add(message.batch, message.priorities)
+            self.env_steps += message.size
+            returns.extend(message.episode_returns)
+            lengths.extend(message.episode_lengths)
+            eps.append(message.epsilon_mean)
+            if self.replay.size >= self.config.learning_starts:
+                self.owed_updates += message.size * self.config.replay_ratio / self.config.batch_size
+                while self.owed_updates >= 1.0:
+                    loss, td = self._train_step()
+                    losses.append(loss)
+                    tds.append(td)
+                    self.owed_updates -= 1.0
+                self._backend.publish(numpy_weights(self.online), self.env_steps)
+        elapsed = max(time.perf_counter() - t0, 1e-9)
+        self.actor_restarts = self._backend.restarts
+        diagnostics = {
+            "epsilon": float(np.mean(eps)) if eps else self.epsilon(),
+            "loss": float(np.mean(losses)) if losses else math.nan,
+            "td_error": float(np.mean(tds)) if tds else math.nan,
+            "learner_updates_per_s": (self.updates - updates_before) / elapsed,
+            "experiences_per_s": (self.env_steps - steps_before) / elapsed,
+            "replay_size": float(self.replay.size),
+            "mean_priority": float(self.replay.mean_priority),
+            "target_updates": float(self.target_updates),
+            "trained_samples": float(self.trained_samples),
+            "actor_restarts": float(self.actor_restarts),
+        }
+        return IterationResult(self.env_steps, returns, lengths, diagnostics)
+
+    def _train_step(self) -> tuple[float, float]:
+        """One gradient step on a prioritized batch (Algorithm 2, lines 5-9)."""
+        torch = self.torch
+        c = self.config
+        batch, indices, weights = self.replay.sample(c.batch_size, beta=c.priority_beta, rng=self.rng)
+        obs = torch.as_tensor(batch["obs"])
+        next_obs = torch.as_tensor(batch["next_obs"])
+        actions = torch.as_tensor(batch["action"])
+        rewards = torch.as_tensor(batch["reward"])
+        not_terminal = 1.0 - torch.as_tensor(batch["terminated"].astype(np.float32))
+        q = self.online(obs).gather(1, actions[:, None]).squeeze(1)
+        with torch.no_grad():
+            q_next_target = self.target(next_obs)
+            if c.double_q:
+                best = q_next_target.gather(1, self.online(next_obs).argmax(dim=1, keepdim=True)).squeeze(1)
+            else:
+                best = q_next_target.max(dim=1).values
+            g = rewards + self.run.gamma * not_terminal * best  # Eq. 13
+        td = g - q
+        loss = huber_td_loss(td, torch.as_tensor(weights), delta=c.huber_delta)
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.online.parameters(), c.grad_clip_norm)
+        self.optimizer.step()
+        td_abs = td.detach().abs().numpy()
+        self.replay.update_priorities(indices, td_abs)  # learner's write-back (primary parameters)
+        self.updates += 1
+        self.trained_samples += c.batch_size
+        if self.trained_samples - self.last_target_at >= c.target_update_every:
+            hard_update(self.target, self.online)  # theta- <- theta
+            self.last_target_at = self.trained_samples
+            self.target_updates += 1
+        return float(loss.item()), float(td_abs.mean())
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "online": self.online.state_dict(), "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "replay": self.replay.state_dict(),
+            "counters": {"env_steps": self.env_steps, "updates": self.updates, "trained_samples": self.trained_samples,
+                         "last_target_at": self.last_target_at, "target_updates": self.target_updates,
+                         "owed_updates": self.owed_updates, "actor_restarts": self.actor_restarts},
+            "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.online.load_state_dict(state["online"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.replay.load_state_dict(state["replay"])
+        for key, value in state["counters"].items():
+            setattr(self, key, value)
+        self.rng.bit_generator.state = state["rng"]
+        self.torch.set_rng_state(state["torch_rng"])
+
+
+def _validate(c: ApexConfig) -> None:
+    checks = [
+        (c.batch_size >= 1, "batch_size must be >= 1"),
+        (c.replay_capacity >= c.batch_size, "replay_capacity must be >= batch_size"),
+        (c.learning_rate > 0, "learning_rate must be > 0"),
+        (c.replay_ratio > 0, "replay_ratio must be > 0"),
+        (c.n_actors >= 1, "n_actors must be >= 1"),
+        (c.actor_processes >= 1, "actor_processes must be >= 1"),
+        (c.local_buffer >= 1, "local_buffer must be >= 1"),
+        (c.target_update_every >= 1, "target_update_every must be >= 1"),
+        (c.exploration in ("linear", "per-actor"), "exploration must be 'linear' or 'per-actor'"),
+        (c.mode in ("async", "sync"), "mode must be 'async' or 'sync'"),
+        (c.backend in ("local", "ray"), "backend must be 'local' or 'ray'"),
+        (0 <= c.priority_alpha <= 1 and 0 <= c.priority_beta <= 1,
+         "priority_alpha and priority_beta must be in [0, 1]"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise ConfigError(f"apex-dqn: {message}")
+
+
+class _InProcessActors:
+    """Deterministic mode: the actor worker runs in this process, stepped when the learner needs data."""
+
+    restarts = 0
+
+    def __init__(self, make_env: MakeEnv, config: ApexConfig, run: RunConfig, weights):
+        self.worker = ActorWorker(make_env, config, n_vessels=run.n_vessels, seed=run.seed, gamma=run.gamma,
+                                  weights=weights)
+        self.latest = weights
+
+    def next_message(self, global_steps: int) -> ActorMessage:
+        while True:
+            due = self.worker.needs_sync()
+            if due.any():
+                self.worker.sync(self.latest, due)
+            message = self.worker.collect(global_steps)
+            if message is not None:
+                return message
+
+    def publish(self, weights, global_steps: int) -> None:
+        self.latest = weights
+
+    def close(self) -> None:
+        pass
+
+
+class _ProcessActors:
+    """Async mode: actor processes (spawned) feed a bounded queue; weights go out through shared memory."""
+
+    def __init__(self, make_env: MakeEnv, config: ApexConfig, run: RunConfig, weights, env_steps: int):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")  # Taichi must never be forked (perf_ecosystem.md §1.4)
+        flat = flatten_weights(weights)
+        self.shared = ctx.Array("f", len(flat))
+        np.frombuffer(self.shared.get_obj(), dtype=np.float32)[:] = flat
+        self.version = ctx.Value("q", 0)
+        self.global_steps = ctx.Value("q", int(env_steps))
+        self.queue = ctx.Queue(maxsize=config.queue_size)
+        self.stop = ctx.Event()
+        self.restarts = 0
+        self.procs = []
+        n_proc = config.actor_processes
+        vessels = np.array_split(np.arange(run.n_vessels), n_proc)
+        actors = np.array_split(np.arange(config.n_actors), n_proc)
+        self._spawn_args = []
+        for p in range(n_proc):
+            args = (make_env, config, len(vessels[p]), run.seed + 1000 * p, run.gamma, weights,
+                    int(actors[p][0]) if len(actors[p]) else 0, config.n_actors, max(1, len(actors[p])),
+                    self.shared, self.version, self.global_steps, self.queue, self.stop)
+            self._spawn_args.append(args)
+            proc = ctx.Process(target=actor_process_main, args=args, daemon=True, name=f"navsim-actor-{p}")
+            proc.start()
+            self.procs.append(proc)
+        self.ctx = ctx
+
+    def next_message(self, global_steps: int) -> ActorMessage:
+        self.global_steps.value = int(global_steps)
+        while True:
+            try:
+                return self.queue.get(timeout=1.0)
+            except queue_module.Empty:
+                self._restart_dead()
+
+    def _restart_dead(self) -> None:
+        for p, proc in enumerate(self.procs):
+            if not proc.is_alive():
+                self.restarts += 1
+                new = self.ctx.Process(target=actor_process_main, args=self._spawn_args[p], daemon=True,
+                                       name=f"navsim-actor-{p}")
+                new.start()
+                self.procs[p] = new
+
+    def publish(self, weights, global_steps: int) -> None:
+        flat = flatten_weights(weights)
+        with self.shared.get_lock():
+            np.frombuffer(self.shared.get_obj(), dtype=np.float32)[:] = flat
+            self.version.value += 1
+
+    def close(self) -> None:
+        self.stop.set()
+        deadline = time.time() + 10.0
+        while any(p.is_alive() for p in self.procs) and time.time() < deadline:
+            try:
+                while True:
+                    self.queue.get_nowait()
+            except queue_module.Empty:
+                pass
+            time.sleep(0.05)
+        for p in self.procs:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=2.0)

@@ -1,0 +1,109 @@
+"""Ape-X DQN: actor priorities, learner write-back, target copies, a context bandit, determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from fake_envs import ContextBandit
+
+from algorithms.apex.actor import ActorWorker, td_errors_numpy
+from algorithms.apex.config import ApexConfig
+from algorithms.apex.learner import ApexDQN
+from algorithms.base import RunConfig
+from algorithms.common.networks import NumpyMLP, numpy_weights
+from navsim.env.batch import EnvSpec
+
+
+def _learner(**overrides) -> ApexDQN:
+    config = dataclasses.replace(ApexConfig(), mode="sync", learning_starts=256, replay_capacity=4096,
+                                 target_update_every=2048, **overrides)
+    run = RunConfig(n_vessels=32, steps_per_iteration=256, gamma=0.9, seed=3)
+    learner = ApexDQN(EnvSpec(), config, seed=3, run=run)
+    learner.setup(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed))
+    return learner
+
+
+def test_actor_priorities_are_td_errors_with_its_own_parameters():
+    config = dataclasses.replace(ApexConfig(), local_buffer=50)
+    learner = _learner()
+    weights = numpy_weights(learner.online)
+    worker = ActorWorker(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed), config, n_vessels=32, seed=1,
+                         gamma=0.9, weights=weights)
+    message = None
+    while message is None:
+        message = worker.collect(0)
+    assert message.size >= 50
+    net = NumpyMLP(weights)
+    expected = np.abs(td_errors_numpy(net, net, message.batch, 0.9))
+    np.testing.assert_allclose(message.priorities, expected, rtol=1e-5, atol=1e-6)
+
+
+def test_learner_writes_back_priorities_of_exactly_the_sampled_indices(monkeypatch):
+    learner = _learner()
+    learner.run_iteration()
+    learner.run_iteration()
+    before = learner.replay.probabilities(np.arange(learner.replay.size)).copy()
+    sampled = {}
+    original = learner.replay.sample
+
+    def spy(*args, **kwargs):
+        batch, idx, w = original(*args, **kwargs)
+        sampled["idx"] = idx
+        return batch, idx, w
+
+    monkeypatch.setattr(learner.replay, "sample", spy)
+    leaves_before = learner.replay.tree.leaves()[: learner.replay.size].copy()
+    learner._train_step()
+    leaves_after = learner.replay.tree.leaves()[: learner.replay.size]
+    changed = np.flatnonzero(leaves_before != leaves_after)
+    assert set(changed) <= set(sampled["idx"].tolist())
+    assert len(changed) > 0
+    assert before.shape == (learner.replay.size,)
+
+
+def test_target_network_equals_online_right_after_a_copy():
+    learner = _learner()
+    while learner.target_updates == 0:
+        learner.run_iteration()
+    # the copy happened on the last step that crossed the threshold: compare right after forcing one
+    learner.last_target_at = -learner.config.target_update_every
+    learner._train_step()
+    for p_online, p_target in zip(learner.online.parameters(), learner.target.parameters(), strict=True):
+        assert torch.equal(p_online, p_target)
+
+
+def test_per_actor_epsilons_and_linear_schedule():
+    config = dataclasses.replace(ApexConfig(), exploration="per-actor", n_actors=4)
+    learner = _learner()
+    worker = ActorWorker(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed), config, n_vessels=8, seed=0,
+                         gamma=0.9, weights=numpy_weights(learner.online))
+    eps = worker.epsilon(0)
+    assert eps[0] == pytest.approx(0.4) and eps[-1] == pytest.approx(0.4**8)
+    linear = ActorWorker(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed), ApexConfig(), n_vessels=8,
+                         seed=0, gamma=0.9, weights=numpy_weights(learner.online))
+    assert linear.epsilon(0)[0] == pytest.approx(1.0)
+    assert linear.epsilon(1_000_000)[0] == pytest.approx(0.55)
+    assert linear.epsilon(2_000_000)[0] == pytest.approx(0.1)
+    assert linear.epsilon(5_000_000)[0] == pytest.approx(0.1)
+
+
+def test_learns_a_context_dependent_bandit():
+    learner = _learner(epsilon_decay_steps=6000, replay_ratio=4.0)
+    for _ in range(40):
+        learner.run_iteration()
+    env = ContextBandit(3000, seed=99)
+    obs = env.reset(seed=99)
+    accuracy = float(np.mean(learner.act(obs, explore=False) == env.correct(obs)))
+    assert accuracy >= 0.95
+
+
+def test_sync_mode_is_deterministic():
+    results = []
+    for _ in range(2):
+        learner = _learner()
+        rows = [learner.run_iteration().diagnostics for _ in range(6)]
+        results.append([(r["loss"], r["td_error"], r["mean_priority"]) for r in rows])
+    assert results[0] == results[1]
