@@ -162,3 +162,15 @@ def test_bad_actions_raise_clear_errors():
         env.step(np.array([0.5, 1.0]))
     with pytest.raises(SimulationInputError, match="mode"):
         BatchChannelEnv("straight", ["calm"], n_vessels=2, mode="sideways")
+
+
+def test_start_offsets_perturb_every_start():
+    env = BatchChannelEnv("straight", ["calm"], n_vessels=3, mode="full")
+    env.set_start_offsets(lateral_m=np.array([-20.0, 0.0, 30.0]), heading_rad=0.05, speed_mps=-0.5)
+    obs = env.reset(seed=0)
+    np.testing.assert_allclose(obs[:, 0], [-0.2, 0.0, 0.3], atol=1e-4)
+    state = env.sim.state_numpy()
+    np.testing.assert_allclose(state[:, 3], 3.5, atol=1e-5)
+    np.testing.assert_allclose(state[:, 2], env.geometry.headings[0] + 0.05, atol=1e-5)
+    with pytest.raises(SimulationInputError, match="speed"):
+        env.set_start_offsets(speed_mps=-5.0)

@@ -221,6 +221,20 @@ class BatchChannelEnv:
                 "progress": out[:, K.O_PROGRESS].copy()}
         return obs, reward, terminated, truncated, info
 
+    def set_start_offsets(self, lateral_m: Any = 0.0, heading_rad: Any = 0.0, speed_mps: Any = 0.0) -> None:
+        """Per-vessel perturbation of every start (teleporting reset): lateral offset from the path (m, + to
+        starboard), heading offset (rad) and speed offset (m/s) relative to the approach speed. Scalars or (N,)."""
+        values = [np.broadcast_to(np.asarray(v, dtype=np.float64), (self.n,))
+                  for v in (lateral_m, heading_rad, speed_mps)]
+        for name, v in zip(("lateral_m", "heading_rad", "speed_mps"), values, strict=True):
+            if not np.all(np.isfinite(v)):
+                raise SimulationInputError(f"start offset {name} must be finite")
+        if np.any(APPROACH_SPEED_MPS + values[2] <= 0):
+            raise SimulationInputError("start speed offset would make the start speed <= 0")
+        self._ep_f[:, K.EF_OFF_LATERAL] = values[0]
+        self._ep_f[:, K.EF_OFF_HEADING] = values[1]
+        self._ep_f[:, K.EF_OFF_SPEED] = values[2]
+
     @property
     def last_records(self) -> np.ndarray:
         """(N, checks_per_action, REC_WIDTH) rows of the last step (``record=True`` only)."""

@@ -37,9 +37,11 @@ from navsim.runtime import ti
 # ep_i columns
 EI_SEG, EI_START, EI_STEPS, EI_EPISODE, EI_ACTIVE, EI_CHANGES, EI_PREV_ACTION, EI_SCENARIO = range(8)
 EI_WIDTH = 8
-# ep_f columns
-EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS = range(5)
-EF_WIDTH = 5
+# ep_f columns; the last three are set by the host: the start perturbation applied at every teleporting reset
+# (lateral offset in m, + to starboard of the path; heading offset in rad; speed offset in m/s)
+EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS, EF_OFF_LATERAL, EF_OFF_HEADING, \
+    EF_OFF_SPEED = range(8)
+EF_WIDTH = 8
 # env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s)
 F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H = range(7)
 ENV_F_WIDTH = 7
@@ -136,10 +138,12 @@ def env_kernels(real_name: str = "float32") -> SimpleNamespace:
             if env_i[I_MODE] == MODE_SEGMENT:
                 k = env_i[I_START_LO] + random_index(env_i[I_SEED], i, ep_i[i, EI_EPISODE], env_i[I_START_N])
             wp = gi[H_WP]
-            state[i, 0] = gf[wp + 2 * k]
-            state[i, 1] = gf[wp + 2 * k + 1]
-            state[i, 2] = geo.segment_heading(gf, gi, k)
-            state[i, 3] = env_f[F_SPEED]
+            h = geo.segment_heading(gf, gi, k)
+            lateral = ep_f[i, EF_OFF_LATERAL]
+            state[i, 0] = gf[wp + 2 * k] + lateral * ti.cos(h)
+            state[i, 1] = gf[wp + 2 * k + 1] - lateral * ti.sin(h)
+            state[i, 2] = h + ep_f[i, EF_OFF_HEADING]
+            state[i, 3] = env_f[F_SPEED] + ep_f[i, EF_OFF_SPEED]
             state[i, 4] = 0.0
             state[i, 5] = 0.0
             state[i, 6] = 0.0

@@ -1,0 +1,302 @@
+"""``navsim/Channel-v0``: one vessel in a channel as a standard :class:`gymnasium.Env`.
+
+A thin view of an N = 1 :class:`~navsim.env.batch.BatchChannelEnv` without auto-reset, so the problem is the
+paper's Section III exactly (see :mod:`navsim.env.spec` for the variables, signs and reward):
+
+* observation: ``Box(7,)`` float32, the Table 1 variables divided by their Table 2 factors plus
+  ``next_seg_diff_angle`` (rad), **clipped** into the finite bounds :data:`OBS_LOW` / :data:`OBS_HIGH`;
+* action: ``Discrete(5)``, the rudder levels -50, -20, 0, +20, +50 % of 35 deg (+ = starboard), each held
+  for 10 s with the propeller at 60 %;
+* reward: Eq. 6-10 (``float``); ``terminated`` on collision or at the channel end; ``truncated`` when the
+  segment is done (second way-point ahead passed: the value is bootstrapped, the state is not absorbing) or
+  at the time limit;
+* ``info``: ``progress`` (furthest fraction of the channel reached in the episode) every step; at the
+  episode end also ``episode_stats`` (return, length, fraction, min_margin_m, min_margin_at_fraction,
+  collided, reason, max_drift_rad, rudder_changes). The key is not ``episode`` so that Gymnasium's
+  ``RecordEpisodeStatistics`` (and SB3's ``Monitor``), which own that key, still work on top.
+
+``reset(seed=s)`` seeds ``self.np_random``; every reset then draws the batch seed from ``self.np_random``,
+so the start way-point (segment mode: random, paper III-E) and the whole rollout are reproducible. Unlike
+the batched environment's auto-reset, a reset always starts a fresh episode on the path at a way-point
+(the batch continues from the same ship state after a completed segment).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import OrderedDict
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from channels.loader import load_channel
+from channels.model import Channel
+from channels.scenarios import Scenario, get_scenario
+from navsim.env import registration
+from navsim.env.batch import EPISODE_KEYS, MODES, BatchChannelEnv
+from navsim.env.render import ChannelRenderer
+from navsim.env.spec import (
+    COLLISION_PENALTY,
+    DIVIDING_FACTORS,
+    N_ACTIONS,
+    OBS_DIM,
+    OBS_NAMES,
+    REASON_NAMES,
+    REWARD_K,
+)
+from navsim.errors import SimulationInputError
+from navsim.physics.simulator import TRAIN_DT_S
+from navsim.vessels import Vessel, load_vessel
+
+#: Table 1 ranges (physical units) in OBS_NAMES order; the context variable (rad) is a wrapped angle.
+TABLE1_RANGES = ((-100.0, 100.0), (-math.pi, math.pi), (-1.0, 1.0), (-8.0, 8.0), (-1.0, 1.0), (0.0, 1000.0),
+                 (-math.pi, math.pi))
+#: How much wider than Table 1 the observation bounds are, per variable:
+#: dist_to_path x10 (+-1 km; the channels' margins lie up to ~160 m from the path, the bound never binds),
+#: cog_error x1 (a wrapped angle: +-pi is exact), rate_of_turn x1 (+-1 rad/s is already far beyond a large
+#: ship's), lat_wind_vel x4 (+-32 m/s: the 20 kn scenarios, 10.3 m/s, and Table 4's +20 % exceed Table 1's
+#: 8 m/s), lat_curr_vel x4 (+-4 m/s), dist_to_waypoint x10 (10 km; segments are <= 650 m), the context angle x1.
+BOUND_FACTORS = (10.0, 1.0, 1.0, 4.0, 4.0, 10.0, 1.0)
+#: Observation bounds: Table 1 range x BOUND_FACTORS / Table 2 factor (float32). Observations are clipped
+#: into them (``np.clip``), so the Box always contains what the environment returns.
+OBS_LOW = np.array([lo * g / f for (lo, _), g, f in zip(TABLE1_RANGES, BOUND_FACTORS, DIVIDING_FACTORS, strict=True)],
+                   dtype=np.float32)
+OBS_HIGH = np.array([hi * g / f for (_, hi), g, f in zip(TABLE1_RANGES, BOUND_FACTORS, DIVIDING_FACTORS, strict=True)],
+                    dtype=np.float32)
+
+RESET_OPTIONS = ("scenario", "mode", "start_waypoint")
+_MAX_CACHED_BATCHES = 4
+
+
+def single_observation_space(seed: int | None = None) -> spaces.Box:
+    """The ``Box(7,)`` float32 observation space of one vessel."""
+    return spaces.Box(OBS_LOW.copy(), OBS_HIGH.copy(), shape=(OBS_DIM,), dtype=np.float32, seed=seed)
+
+
+def single_action_space(seed: int | None = None) -> spaces.Discrete:
+    """The ``Discrete(5)`` rudder-level action space of one vessel."""
+    return spaces.Discrete(N_ACTIONS, seed=seed)
+
+
+def clip_obs(obs: np.ndarray) -> np.ndarray:
+    """Observations (..., 7) clipped into [OBS_LOW, OBS_HIGH], in place; returns ``obs``."""
+    return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
+
+
+def episode_stats(episode: dict[str, np.ndarray], i: int) -> dict[str, Any]:
+    """Vessel i's episode statistics from a batch ``info["episode"]`` as plain Python values."""
+    e = {key: episode[key][i] for key in EPISODE_KEYS}
+    return {
+        "return": float(e["return"]),
+        "length": int(e["length"]),
+        "fraction": float(e["fraction"]),
+        "min_margin_m": float(e["min_margin_m"]),
+        "min_margin_at_fraction": float(e["min_margin_at_fraction"]),
+        "collided": bool(e["collided"] > 0.5),
+        "reason": REASON_NAMES[int(e["reason"])],
+        "max_drift_rad": float(e["max_drift_rad"]),
+        "rudder_changes": int(e["rudder_changes"]),
+    }
+
+
+def resolve_scenario(scenario: str | Scenario) -> Scenario:
+    """A :class:`Scenario` from a built-in name, a scenario ``.toml`` path or a Scenario."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    if not isinstance(scenario, str):
+        raise SimulationInputError(f"scenario must be a name, a .toml path or a Scenario, got {scenario!r}")
+    return get_scenario(scenario)
+
+
+def check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
+    return mode
+
+
+def check_render_mode(render_mode: str | None, modes: list[str]) -> str | None:
+    if render_mode is not None and render_mode not in modes:
+        raise SimulationInputError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+    return render_mode
+
+
+class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
+    """One vessel sailing a channel (paper Section III) as a Gymnasium environment.
+
+    Args:
+        channel: a built-in channel name (``porto-sudeste``, ``s-curve``, ``straight``), a channel file path or
+            a :class:`Channel`.
+        scenario: a scenario name (``E08``, ``F04``, ``calm``, ...), a scenario file or a :class:`Scenario`.
+            The straight and S-curve channels have no tidal pattern: use a scenario without current there.
+        mode: ``"segment"`` (training episodes of two path segments from a random way-point) or ``"full"``
+            (from ``start_waypoint``, default the entrance, to the channel end).
+        dt: RK4 integration step in s (2 s in training, 0.1 s in evaluation).
+        render_mode: None or ``"rgb_array"``.
+        max_episode_steps: time limit in actions (default 100 in segment mode, 1500 in full mode).
+        vessel, reward_k, collision_penalty, checks_per_action, start_waypoint, precision: as for
+            :class:`~navsim.env.batch.BatchChannelEnv`.
+        render_size: (width, height) of rendered frames in pixels.
+        render_view_m: width (m) of the rendered window that follows the vessel; None shows the whole channel.
+
+    ``reset(options=...)`` accepts ``scenario``, ``mode`` and ``start_waypoint`` (full mode) for that episode
+    only; a reset without them returns to the constructor's settings.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        channel: str | Channel = "porto-sudeste",
+        scenario: str | Scenario = "E08",
+        mode: str = "segment",
+        dt: float = TRAIN_DT_S,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        *,
+        vessel: str | Vessel = "suezmax",
+        reward_k: float = REWARD_K,
+        collision_penalty: float = COLLISION_PENALTY,
+        checks_per_action: int = 1,
+        start_waypoint: int = 0,
+        precision: str = "float32",
+        render_size: tuple[int, int] = (480, 480),
+        render_view_m: float | None = 3000.0,
+    ):
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
+        self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
+        self.scenario = resolve_scenario(scenario)
+        self.mode = check_mode(mode)
+        self.start_waypoint = int(start_waypoint)
+        self.observation_space = single_observation_space()
+        self.action_space = single_action_space()
+        self._batch_kwargs = {"dt": dt, "max_episode_steps": max_episode_steps, "reward_k": reward_k,
+                              "collision_penalty": collision_penalty, "checks_per_action": checks_per_action,
+                              "precision": precision}
+        self._render_size = tuple(render_size)
+        self._render_view_m = render_view_m
+        self._batches: OrderedDict[tuple, BatchChannelEnv] = OrderedDict()
+        self._batch = self._batch_for(self.scenario, self.mode, self.start_waypoint)
+        self._action = np.zeros(1, dtype=np.int64)
+        self._running = False
+        self._reset_done = False
+        self._renderer: ChannelRenderer | None = None
+        self._closed = False
+        if registration.ENV_ID in gymnasium.registry:  # lets check_env(ChannelEnv(...)) test the render modes
+            spec = copy.deepcopy(gymnasium.spec(registration.ENV_ID))
+            spec.kwargs = {"channel": channel, "scenario": scenario, "mode": mode, "dt": dt,
+                           "max_episode_steps": max_episode_steps, "vessel": vessel, "reward_k": reward_k,
+                           "collision_penalty": collision_penalty, "checks_per_action": checks_per_action,
+                           "start_waypoint": start_waypoint, "precision": precision, "render_size": render_size,
+                           "render_view_m": render_view_m}
+            self.spec = spec
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; returns the first observation and ``{"progress", "start_waypoint"}``."""
+        super().reset(seed=seed)
+        self._check_open()
+        opts = dict(options or {})
+        unknown = sorted(set(opts) - set(RESET_OPTIONS))
+        if unknown:
+            raise SimulationInputError(f"unknown reset option(s) {unknown}; supported: {list(RESET_OPTIONS)}")
+        scenario = resolve_scenario(opts["scenario"]) if "scenario" in opts else self.scenario
+        mode = check_mode(opts["mode"]) if "mode" in opts else self.mode
+        start = int(opts["start_waypoint"]) if "start_waypoint" in opts else self.start_waypoint
+        if "start_waypoint" in opts and mode != "full":
+            raise SimulationInputError("reset option start_waypoint applies to mode='full' (segment-mode episodes "
+                                       "start at a random way-point drawn from the seed)")
+        self._batch = self._batch_for(scenario, mode, start)
+        obs = self._batch.reset(seed=int(self.np_random.integers(0, 2**31 - 1)))
+        self._running = True
+        self._reset_done = True
+        k = int(self._batch.segment_index[0])
+        geometry = self._batch.geometry
+        info = {"progress": float(geometry.stations[k] / geometry.total_length), "start_waypoint": k}
+        return clip_obs(obs[0]), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Hold one rudder level for 10 s; returns obs, reward, terminated, truncated, info."""
+        if not self._running:
+            self._check_open()
+            if not self._reset_done:
+                raise SimulationInputError("call reset() before step()")
+            raise SimulationInputError("the episode has ended (terminated or truncated); call reset()")
+        self._action[0] = self._action_index(action)
+        obs, reward, term, trunc, binfo = self._batch.step(self._action)
+        terminated = bool(term[0])
+        truncated = bool(trunc[0])
+        info: dict[str, Any] = {"progress": float(binfo["progress"][0])}
+        if terminated or truncated:
+            self._running = False
+            info["episode_stats"] = episode_stats(binfo["episode"], 0)
+        return clip_obs(obs[0]), float(reward[0]), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame of the channel and the hull (``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        self._check_open()
+        if self._renderer is None:
+            w, h = self._render_size
+            self._renderer = ChannelRenderer(self.channel, self.vessel.loa_m, self.vessel.beam_m, width=int(w),
+                                             height=int(h), view_m=self._render_view_m)
+        return self._renderer.render(self._batch.sim.state_numpy()[:, :3], focus=0)
+
+    def close(self) -> None:
+        """Release the batch and the renderer (idempotent)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self._batches.clear()
+        self._running = False
+        self._closed = True
+
+    # ------------------------------------------------------------------ extras
+    @property
+    def batch(self) -> BatchChannelEnv:
+        """The N = 1 batch environment of the current episode."""
+        return self._batch
+
+    @property
+    def obs_names(self) -> tuple[str, ...]:
+        return OBS_NAMES
+
+    # ------------------------------------------------------------------ helpers
+    def _check_open(self) -> None:
+        if self._closed:
+            raise SimulationInputError("this environment was closed")
+
+    def _batch_for(self, scenario: Scenario, mode: str, start_waypoint: int) -> BatchChannelEnv:
+        """The N = 1 batch for these settings (built once; the last few are kept)."""
+        key = (scenario, mode, start_waypoint if mode == "full" else 0)
+        batch = self._batches.get(key)
+        if batch is None:
+            batch = BatchChannelEnv(self.channel, [scenario], 1, vessel=self.vessel, mode=mode, autoreset=False,
+                                    start_waypoint=key[2], **self._batch_kwargs)
+            self._batches[key] = batch
+            while len(self._batches) > _MAX_CACHED_BATCHES:
+                self._batches.popitem(last=False)
+        else:
+            self._batches.move_to_end(key)
+        return batch
+
+    @staticmethod
+    def _action_index(action: Any) -> int:
+        if isinstance(action, (int, np.integer)) and not isinstance(action, bool):
+            a = int(action)
+        elif isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
+            a = int(action)
+        else:
+            kind = f"array of shape {action.shape} and dtype {action.dtype}" if isinstance(action, np.ndarray) \
+                else type(action).__name__
+            raise SimulationInputError(f"action must be one integer in [0, {N_ACTIONS}) (Discrete({N_ACTIONS})), "
+                                       f"got {kind}")
+        if not 0 <= a < N_ACTIONS:
+            raise SimulationInputError(f"action {a} is outside [0, {N_ACTIONS})")
+        return a
