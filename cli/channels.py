@@ -38,7 +38,10 @@ def check_command(file: str, beam_m: float | None) -> None:
 
 @channels.command("show")
 @click.argument("channel_name")
-@click.option("--scenario", "scenario_name", default=None, help="Scenario name (e.g. E08) or scenario .toml.")
+@click.option("--scenario", "scenario_name", default=None,
+              help="Scenario: a built-in name (e.g. E08), a name from --scenario-file, or a one-scenario .toml.")
+@click.option("--scenario-file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Scenario TOML file whose scenarios --scenario may name.")
 @click.option(
     "-o",
     "--output",
@@ -53,12 +56,16 @@ def check_command(file: str, beam_m: float | None) -> None:
     help="Also write the channel as GeoJSON (local metres).",
 )
 @reports_errors
-def show_command(channel_name: str, scenario_name: str | None, output: Path | None, geojson: Path | None) -> None:
-    """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions."""
+def show_command(channel_name: str, scenario_name: str | None, scenario_file: Path | None, output: Path | None,
+                 geojson: Path | None) -> None:
+    """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions; with
+    --scenario also its current vectors (the synthetic flood/ebb pattern) and wind arrow."""
     from paper_figures.channel_plot import channel_figure
 
+    if scenario_file is not None and scenario_name is None:
+        raise click.UsageError("--scenario-file needs --scenario NAME")
     channel = load_channel(channel_name)
-    scenario = get_scenario(scenario_name) if scenario_name else None
+    scenario = get_scenario(scenario_name, file=scenario_file) if scenario_name else None
     output = output or Path(f"{channel.name}.png")
     channel_figure(channel, scenario=scenario).savefig(output)
     click.echo(f"wrote {output}")

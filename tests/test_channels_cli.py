@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from matplotlib.figure import Figure
+from matplotlib.quiver import Quiver
 
 from channels.loader import DATA_DIR, load_channel
 from channels.scenarios import get_scenario
 from cli.channels import channels, scenarios
-from paper_figures.channel_plot import plot_channel
+from navsim.fields import KNOT_MPS
+from paper_figures.channel_plot import channel_figure, current_arrow_points, plot_channel, scenario_overlays
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -70,6 +72,54 @@ def test_show_default_output_and_bad_scenario(runner: CliRunner, tmp_path: Path)
         assert Path("s-curve.png").read_bytes()[:8] == PNG_MAGIC
     bad = runner.invoke(channels, ["show", "s-curve", "--scenario", "E99", "-o", str(tmp_path / "x.png")])
     assert bad.exit_code == 2 and "known scenarios" in bad.stderr
+
+
+def test_show_with_a_scenario_draws_the_synthetic_fields(runner: CliRunner, tmp_path: Path) -> None:
+    png = tmp_path / "x.png"
+    result = runner.invoke(channels, ["show", "porto-sudeste", "--scenario", "E08", "-o", str(png)])
+    assert result.exit_code == 0, result.output
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == PNG_MAGIC
+    channel, e08 = load_channel("porto-sudeste"), get_scenario("E08")
+    ax = channel_figure(channel, scenario=e08).axes[0]
+    quivers = [c for c in ax.collections if isinstance(c, Quiver)]
+    assert len(quivers) == 1 and len(quivers[0].U) == len(current_arrow_points(channel)[0]) > 50
+    assert "SYNTHETIC" in ax.get_title() and "E08" in ax.get_title()
+    assert ax.get_aspect() == 1.0 and ax.get_xlabel() == "x east (m)" and ax.get_ylabel() == "y north (m)"
+    assert any("wind from 000 deg" in t.get_text() for t in ax.texts)
+    # The arrows are the simulator's field: 0.8 kn at the main curve, setting towards ~255 deg (ebb).
+    sampler, wind = scenario_overlays(channel, e08)
+    s_ref = channel.tidal_current.reference_station_m
+    x, y = (np.interp(s_ref, channel.stations_m, channel.centerline[:, i]) for i in (0, 1))
+    east, north = sampler(np.array([x]), np.array([y]))[0]
+    assert np.hypot(east, north) == pytest.approx(0.8 * KNOT_MPS, rel=1e-3)
+    assert np.degrees(np.arctan2(east, north)) % 360 == pytest.approx(255.0, abs=0.5)
+    assert wind == pytest.approx((0.0, -20.0 * KNOT_MPS), abs=1e-9)
+
+
+def test_show_takes_a_scenario_file(runner: CliRunner, tmp_path: Path) -> None:
+    one = tmp_path / "one.toml"
+    one.write_text('[[scenario]]\nname = "u1"\ntide = "flood"\ncurrent_speed_kn = 0.6\nwind_speed_kn = 15\n'
+                   'wind_from_deg = 225\n')
+    result = runner.invoke(channels, ["show", "porto-sudeste", "--scenario", str(one), "-o", str(tmp_path / "a.png")])
+    assert result.exit_code == 0, result.output
+    two = tmp_path / "two.toml"
+    two.write_text(one.read_text() + one.read_text().replace('"u1"', '"u2"'))
+    result = runner.invoke(channels, ["show", "porto-sudeste", "--scenario", "u2", "--scenario-file", str(two),
+                                      "-o", str(tmp_path / "b.png")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "b.png").read_bytes()[:8] == PNG_MAGIC
+    several = runner.invoke(channels, ["show", "porto-sudeste", "--scenario", str(two), "-o", str(tmp_path / "c.png")])
+    assert several.exit_code == 2 and "holds 2 scenarios" in several.stderr
+    alone = runner.invoke(channels, ["show", "porto-sudeste", "--scenario-file", str(two)])
+    assert alone.exit_code == 2 and "--scenario" in alone.output
+
+
+def test_show_a_scenario_current_on_a_channel_without_tidal_pattern_exits_2(runner: CliRunner, tmp_path: Path) -> None:
+    result = runner.invoke(channels, ["show", "s-curve", "--scenario", "E08", "-o", str(tmp_path / "x.png")])
+    assert result.exit_code == 2 and "tidal_current" in result.stderr
+    assert not (tmp_path / "x.png").exists()
+    calm = runner.invoke(channels, ["show", "s-curve", "--scenario", "calm", "-o", str(tmp_path / "calm.png")])
+    assert calm.exit_code == 0, calm.output
 
 
 def test_scenarios_table_and_json(runner: CliRunner, tmp_path: Path) -> None:
