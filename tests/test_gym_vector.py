@@ -228,3 +228,31 @@ def test_render_gives_one_frame_per_vessel():
     assert isinstance(frames, tuple) and len(frames) == 2
     assert all(f.shape == (64, 96, 3) and f.dtype == np.uint8 for f in frames)
     env.close()
+
+
+def _layout(infos: dict) -> dict:
+    """Keys, dtypes and masks of a vector info dict (recursively), not the values."""
+    out = {}
+    for key, value in infos.items():
+        if isinstance(value, dict):
+            out[key] = _layout(value)
+        else:
+            out[key] = (value.dtype.kind, value.shape, value.tolist() if key.startswith("_") else None)
+    return out
+
+
+def test_info_layout_matches_a_sync_vector_env_of_single_envs():
+    native = ChannelVectorEnv(2, **STRAIGHT)
+    sync = gym.make_vec(registration.ENV_ID, num_envs=2, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **STRAIGHT)
+    layouts = []
+    for env in (native, sync):
+        _, reset_infos = env.reset(seed=0)
+        for _ in range(60):
+            *_, term, trunc, infos = env.step(np.full(2, HARD_STARBOARD))
+            if (term | trunc).any():
+                break
+        layouts.append((_layout(reset_infos), _layout(infos)))
+    assert layouts[0] == layouts[1]
+    native.close()
+    sync.close()

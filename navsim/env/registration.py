@@ -5,7 +5,9 @@
 :class:`navsim.env.vector_env.ChannelVectorEnv` (one Taichi batch of N vessels, SAME_STEP auto-reset), not a
 SyncVectorEnv of single environments. No ``max_episode_steps`` is registered: the environment applies its
 own time limit (``max_episode_steps`` keyword; 100 actions in segment mode, 1500 in full-channel mode), so
-``gym.make`` adds no TimeLimit wrapper unless asked to.
+``gym.make`` adds no TimeLimit wrapper unless asked to. ``vectorization_mode="sync"`` (a SyncVectorEnv of
+single environments) gives the same info layout, N times slower; ``"async"`` needs
+``vector_kwargs={"context": "spawn"}``, as a process forked after Taichi's initialisation hangs.
 """
 
 from __future__ import annotations
