@@ -4,20 +4,24 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-pytest.importorskip("stable_baselines3")
+from navsim.env.spec import OBS_DIM
+from navsim.errors import NavsimError, SimulationInputError
 
-from stable_baselines3 import PPO  # noqa: E402
-from stable_baselines3.common.monitor import Monitor  # noqa: E402
-from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
+HAVE_SB3 = importlib.util.find_spec("stable_baselines3") is not None
+needs_sb3 = pytest.mark.skipif(not HAVE_SB3, reason="needs the optional extra navsim[sb3]")
+if HAVE_SB3:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import VecNormalize
 
-import navsim.env.sb3 as sb3_module  # noqa: E402
-from navsim.env.sb3 import MissingExtraError, NavsimVecEnv  # noqa: E402
-from navsim.env.spec import OBS_DIM  # noqa: E402
-from navsim.errors import NavsimError, SimulationInputError  # noqa: E402
+    from navsim.env.sb3 import NavsimVecEnv
+
+SB3_MODULE = Path(__file__).resolve().parents[1] / "navsim" / "env" / "sb3.py"
 
 STRAIGHT = {"channel": "straight", "scenario": "calm"}
 HARD_STARBOARD, AMIDSHIPS = 4, 2
@@ -42,13 +46,15 @@ def test_missing_sb3_names_the_extra(monkeypatch):
     for name in list(sys.modules):
         if name == "stable_baselines3" or name.startswith("stable_baselines3."):
             monkeypatch.setitem(sys.modules, name, None)
-    spec = importlib.util.spec_from_file_location("navsim_sb3_without_sb3", sb3_module.__file__)
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    spec = importlib.util.spec_from_file_location("navsim_sb3_without_sb3", SB3_MODULE)
     module = importlib.util.module_from_spec(spec)
     with pytest.raises(NavsimError, match=r"pip install navsim\[sb3\]") as err:
         spec.loader.exec_module(module)
-    assert isinstance(err.value, ImportError) and type(err.value).__name__ == MissingExtraError.__name__
+    assert isinstance(err.value, ImportError) and type(err.value).__name__ == "MissingExtraError"
 
 
+@needs_sb3
 def test_reset_and_infos_on_collision(vec):
     vec.seed(1)
     obs = vec.reset()
@@ -69,6 +75,7 @@ def test_reset_and_infos_on_collision(vec):
         assert obs[i, 0] == 0.0 and obs[i, 5] == pytest.approx(vec.batch.geometry.lengths[k] / 1000.0, rel=1e-5)
 
 
+@needs_sb3
 def test_segment_done_is_a_time_limit_truncation(vec):
     n_seg = vec.batch.geometry.n_segments
     for seed in range(100):
@@ -81,6 +88,7 @@ def test_segment_done_is_a_time_limit_truncation(vec):
     assert all(i["TimeLimit.truncated"] is True and i["episode_stats"]["reason"] == "segment_done" for i in infos)
 
 
+@needs_sb3
 def test_seed_reproduces_rollouts(vec):
     actions = np.random.default_rng(0).integers(0, 5, (25, 4))
 
@@ -94,6 +102,7 @@ def test_seed_reproduces_rollouts(vec):
     assert vec.seed(3) == [3, 4, 5, 6]
 
 
+@needs_sb3
 def test_attributes_methods_and_wrappers(vec):
     assert vec.get_attr("scenario") == ["calm"] * 4
     assert vec.get_attr("render_mode", indices=[0, 2]) == [None, None]
@@ -120,6 +129,7 @@ def test_attributes_methods_and_wrappers(vec):
         vec.step(np.full(4, 7))
 
 
+@needs_sb3
 def test_set_options_changes_scenarios_at_reset():
     env = NavsimVecEnv(2, scenario=["E04", "F08"], seed=0)
     env.reset()
@@ -137,6 +147,7 @@ def test_set_options_changes_scenarios_at_reset():
     env.close()
 
 
+@needs_sb3
 def test_render_frames():
     env = NavsimVecEnv(2, **STRAIGHT, render_mode="rgb_array", render_size=(64, 48), seed=0)
     env.reset()
@@ -146,6 +157,7 @@ def test_render_frames():
     env.close()
 
 
+@needs_sb3
 def test_ppo_trains_on_the_batch():
     import torch
 
