@@ -61,7 +61,7 @@ TABLE1_RANGES = ((-100.0, 100.0), (-math.pi, math.pi), (-1.0, 1.0), (-8.0, 8.0),
 #: 8 m/s), lat_curr_vel x4 (+-4 m/s), dist_to_waypoint x10 (10 km; segments are <= 650 m), the context angle x1.
 BOUND_FACTORS = (10.0, 1.0, 1.0, 4.0, 4.0, 10.0, 1.0)
 #: Observation bounds: Table 1 range x BOUND_FACTORS / Table 2 factor (float32). Observations are clipped
-#: into them (``np.clip``), so the Box always contains what the environment returns.
+#: into them, so the Box always contains what the environment returns.
 OBS_LOW = np.array([lo * g / f for (lo, _), g, f in zip(TABLE1_RANGES, BOUND_FACTORS, DIVIDING_FACTORS, strict=True)],
                    dtype=np.float32)
 OBS_HIGH = np.array([hi * g / f for (_, hi), g, f in zip(TABLE1_RANGES, BOUND_FACTORS, DIVIDING_FACTORS, strict=True)],
@@ -83,7 +83,7 @@ def single_action_space(seed: int | None = None) -> spaces.Discrete:
 
 def clip_obs(obs: np.ndarray) -> np.ndarray:
     """Observations (..., 7) clipped into [OBS_LOW, OBS_HIGH], in place; returns ``obs``."""
-    return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
+    return np.minimum(np.maximum(obs, OBS_LOW, out=obs), OBS_HIGH, out=obs)  # np.clip's wrapper costs 1 us more
 
 
 def episode_stats(episode: dict[str, np.ndarray], i: int) -> dict[str, Any]:
