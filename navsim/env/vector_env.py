@@ -290,7 +290,7 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
         self._ended &= ~selected
         self._reset_done = True
         k, start = self._core.start_progress()
-        infos = {"progress": start, "_progress": selected.copy(),
+        infos = {"progress": np.where(selected, start, 0.0), "_progress": selected.copy(),
                  "start_waypoint": np.where(selected, k, 0), "_start_waypoint": selected.copy()}
         return obs, infos
 
