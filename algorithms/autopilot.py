@@ -671,4 +671,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # run the imported module's main, so the classes are the ones load_policy builds (not __main__'s copies)
+    from algorithms.autopilot import main as _main
+
+    _main()
