@@ -381,6 +381,12 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
                 break
     except KeyboardInterrupt:
         interrupted = True
+    except NavsimError:
+        # a learner failure (e.g. a lost Ray replay shard): leave a checkpoint to resume from, then report it
+        fh.close()
+        save_checkpoint(ckpt_path, learner, snapshot(), resolved)
+        learner.close()
+        raise
     finally:
         signal.signal(signal.SIGTERM, previous_sigterm)
         fh.close()

@@ -42,3 +42,8 @@ class ContextBandit:
         info = {"_final": terminated, "final_obs": final_obs,
                 "episode": {"return": reward.copy(), "length": np.ones(self.n, dtype=np.float32)}}
         return self.obs.copy(), reward, terminated, truncated, info
+
+
+def context_bandit_factory(n_vessels: int = 16, seed: int = 0, **_) -> ContextBandit:
+    """A module-level (picklable) factory for worker processes."""
+    return ContextBandit(n_vessels, seed)

@@ -60,6 +60,8 @@ class ApexDQN(Learner):
         self.owed_updates = 0.0
         self.actor_restarts = 0
         self._backend = None
+        self._pending_replay_state: dict | None = None  # Ray backend: replay contents to push into the shards
+        self._restarts_before = 0  # actor restarts counted before a resume
 
     # ------------------------------------------------------------------ acting
     def epsilon(self) -> float:
@@ -81,7 +83,10 @@ class ApexDQN(Learner):
         if self.config.backend == "ray":
             from algorithms.apex.ray_backend import RayActors
 
-            self._backend = RayActors(make_env, self.config, self.run, weights, self.env_steps)
+            self._backend = RayActors(make_env, self.config, self.run, weights, self.env_steps,
+                                      replay_state=self._pending_replay_state)
+            self.replay = self._backend.replay
+            self._pending_replay_state = None
         elif self.config.mode == "sync":
             self._backend = _InProcessActors(make_env, self.config, self.run, weights)
         else:
@@ -106,7 +111,8 @@ class ApexDQN(Learner):
         steps_before = self.env_steps
         while self.env_steps < goal:
             message = self._backend.next_message(self.env_steps)
-            self.replay.add(message.batch, message.priorities)
+            if message.batch is not None:  # the Ray backend's actors push to the replay shards themselves
+                self.replay.add(message.batch, message.priorities)
             self.env_steps += message.size
             returns.extend(message.episode_returns)
             lengths.extend(message.episode_lengths)
@@ -120,7 +126,9 @@ class ApexDQN(Learner):
                     self.owed_updates -= 1.0
                 self._backend.publish(numpy_weights(self.online), self.env_steps)
         elapsed = max(time.perf_counter() - t0, 1e-9)
-        self.actor_restarts = self._backend.restarts
+        self.actor_restarts = self._restarts_before + self._backend.restarts
+        if hasattr(self.replay, "refresh_stats"):
+            self.replay.refresh_stats()
         diagnostics = {
             "epsilon": float(np.mean(eps)) if eps else self.epsilon(),
             "loss": float(np.mean(losses)) if losses else math.nan,
@@ -140,11 +148,12 @@ class ApexDQN(Learner):
         torch = self.torch
         c = self.config
         batch, indices, weights = self.replay.sample(c.batch_size, beta=c.priority_beta, rng=self.rng)
-        obs = torch.as_tensor(batch["obs"])
-        next_obs = torch.as_tensor(batch["next_obs"])
-        actions = torch.as_tensor(batch["action"])
-        rewards = torch.as_tensor(batch["reward"])
-        not_terminal = 1.0 - torch.as_tensor(batch["terminated"].astype(np.float32))
+        # torch.tensor copies: batches from Ray's object store are read-only views
+        obs = torch.tensor(batch["obs"])
+        next_obs = torch.tensor(batch["next_obs"])
+        actions = torch.tensor(batch["action"])
+        rewards = torch.tensor(batch["reward"])
+        not_terminal = 1.0 - torch.tensor(batch["terminated"].astype(np.float32))
         q = self.online(obs).gather(1, actions[:, None]).squeeze(1)
         with torch.no_grad():
             q_next_target = self.target(next_obs)
@@ -154,7 +163,7 @@ class ApexDQN(Learner):
                 best = q_next_target.max(dim=1).values
             g = rewards + self.run.gamma * not_terminal * best  # Eq. 13
         td = g - q
-        loss = huber_td_loss(td, torch.as_tensor(weights), delta=c.huber_delta)
+        loss = huber_td_loss(td, torch.tensor(weights), delta=c.huber_delta)
         self.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.online.parameters(), c.grad_clip_norm)
@@ -170,10 +179,20 @@ class ApexDQN(Learner):
         return float(loss.item()), float(td_abs.mean())
 
     # ------------------------------------------------------------------ checkpoints
+    def _replay_state(self) -> dict[str, Any]:
+        from channels.errors import NavsimError
+
+        try:
+            return self.replay.state_dict()
+        except NavsimError:  # a lost Ray replay shard: keep everything else, the replay restarts empty
+            empty = PrioritizedReplay(self.config.replay_capacity, self.spec.obs_dim,
+                                      alpha=self.config.priority_alpha, eps=self.config.priority_eps)
+            return empty.state_dict()
+
     def state_dict(self) -> dict[str, Any]:
         return {
             "online": self.online.state_dict(), "target": self.target.state_dict(),
-            "optimizer": self.optimizer.state_dict(), "replay": self.replay.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "replay": self._replay_state(),
             "counters": {"env_steps": self.env_steps, "updates": self.updates, "trained_samples": self.trained_samples,
                          "last_target_at": self.last_target_at, "target_updates": self.target_updates,
                          "owed_updates": self.owed_updates, "actor_restarts": self.actor_restarts},
@@ -184,11 +203,20 @@ class ApexDQN(Learner):
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.replay.load_state_dict(state["replay"])
+        replay_state = state["replay"]
+        if self.config.backend == "ray":
+            self._pending_replay_state = replay_state
+        else:
+            if "shards" in replay_state:
+                if len(replay_state["shards"]) != 1:
+                    raise ConfigError("this checkpoint's replay has several Ray shards; resume it with --backend ray")
+                replay_state = replay_state["shards"][0]
+            self.replay.load_state_dict(replay_state)
         for key, value in state["counters"].items():
             setattr(self, key, value)
         self.rng.bit_generator.state = state["rng"]
         self.torch.set_rng_state(state["torch_rng"])
+        self._restarts_before = self.actor_restarts
 
 
 def _validate(c: ApexConfig) -> None:
