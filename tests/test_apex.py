@@ -9,7 +9,7 @@ import pytest
 import torch
 from fake_envs import ContextBandit
 
-from algorithms.apex.actor import ActorWorker, td_errors_numpy
+from algorithms.apex.actor import ActorWorker, NStepAccumulator, td_errors_numpy
 from algorithms.apex.config import ApexConfig
 from algorithms.apex.learner import ApexDQN
 from algorithms.base import RunConfig
@@ -37,7 +37,7 @@ def test_actor_priorities_are_td_errors_with_its_own_parameters():
         message = worker.collect(0)
     assert message.size >= 50
     net = NumpyMLP(weights)
-    expected = np.abs(td_errors_numpy(net, net, message.batch, 0.9))
+    expected = np.abs(td_errors_numpy(net, net, message.batch))
     np.testing.assert_allclose(message.priorities, expected, rtol=1e-5, atol=1e-6)
 
 
@@ -107,3 +107,45 @@ def test_sync_mode_is_deterministic():
         rows = [learner.run_iteration().diagnostics for _ in range(6)]
         results.append([(r["loss"], r["td_error"], r["mean_priority"]) for r in rows])
     assert results[0] == results[1]
+
+
+def test_n_step_transitions_match_a_naive_loop_with_truncation_and_termination():
+    gamma, n, steps = 0.9, 3, 12
+    rng = np.random.default_rng(0)
+    rewards = rng.normal(size=(steps, 2))
+    terminated = np.zeros((steps, 2), bool)
+    truncated = np.zeros((steps, 2), bool)
+    terminated[4, 0] = True  # vessel 0: terminal at step 4
+    truncated[7, 1] = True  # vessel 1: segment end at step 7
+    acc = NStepAccumulator(n, 2, 7, gamma)
+    got = []
+    for t in range(steps):
+        obs = np.full((2, 7), t, np.float32)
+        out = acc.push(obs, np.array([t, t]), rewards[t], obs + 1, terminated[t], truncated[t], obs + 0.5)
+        got += [(int(o[0]), float(r), float(d), float(nx[0]))
+                for o, r, d, nx in zip(out["obs"], out["reward"], out["discount"], out["next_obs"], strict=True)]
+    # naive: for each start t and vessel, sum until n steps or the episode end
+    expected = set()
+    for v in range(2):
+        for t0 in range(steps):
+            ret, k = 0.0, 0
+            for t in range(t0, steps):
+                ret += gamma**k * rewards[t, v]
+                k += 1
+                if terminated[t, v]:
+                    expected.add((t0, v, round(ret, 5), 0.0, None))
+                    break
+                if truncated[t, v]:
+                    expected.add((t0, v, round(ret, 5), round(gamma**k, 5), t + 0.5))
+                    break
+                if k == n:
+                    expected.add((t0, v, round(ret, 5), round(gamma**k, 5), t + 1.0))
+                    break
+    got_by_start = {}
+    for t0, r, d, nx in got:
+        got_by_start.setdefault(t0, []).append((round(r, 5), round(d, 5), nx if d > 0 else None))
+    exp_by_start = {}
+    for t0, _, r, d, nx in expected:
+        exp_by_start.setdefault(t0, []).append((r, d, nx))
+    for t0, items in exp_by_start.items():
+        assert sorted(items, key=str) == sorted(got_by_start.get(t0, []), key=str)

@@ -37,12 +37,14 @@ class ActorMessage:
         return int(len(self.priorities))
 
 
-def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.ndarray], gamma: float,
+def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.ndarray],
                     q_online_next: Callable | None = None) -> np.ndarray:
-    """One-step TD errors r + gamma (1 - terminated) max_a Q(s', a) - Q(s, a) (Eq. 11).
+    """TD errors R + discount * max_a Q(s', a) - Q(s, a) (Eq. 11, with n-step returns when n > 1).
 
-    Truncated transitions (segment ends, time limits) bootstrap from ``next_obs`` (the final observation).
-    With ``q_online_next`` the double-Q target is used: argmax from it, value from ``net_q_next``.
+    ``batch["reward"]`` is the (n-step) discounted return and ``batch["discount"]`` is gamma^k for a
+    transition of k steps, 0 when it ended in a terminal state; truncated transitions (segment ends, time
+    limits) keep gamma^k and bootstrap from ``next_obs`` (the final observation). With ``q_online_next``
+    the double-Q target is used: argmax from it, value from ``net_q_next``.
     """
     q = net_q(batch["obs"])
     q_sa = q[np.arange(len(q)), batch["action"]]
@@ -51,8 +53,46 @@ def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.n
         best = q_next.max(axis=1)
     else:
         best = q_next[np.arange(len(q_next)), q_online_next(batch["next_obs"]).argmax(axis=1)]
-    target = batch["reward"] + gamma * (1.0 - batch["terminated"].astype(np.float32)) * best
-    return (target - q_sa).astype(np.float32)
+    return (batch["reward"] + batch["discount"] * best - q_sa).astype(np.float32)
+
+
+class NStepAccumulator:
+    """Turns per-step experience of N vessels into n-step transitions, exact at episode ends.
+
+    Slot ``t % n`` holds the transition that started at step t. Every step adds gamma^k r_t to the open
+    transitions; a transition is emitted when it spans n steps or when its vessel's episode ends: a
+    terminated end gives discount 0, a truncated end keeps gamma^k and bootstraps from the final observation
+    (so no return is cut at the wrong discount, the fragment-tail defect of learners.md §1.3).
+    """
+
+    def __init__(self, n: int, n_vessels: int, obs_dim: int, gamma: float):
+        self.n, self.gamma = int(n), float(gamma)
+        self.obs = np.zeros((self.n, n_vessels, obs_dim), dtype=np.float32)
+        self.action = np.zeros((self.n, n_vessels), dtype=np.int64)
+        self.ret = np.zeros((self.n, n_vessels), dtype=np.float64)
+        self.length = np.zeros((self.n, n_vessels), dtype=np.int64)
+        self.open = np.zeros((self.n, n_vessels), dtype=bool)
+        self.t = 0
+
+    def push(self, obs, action, reward, next_obs, terminated, truncated, final_obs) -> dict[str, np.ndarray]:
+        """Add one step of every vessel; return the transitions completed by it (possibly none)."""
+        slot = self.t % self.n
+        self.obs[slot], self.action[slot] = obs, action
+        self.ret[slot], self.length[slot], self.open[slot] = 0.0, 0, True
+        rewards = np.broadcast_to(np.asarray(reward, dtype=np.float64), self.ret.shape)
+        self.ret[self.open] += (self.gamma ** self.length[self.open]) * rewards[self.open]
+        self.length[self.open] += 1
+        done = terminated | truncated
+        emit = self.open & ((self.length >= self.n) | done[None, :])
+        k, v = np.nonzero(emit)
+        self.open[emit] = False
+        self.t += 1
+        ended = done[v]
+        discount = np.where(terminated[v], 0.0, self.gamma ** self.length[k, v])
+        return {"obs": self.obs[k, v], "action": self.action[k, v], "reward": self.ret[k, v].astype(np.float32),
+                "next_obs": np.where(ended[:, None], final_obs[v], next_obs[v]).astype(np.float32),
+                "terminated": terminated[v] & ended, "truncated": truncated[v] & ended,
+                "discount": discount.astype(np.float32)}
 
 
 class ActorWorker:
@@ -75,6 +115,7 @@ class ActorWorker:
         self.fixed_eps = np.asarray(eps_all[first_actor:first_actor + self.n_local], dtype=np.float64)
         self.rng = np.random.default_rng(seed + 7919)
         self.obs = self.env.reset(seed=seed)
+        self.nstep = NStepAccumulator(config.n_step, self.n, self.obs.shape[1], self.gamma)
         self._pending: list[dict[str, np.ndarray]] = []
         self._pending_prio: list[np.ndarray] = []
         self._pending_size = 0
@@ -115,16 +156,14 @@ class ActorWorker:
         actions = np.where(explore, self.rng.integers(0, q.shape[1], self.n), greedy).astype(np.int64)
         next_obs, reward, terminated, truncated, info = self.env.step(actions)
         done = terminated | truncated
-        bootstrap_obs = np.where(done[:, None], info["final_obs"], next_obs).astype(np.float32)
-        batch = {"obs": obs.astype(np.float32), "action": actions, "reward": reward.astype(np.float32),
-                 "next_obs": bootstrap_obs, "terminated": terminated.astype(bool), "truncated": truncated.astype(bool)}
-        # initial priorities with the actor's own parameters (Eq. 11)
-        q_next = self._q(bootstrap_obs)
-        target = batch["reward"] + self.gamma * (1.0 - batch["terminated"]) * q_next.max(axis=1)
-        td = target - q[np.arange(self.n), actions]
-        self._pending.append(batch)
-        self._pending_prio.append(np.abs(td).astype(np.float32))
-        self._pending_size += self.n
+        batch = self.nstep.push(obs.astype(np.float32), actions, reward, next_obs, terminated.astype(bool),
+                                truncated.astype(bool), info["final_obs"])
+        if len(batch["action"]):
+            # initial priorities with the actor's own parameters (Eq. 11)
+            td = td_errors_numpy(self._q, self._q, batch)
+            self._pending.append(batch)
+            self._pending_prio.append(np.abs(td).astype(np.float32))
+            self._pending_size += len(batch["action"])
         if done.any():
             self._returns.extend(info["episode"]["return"][done].tolist())
             self._lengths.extend(info["episode"]["length"][done].tolist())
@@ -133,7 +172,7 @@ class ActorWorker:
         self.since_sync += np.bincount(self.actor_of, minlength=self.n_local)
         if self._pending_size < self.config.local_buffer:
             return None
-        message = ActorMessage({k: np.concatenate([b[k] for b in self._pending]) for k in batch},
+        message = ActorMessage({k: np.concatenate([b[k] for b in self._pending]) for k in self._pending[0]},
                                np.concatenate(self._pending_prio), self._returns, self._lengths,
                                float(np.mean(self._eps_trace)))
         self._pending, self._pending_prio, self._pending_size = [], [], 0

@@ -15,8 +15,9 @@ How each paper setting is interpreted (learners.md §1.3 lists the ambiguities o
   vessels per actor every step is a flush.
 * ``actor_sync_every = 400``: T_actor is not given in the paper; RLlib's Ape-X default
   (max_weight_sync_delay = 400 experiences) is used.
-* One-step targets with a plain max (Eqs. 11 and 13): ``double_q = False``. Ape-X's double-Q target (argmax
-  from the online net, value from the target net) is an option; n-step returns are not implemented.
+* One-step targets with a plain max (Eqs. 11 and 13): ``n_step = 1``, ``double_q = False``. Ape-X's n-step
+  returns (exact at episode ends: a truncated end keeps gamma^k and bootstraps) and double-Q target (argmax from
+  the online net, value from the target net) are options.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class ApexConfig:
     grad_clip_norm: float = 40.0  # RLlib DQN grad_clip
     huber_delta: float = 1.0  # Eq. 12 + DQN: squared inside +-1, absolute outside
     double_q: bool = False  # Eq. 13 uses max_a Q(s', a; theta-)
+    n_step: int = 1  # Eqs. 11 and 13 are one-step; Ape-X (and RLlib's APEX) use 3
     exploration: str = "linear"  # "linear" (paper Fig. 12) or "per-actor" (Ape-X eps_i)
     epsilon_start: float = 1.0  # paper IV-C
     epsilon_end: float = 0.1  # paper IV-C

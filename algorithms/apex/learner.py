@@ -29,6 +29,8 @@ from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_we
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
 
+REPLAY_EXTRA_COLUMNS = {"discount": ((), np.float32)}  # gamma^k of an n-step transition, 0 if it ended terminal
+
 
 class ApexDQN(Learner):
     name = "apex-dqn"
@@ -50,7 +52,7 @@ class ApexDQN(Learner):
         self.target = copy.deepcopy(self.online)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate, eps=config.adam_eps)
         self.replay = PrioritizedReplay(config.replay_capacity, spec.obs_dim, alpha=config.priority_alpha,
-                                        eps=config.priority_eps)
+                                        eps=config.priority_eps, extra_columns=REPLAY_EXTRA_COLUMNS)
         self.rng = np.random.default_rng(seed)
         self.env_steps = 0
         self.updates = 0
@@ -153,7 +155,7 @@ class ApexDQN(Learner):
         next_obs = torch.tensor(batch["next_obs"])
         actions = torch.tensor(batch["action"])
         rewards = torch.tensor(batch["reward"])
-        not_terminal = 1.0 - torch.tensor(batch["terminated"].astype(np.float32))
+        discount = torch.tensor(batch["discount"])  # gamma^k, 0 after a terminal state
         q = self.online(obs).gather(1, actions[:, None]).squeeze(1)
         with torch.no_grad():
             q_next_target = self.target(next_obs)
@@ -161,7 +163,7 @@ class ApexDQN(Learner):
                 best = q_next_target.gather(1, self.online(next_obs).argmax(dim=1, keepdim=True)).squeeze(1)
             else:
                 best = q_next_target.max(dim=1).values
-            g = rewards + self.run.gamma * not_terminal * best  # Eq. 13
+            g = rewards + discount * best  # Eq. 13 (n-step when n > 1)
         td = g - q
         loss = huber_td_loss(td, torch.tensor(weights), delta=c.huber_delta)
         self.optimizer.zero_grad()
@@ -186,7 +188,8 @@ class ApexDQN(Learner):
             return self.replay.state_dict()
         except NavsimError:  # a lost Ray replay shard: keep everything else, the replay restarts empty
             empty = PrioritizedReplay(self.config.replay_capacity, self.spec.obs_dim,
-                                      alpha=self.config.priority_alpha, eps=self.config.priority_eps)
+                                      alpha=self.config.priority_alpha, eps=self.config.priority_eps,
+                                      extra_columns=REPLAY_EXTRA_COLUMNS)
             return empty.state_dict()
 
     def state_dict(self) -> dict[str, Any]:
@@ -228,6 +231,7 @@ def _validate(c: ApexConfig) -> None:
         (c.n_actors >= 1, "n_actors must be >= 1"),
         (c.actor_processes >= 1, "actor_processes must be >= 1"),
         (c.local_buffer >= 1, "local_buffer must be >= 1"),
+        (c.n_step >= 1, "n_step must be >= 1"),
         (c.target_update_every >= 1, "target_update_every must be >= 1"),
         (c.exploration in ("linear", "per-actor"), "exploration must be 'linear' or 'per-actor'"),
         (c.mode in ("async", "sync"), "mode must be 'async' or 'sync'"),

@@ -62,7 +62,9 @@ def _remote_classes(ray):
         """One shard of the prioritized replay memory."""
 
         def __init__(self, capacity: int, obs_dim: int, alpha: float, eps: float, seed: int):
-            self.replay = PrioritizedReplay(capacity, obs_dim, alpha=alpha, eps=eps)
+            from algorithms.apex.learner import REPLAY_EXTRA_COLUMNS
+
+            self.replay = PrioritizedReplay(capacity, obs_dim, alpha=alpha, eps=eps, extra_columns=REPLAY_EXTRA_COLUMNS)
             self.rng = np.random.default_rng(seed)
 
         def add(self, batch: dict, priorities: np.ndarray) -> int:
