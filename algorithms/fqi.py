@@ -150,7 +150,8 @@ class FittedQIteration(Learner):
                                                   "q_delta_mean", "q_mean", "regression_s")
     #: 1e5 experiences = two collection rounds. Not the paper's 6e6: fully grown Extra-Trees grow with the
     #: data (about 10 M nodes, 0.7 GB, and 20 s per regression at 1e5 tuples on two cores, learners.md §4.4),
-    #: so 6e6 tuples would need about 40 GB per model; the default run takes about 20 minutes.
+    #: so 6e6 tuples would need about 40 GB per model. Measured: 6e4 experiences in two rounds of N = 20 took
+    #: 5 CPU-minutes and 3.9 GB peak memory (a 0.55 GB checkpoint); the default run needs about 15 CPU-minutes.
     default_steps: ClassVar[int] = 100_000
 
     def __init__(self, spec: Any, config: Config, seed: int, run: RunConfig | None = None,
