@@ -309,7 +309,13 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
         data = load_checkpoint(ckpt_path)
         if data["algo"] != resolved.algo:
             raise CheckpointError(f"{ckpt_path} is for {data['algo']!r}, not {resolved.algo!r}")
-        learner.load_state_dict(data["learner"])
+        try:
+            learner.load_state_dict(data["learner"])
+        except NavsimError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise CheckpointError(f"checkpoint {ckpt_path} does not fit this learner ({type(exc).__name__}: {exc})") \
+                from None
         driver.update(data["driver"])
         _truncate_metrics(metrics_path, int(driver["iteration"]))
     else:
@@ -395,6 +401,12 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
         if tb is not None:
             tb.close()
     save_checkpoint(ckpt_path, learner, snapshot(), resolved)
+    if not interrupted:
+        # the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's last point)
+        final = {"iteration": driver["iteration"], "env_steps": driver["env_steps"],
+                 f"eval_fraction_{run.eval_scenario}": evaluate_fraction(learner, run)}
+        driver["last_eval"] = final[f"eval_fraction_{run.eval_scenario}"]
+        (out / "final_eval.json").write_text(json.dumps(final, indent=2))
     learner.close()
     return TrainResult(out, int(driver["iteration"]), int(driver["env_steps"]), float(driver["wall_s"]),
                        interrupted, float(driver["last_eval"]), metrics_path)

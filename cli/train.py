@@ -57,6 +57,12 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
         if value is not None:
             settings[key] = str(value)
     if resume_dir:
+        ignored = [name for name, value in (("--scenarios", scenarios), ("--channel", channel), ("--seed", seed),
+                                            ("--set", settings or None), ("--config", config_file), ("--out", out))
+                   if value]
+        if ignored:
+            raise NavsimError(f"--resume continues a run with its saved settings; {', '.join(ignored)} cannot "
+                              f"change them (only --steps can extend the budget)")
         resolved = load_run_config(Path(resume_dir))
         if resolved.algo != algo:
             raise NavsimError(f"{resume_dir} is a {resolved.algo!r} run, not {algo!r}")
