@@ -12,7 +12,9 @@ class ContextBandit:
     episode (terminated), so Q(s, a) = E[r].
     """
 
-    def __init__(self, n_vessels: int = 16, seed: int = 0, **_):
+    def __init__(self, n_vessels: int = 16, seed: int = 0, episode_length: int = 1, **_):
+        self.episode_length = episode_length
+        self.t = 0
         self.n = n_vessels
         self.num_envs = n_vessels
         self.rng = np.random.default_rng(seed)
@@ -35,7 +37,8 @@ class ContextBandit:
 
     def step(self, actions):
         reward = (np.asarray(actions) == self.correct(self.obs)).astype(np.float32)
-        terminated = np.ones(self.n, dtype=bool)
+        self.t += 1
+        terminated = np.full(self.n, self.t % self.episode_length == 0, dtype=bool)
         truncated = np.zeros(self.n, dtype=bool)
         final_obs = self.obs.copy()
         self.obs = self._draw()

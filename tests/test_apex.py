@@ -26,16 +26,18 @@ def _learner(**overrides) -> ApexDQN:
     return learner
 
 
-def test_actor_priorities_are_td_errors_with_its_own_parameters():
-    config = dataclasses.replace(ApexConfig(), local_buffer=50)
+@pytest.mark.parametrize("n_step", [1, 3])
+def test_actor_priorities_are_td_errors_with_its_own_parameters(n_step):
+    config = dataclasses.replace(ApexConfig(), local_buffer=50, n_step=n_step)
     learner = _learner()
     weights = numpy_weights(learner.online)
-    worker = ActorWorker(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed), config, n_vessels=32, seed=1,
-                         gamma=0.9, weights=weights)
+    worker = ActorWorker(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed, episode_length=5), config,
+                         n_vessels=32, seed=1, gamma=0.9, weights=weights)
     message = None
     while message is None:
         message = worker.collect(0)
     assert message.size >= 50
+    assert np.all(np.isfinite(message.priorities))
     net = NumpyMLP(weights)
     expected = np.abs(td_errors_numpy(net, net, message.batch))
     np.testing.assert_allclose(message.priorities, expected, rtol=1e-5, atol=1e-6)

@@ -89,7 +89,8 @@ class NStepAccumulator:
         self.t += 1
         ended = done[v]
         discount = np.where(terminated[v], 0.0, self.gamma ** self.length[k, v])
-        return {"obs": self.obs[k, v], "action": self.action[k, v], "reward": self.ret[k, v].astype(np.float32),
+        return {"vessel": v, "obs": self.obs[k, v], "action": self.action[k, v],
+                "reward": self.ret[k, v].astype(np.float32),
                 "next_obs": np.where(ended[:, None], final_obs[v], next_obs[v]).astype(np.float32),
                 "terminated": terminated[v] & ended, "truncated": truncated[v] & ended,
                 "discount": discount.astype(np.float32)}
@@ -131,10 +132,14 @@ class ActorWorker:
                                     self.config.epsilon_decay_steps, global_steps))
         return np.full(self.n, eps)
 
-    def _q(self, obs: np.ndarray) -> np.ndarray:
+    def _q(self, obs: np.ndarray, vessels: np.ndarray | None = None) -> np.ndarray:
+        """Q-values of rows ``obs`` with the parameters of the logical actor owning each row's vessel."""
+        owner = self.actor_of if vessels is None else self.actor_of[vessels]
         out = np.empty((len(obs), self.nets[0].out_dim), dtype=np.float32)
-        for a, idx in enumerate(self.slices):
-            out[idx] = self.nets[a](obs[idx])
+        for a in range(self.n_local):
+            rows = np.flatnonzero(owner == a)
+            if rows.size:
+                out[rows] = self.nets[a](obs[rows])
         return out
 
     def needs_sync(self) -> np.ndarray:
@@ -158,9 +163,11 @@ class ActorWorker:
         done = terminated | truncated
         batch = self.nstep.push(obs.astype(np.float32), actions, reward, next_obs, terminated.astype(bool),
                                 truncated.astype(bool), info["final_obs"])
+        vessels = batch.pop("vessel")
         if len(batch["action"]):
             # initial priorities with the actor's own parameters (Eq. 11)
-            td = td_errors_numpy(self._q, self._q, batch)
+            q_rows = lambda x: self._q(x, vessels)  # noqa: E731
+            td = td_errors_numpy(q_rows, q_rows, batch)
             self._pending.append(batch)
             self._pending_prio.append(np.abs(td).astype(np.float32))
             self._pending_size += len(batch["action"])
