@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from channels.model import Channel
 from channels.scenarios import Scenario
@@ -92,54 +93,92 @@ def evaluate_policy(
     max_steps: int | None = None,
     record: bool = True,
     seed: int = 0,
+    start_offsets: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
 ) -> EvaluationResult:
-    """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch)."""
+    """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
+
+    ``start_offsets``: optional ``(lateral_m, heading_rad, speed_mps)`` start perturbations, scalars or one
+    value per scenario (see :meth:`BatchChannelEnv.set_start_offsets`: m, + to starboard; rad; m/s).
+    """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
     checks = max(1, int(round(T_TRANSITION_S / record_every_s)))
     env = BatchChannelEnv(channel, scenarios, n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
                           checks_per_action=checks, autoreset=False, record=record,
                           max_episode_steps=max_steps, seed=seed)
+    if start_offsets is not None:
+        env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
+    final, series = sail_full_channel(env, policy, record=record, seed=seed)
+    summaries = [summarize_transit(names[v], final[v], series[v]) for v in range(env.num_envs)]
+    return EvaluationResult(summaries, series, dt)
+
+
+def sail_full_channel(
+    env: BatchChannelEnv,
+    policy: Policy,
+    *,
+    record: bool = True,
+    seed: int | None = 0,
+    on_finished: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Reset ``env`` (full-channel mode, no auto-reset) and step ``policy`` until every vessel's run ended.
+
+    Vessels that already ended are given amidships (their actions are ignored by the kernel). Returns the
+    episode row of each vessel at its end (N, ``kernels.OUT_WIDTH``) and, with ``record``, each vessel's
+    time series (T_v, len(SERIES_COLUMNS)): the start pose first, then one row per check (every second in
+    evaluation), the last row of each control step flagged in ``control_step``; without ``record``, empty
+    (0, len(SERIES_COLUMNS)) arrays. ``on_finished(k)`` is called after a step in which k vessels ended.
+    """
     obs = env.reset(seed=seed)
     n = env.num_envs
-    rows: list[list[np.ndarray]] = [[] for _ in range(n)]
     state0 = env.sim.state_numpy()
-    if record:
-        for v in range(n):
-            rows[v].append(_initial_row(state0[v]))
+    steps: list[np.ndarray] = []
+    end_step = np.full(n, -1, dtype=np.int64)
     final = np.zeros((n, K.OUT_WIDTH))
     done = np.zeros(n, dtype=bool)
     while not done.all():
         actions = np.asarray(policy(obs)).astype(np.int64).reshape(n)
         actions = np.where(done, 2, actions)
-        obs, _, terminated, truncated, info = env.step(actions)
+        obs, _, terminated, truncated, _ = env.step(actions)
         if record:
-            rec = env.last_records
-            for v in np.flatnonzero(~done):
-                valid = rec[v, :, K.R_T] >= 0
-                block = _series_rows(rec[v, valid])
-                if len(block):
-                    block[-1, -1] = 1.0  # the last sample of each step is the control step
-                rows[v].append(block)
+            steps.append(env.last_records)
         ended = (terminated | truncated) & ~done
         final[ended] = env._out[ended]
+        end_step[ended] = env.step_count - 1
         done |= ended
-    summaries = []
+        if on_finished is not None and ended.any():
+            on_finished(int(ended.sum()))
+    if not record:
+        return final, [np.zeros((0, len(SERIES_COLUMNS))) for _ in range(n)]
+    records = np.stack(steps)  # (steps, N, checks, REC_WIDTH)
+    del steps
+    series = []
     for v in range(n):
-        series = np.concatenate(rows[v]) if record else np.zeros((0, len(SERIES_COLUMNS)))
-        out = final[v]
-        duration = float(out[K.O_LENGTH]) * T_TRANSITION_S
-        changes = int(out[K.O_CHANGES])
-        at = _min_margin_location(series)
-        summaries.append(TransitSummary(
-            scenario=names[v], fraction_reached=float(out[K.O_FRACTION]), collided=bool(out[K.O_COLLIDED] > 0.5),
-            reason=REASON_NAMES[int(out[K.O_REASON])], min_margin_distance_m=float(out[K.O_MIN_MARGIN]),
-            min_margin_at_t_s=at[0], min_margin_at_x_m=at[1], min_margin_at_y_m=at[2],
-            max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
-            rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
-            mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan))
-    return EvaluationResult(summaries, [np.concatenate(r) if r else np.zeros((0, 16)) for r in rows], dt)
+        block = records[: end_step[v] + 1, v]
+        valid = block[:, :, K.R_T] >= 0
+        flags = np.zeros(valid.shape)
+        n_valid = valid.sum(axis=1)
+        has = n_valid > 0
+        flags[np.flatnonzero(has), n_valid[has] - 1] = 1.0  # the last sample of each step is the control step
+        rows = _series_rows(block[valid])
+        rows[:, -1] = flags[valid]
+        series.append(np.concatenate([_initial_row(state0[v]), rows]))
+    return final, series
+
+
+def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray) -> TransitSummary:
+    """The :class:`TransitSummary` of one vessel from its final episode row and its time series."""
+    duration = float(out[K.O_LENGTH]) * T_TRANSITION_S
+    changes = int(out[K.O_CHANGES])
+    at = _min_margin_location(series)
+    return TransitSummary(
+        scenario=scenario, fraction_reached=float(out[K.O_FRACTION]), collided=bool(out[K.O_COLLIDED] > 0.5),
+        reason=REASON_NAMES[int(out[K.O_REASON])], min_margin_distance_m=float(out[K.O_MIN_MARGIN]),
+        min_margin_at_t_s=at[0], min_margin_at_x_m=at[1], min_margin_at_y_m=at[2],
+        max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
+        rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
+        mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:
