@@ -1,0 +1,370 @@
+"""Campaign files: the condition grid, per-run randomisation and acceptance criteria of a fast-time study.
+
+Pure data and validation (no navsim or Taichi imports), so a campaign file can be checked anywhere. The
+simulation lives in :mod:`navsim.campaign`. A campaign file is TOML with these tables (units in the key
+names; every key of a table is optional unless marked *required*)::
+
+    [campaign]
+    name = "porto-sudeste-table3"     # label of the report
+    description = ""
+    vessel = "suezmax"                # built-in vessel name or vessel TOML
+    vessels_per_case = 100            # randomised runs per condition (CLI --vessels-per-case overrides)
+    seed = 0                          # seed of the randomisation
+    dt_s = 0.1                        # RK4 step (s); the evaluation step of the paper (IV-C)
+    chunk_conditions = 0              # conditions per batched simulation (0: as many as fit 512 vessels)
+
+    [[grid]]                          # *required*: one or more tables; each is a full Cartesian product
+    tide = ["ebb"]                    # "ebb", "flood" or "none" (none needs current speed 0)
+    current_speed_kn = [0.4, 0.7, 1.0]  # at the channel's tidal reference point (main curve), kn
+    wind_speed_kn = [20.0]            # kn
+    wind_from_deg = [0.0]             # nautical direction the wind blows FROM, deg in [0, 360)
+    current_scale = [1.0]             # optional multiplier of the current speed
+
+    [randomisation]                   # each run draws uniformly in [-value, +value]
+    lateral_offset_m = 20.0           # start offset from the path, m (+ = starboard)
+    heading_deg = 3.0                 # start heading offset, deg
+    speed_kn = 0.3                    # start speed offset, kn
+    wind_direction_deg = 15.0         # wind direction spread about the condition's, deg
+    wind_direction_resolution_deg = 1.0  # drawn directions are rounded to this, deg (0: no rounding)
+    max_reaction_delay_s = 20.0       # pilot reaction delay: a whole number of 10 s control steps drawn
+                                      # uniformly in 0 .. this; the action takes effect that late
+
+    [acceptance]                      # typical pilot criteria (channel.md section 4, practice values)
+    min_distance_beam = 0.5           # minimum hull-to-margin distance as a multiple of the beam ...
+    min_distance_m = 25.0             # ... or in metres (overrides min_distance_beam when given)
+    max_mean_abs_rudder_deg = 15.0    # mean |rudder| over the run, deg (practice 10-15)
+    max_peak_rudder_deg = 20.0        # peak |rudder|, deg (practice 20-25; 15 deg reserve to 35 deg hard over)
+    max_commands_per_min = 4.0        # rudder orders per minute (practice 2-4)
+    max_drift_straight_deg = 10.0     # drift angle in straight reaches, deg (practice 5-10)
+    max_drift_bend_deg = 15.0         # drift angle in bends, deg (practice 10-15)
+
+    [output]
+    track_every_s = 5.0               # sampling of the stored tracks, s (a multiple of 1 s)
+    envelope_bin_m = 50.0             # station bins of the swept-path envelope, m
+    percentiles = [5.0, 50.0, 95.0]   # envelope percentiles, %
+
+Several ``[[grid]]`` tables combine into their union (e.g. ebb with a north wind and flood with a west
+wind, the paper's Table 3); a condition listed twice is an error. A single ``[grid]`` table is accepted too.
+Every problem raises :class:`CampaignFileError` naming the file, the field and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from channels.errors import NavsimError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+TIDES = ("ebb", "flood", "none")
+TIDE_LETTERS = {"ebb": "E", "flood": "F", "none": "N"}
+#: Largest batch the automatic chunking puts into one simulation (vessels).
+AUTO_CHUNK_VESSELS = 512
+
+
+class CampaignFileError(NavsimError):
+    """A campaign file is missing, malformed or out of range (names the file, the field and the problem)."""
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One point of the condition grid: tide, current speed (kn at the reference point, times
+    ``current_scale``), wind speed (kn) and the direction it blows from (deg)."""
+
+    tide: str
+    current_speed_kn: float
+    wind_speed_kn: float
+    wind_from_deg: float
+    current_scale: float = 1.0
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``E04 w20/000`` (ebb 0.4 kn, 20 kn wind from 000); ``x1.2`` for a scale."""
+        tenths = self.current_speed_kn * 10.0
+        speed = f"{round(tenths):02d}" if abs(tenths - round(tenths)) < 1e-9 else f"{self.current_speed_kn:g}kn"
+        text = f"{TIDE_LETTERS[self.tide]}{speed} w{self.wind_speed_kn:g}/{self.wind_from_deg:03g}"
+        return text if self.current_scale == 1.0 else f"{text} x{self.current_scale:g}"
+
+    @property
+    def group(self) -> str:
+        """Everything but the current speed (a row of the success heat map), e.g. ``ebb, wind 20 kn from 000``."""
+        text = f"{self.tide}, wind {self.wind_speed_kn:g} kn from {self.wind_from_deg:03g}"
+        return text if self.current_scale == 1.0 else f"{text}, current x{self.current_scale:g}"
+
+
+@dataclass(frozen=True)
+class Randomisation:
+    """Per-run draws, uniform in [-value, +value]: start lateral offset (m), heading (deg), speed (kn), wind
+    direction (deg, rounded to ``wind_direction_resolution_deg``) and a reaction delay of 0 to
+    ``max_reaction_delay_s`` (s, whole control steps)."""
+
+    lateral_offset_m: float = 0.0
+    heading_deg: float = 0.0
+    speed_kn: float = 0.0
+    wind_direction_deg: float = 0.0
+    wind_direction_resolution_deg: float = 1.0
+    max_reaction_delay_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Acceptance:
+    """Pilot acceptance criteria (channel.md section 4, typical practice; all configurable)."""
+
+    min_distance_beam: float = 0.5
+    min_distance_m: float | None = None
+    max_mean_abs_rudder_deg: float = 15.0
+    max_peak_rudder_deg: float = 20.0
+    max_commands_per_min: float = 4.0
+    max_drift_straight_deg: float = 10.0
+    max_drift_bend_deg: float = 15.0
+
+    def min_distance_for(self, beam_m: float) -> float:
+        """The acceptance distance (m) for a ship of beam ``beam_m`` (m)."""
+        return float(self.min_distance_m) if self.min_distance_m is not None else self.min_distance_beam * beam_m
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """Stored-track sampling (s), swept-path station bin (m) and envelope percentiles (%)."""
+
+    track_every_s: float = 5.0
+    envelope_bin_m: float = 50.0
+    percentiles: tuple[float, ...] = (5.0, 50.0, 95.0)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign: conditions (grid order), randomisation, acceptance and output settings."""
+
+    conditions: tuple[Condition, ...]
+    name: str = "campaign"
+    description: str = ""
+    vessel: str = "suezmax"
+    vessels_per_case: int = 10
+    seed: int = 0
+    dt_s: float = 0.1
+    chunk_conditions: int = 0
+    randomisation: Randomisation = Randomisation()
+    acceptance: Acceptance = Acceptance()
+    output: OutputSettings = OutputSettings()
+    source: str = ""
+
+    def with_vessels_per_case(self, n: int) -> CampaignSpec:
+        """A copy with ``vessels_per_case = n`` (validated)."""
+        _check_int(n, "vessels_per_case", 1, self.source or "campaign")
+        return dataclasses.replace(self, vessels_per_case=int(n))
+
+    def conditions_per_chunk(self) -> int:
+        """Conditions per batched simulation: ``chunk_conditions``, or as many as fit AUTO_CHUNK_VESSELS."""
+        if self.chunk_conditions > 0:
+            return self.chunk_conditions
+        return max(1, AUTO_CHUNK_VESSELS // self.vessels_per_case)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-able), the canonical form the resume key hashes."""
+        data = dataclasses.asdict(self)
+        data.pop("source")
+        return data
+
+    def digest(self) -> str:
+        """sha256 of the canonical form: equal for files that mean the same campaign."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
+
+
+_SECTIONS = ("campaign", "grid", "randomisation", "acceptance", "output")
+_CAMPAIGN_KEYS = ("name", "description", "vessel", "vessels_per_case", "seed", "dt_s", "chunk_conditions")
+_GRID_KEYS = ("tide", "current_speed_kn", "wind_speed_kn", "wind_from_deg", "current_scale")
+_GRID_REQUIRED = ("tide", "current_speed_kn", "wind_speed_kn", "wind_from_deg")
+
+
+def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
+    """Read and validate a campaign TOML file."""
+    path = Path(path)
+    try:
+        with path.open("rb") as handle:
+            document = tomllib.load(handle)
+    except FileNotFoundError:
+        raise CampaignFileError(f"{path}: no such campaign file") from None
+    except IsADirectoryError:
+        raise CampaignFileError(f"{path}: is a directory, not a campaign file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignFileError(f"{path}: not valid TOML: {exc}") from None
+    return parse_campaign(document, source=str(path))
+
+
+def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> CampaignSpec:
+    """Validate a campaign given as a mapping (the parsed TOML); ``source`` names it in errors."""
+    where = source
+    _no_unknown(document, _SECTIONS, where, "")
+    head = _table(document, "campaign", where)
+    _no_unknown(head, _CAMPAIGN_KEYS, where, "campaign.")
+    name = _string(head.get("name", "campaign"), "campaign.name", where, allow_empty=False)
+    description = _string(head.get("description", ""), "campaign.description", where)
+    vessel = _string(head.get("vessel", "suezmax"), "campaign.vessel", where, allow_empty=False)
+    n = _check_int(head.get("vessels_per_case", CampaignSpec.vessels_per_case), "campaign.vessels_per_case", 1,
+                   where)
+    seed = _check_int(head.get("seed", 0), "campaign.seed", 0, where)
+    dt = _number(head.get("dt_s", 0.1), "campaign.dt_s", where, positive=True)
+    if dt > 10.0:
+        raise CampaignFileError(f"{where}: campaign.dt_s: must be at most the 10 s control interval, got {dt!r}")
+    chunk = _check_int(head.get("chunk_conditions", 0), "campaign.chunk_conditions", 0, where)
+    conditions = _grid(document, where)
+    randomisation = _section(document, "randomisation", Randomisation, where)
+    acceptance = _section(document, "acceptance", Acceptance, where)
+    output = _section(document, "output", OutputSettings, where)
+    _check_randomisation(randomisation, where)
+    _check_output(output, where)
+    return CampaignSpec(conditions=conditions, name=name, description=description, vessel=vessel,
+                        vessels_per_case=n, seed=seed, dt_s=dt, chunk_conditions=chunk,
+                        randomisation=randomisation, acceptance=acceptance, output=output, source=source)
+
+
+# ------------------------------------------------------------------ sections
+def _grid(document: Mapping[str, Any], where: str) -> tuple[Condition, ...]:
+    raw = document.get("grid")
+    if raw is None:
+        raise CampaignFileError(f"{where}: grid: missing; a campaign needs at least one [[grid]] table")
+    tables = [raw] if isinstance(raw, dict) else raw
+    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
+        raise CampaignFileError(f"{where}: grid: expected one or more [[grid]] tables, got {raw!r}")
+    conditions: list[Condition] = []
+    seen: dict[Condition, str] = {}
+    for k, table in enumerate(tables):
+        prefix = f"grid[{k}]." if isinstance(raw, list) else "grid."
+        _no_unknown(table, _GRID_KEYS, where, prefix)
+        for key in _GRID_REQUIRED:
+            if key not in table:
+                raise CampaignFileError(f"{where}: {prefix}{key}: missing required key")
+        tides = _list(table["tide"], f"{prefix}tide", where)
+        for j, tide in enumerate(tides):
+            if tide not in TIDES:
+                raise CampaignFileError(f"{where}: {prefix}tide[{j}]: must be one of {', '.join(TIDES)}, "
+                                        f"got {tide!r}")
+        speeds = _numbers(table["current_speed_kn"], f"{prefix}current_speed_kn", where, "kn")
+        winds = _numbers(table["wind_speed_kn"], f"{prefix}wind_speed_kn", where, "kn")
+        directions = _numbers(table["wind_from_deg"], f"{prefix}wind_from_deg", where, "deg")
+        for j, d in enumerate(directions):
+            if not 0.0 <= d < 360.0:
+                raise CampaignFileError(f"{where}: {prefix}wind_from_deg[{j}]: must be in [0, 360) deg, got {d!r}")
+        scales = _numbers(table.get("current_scale", [1.0]), f"{prefix}current_scale", where, "")
+        for tide, speed, wind, direction, scale in itertools.product(tides, speeds, winds, directions, scales):
+            if tide == "none" and speed != 0.0:
+                raise CampaignFileError(f"{where}: {prefix}current_speed_kn: must be 0 with tide 'none', "
+                                        f"got {speed!r}")
+            condition = Condition(tide, speed, wind, direction, scale)
+            if condition in seen:
+                raise CampaignFileError(f"{where}: {prefix[:-1]}: condition {condition.label} is already in "
+                                        f"{seen[condition]}")
+            seen[condition] = prefix[:-1]
+            conditions.append(condition)
+    return tuple(conditions)
+
+
+def _section(document: Mapping[str, Any], name: str, cls: type, where: str) -> Any:
+    table = _table(document, name, where)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _no_unknown(table, tuple(fields), where, f"{name}.")
+    values: dict[str, Any] = {}
+    for key, value in table.items():
+        field_name = f"{name}.{key}"
+        if key == "percentiles":
+            items = _numbers(value, field_name, where, "%")
+            if any(not 0.0 <= p <= 100.0 for p in items):
+                raise CampaignFileError(f"{where}: {field_name}: percentiles must be in [0, 100], got {value!r}")
+            values[key] = tuple(sorted(items))
+        else:
+            values[key] = _number(value, field_name, where, positive=False)
+    return cls(**values)
+
+
+def _check_randomisation(r: Randomisation, where: str) -> None:
+    if r.heading_deg >= 90.0:
+        raise CampaignFileError(f"{where}: randomisation.heading_deg: must be below 90 deg, got {r.heading_deg!r}")
+    if r.wind_direction_deg > 180.0:
+        raise CampaignFileError(f"{where}: randomisation.wind_direction_deg: must be at most 180 deg, "
+                                f"got {r.wind_direction_deg!r}")
+
+
+def _check_output(o: OutputSettings, where: str) -> None:
+    if o.track_every_s < 1.0 or abs(o.track_every_s - round(o.track_every_s)) > 1e-9:
+        raise CampaignFileError(f"{where}: output.track_every_s: must be a whole number of seconds >= 1 "
+                                f"(tracks are recorded every second), got {o.track_every_s!r}")
+    if o.envelope_bin_m <= 0.0:
+        raise CampaignFileError(f"{where}: output.envelope_bin_m: must be > 0 m, got {o.envelope_bin_m!r}")
+
+
+# ------------------------------------------------------------------ value checks
+def _no_unknown(table: Mapping[str, Any], allowed: tuple[str, ...], where: str, prefix: str) -> None:
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise CampaignFileError(f"{where}: {prefix}{unknown[0]}: unknown key (allowed: {', '.join(allowed)})")
+
+
+def _table(document: Mapping[str, Any], name: str, where: str) -> Mapping[str, Any]:
+    table = document.get(name, {})
+    if not isinstance(table, dict):
+        raise CampaignFileError(f"{where}: {name}: expected a [{name}] table, got {table!r}")
+    return table
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(value: object, field_name: str, where: str, *, positive: bool) -> float:
+    """A finite number >= 0 (> 0 with ``positive``)."""
+    if not (_is_number(value) and math.isfinite(value)):
+        raise CampaignFileError(f"{where}: {field_name}: must be a finite number, got {value!r}")
+    if value < 0 or (positive and value == 0):
+        bound = "> 0" if positive else ">= 0"
+        raise CampaignFileError(f"{where}: {field_name}: must be {bound}, got {value!r}")
+    return float(value)
+
+
+def _check_int(value: object, field_name: str, minimum: int, where: str) -> int:
+    if not (isinstance(value, int) and not isinstance(value, bool)) or value < minimum:
+        raise CampaignFileError(f"{where}: {field_name}: must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _string(value: object, field_name: str, where: str, *, allow_empty: bool = True) -> str:
+    if not isinstance(value, str) or (not allow_empty and not value.strip()):
+        raise CampaignFileError(f"{where}: {field_name}: must be a {'' if allow_empty else 'non-empty '}string, "
+                                f"got {value!r}")
+    return value
+
+
+def _list(value: object, field_name: str, where: str) -> list[Any]:
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        raise CampaignFileError(f"{where}: {field_name}: empty list; give at least one value")
+    return items
+
+
+def _numbers(value: object, field_name: str, where: str, unit: str) -> list[float]:
+    """A non-empty list (or a single value) of finite numbers >= 0, without repeats."""
+    items = _list(value, field_name, where)
+    out: list[float] = []
+    for j, item in enumerate(items):
+        if not (_is_number(item) and math.isfinite(item)):
+            raise CampaignFileError(f"{where}: {field_name}[{j}]: must be a finite number, got {item!r}")
+        if item < 0:
+            raise CampaignFileError(f"{where}: {field_name}[{j}]: must be >= 0{' ' + unit if unit else ''}, "
+                                    f"got {item!r}")
+        if float(item) in out:
+            raise CampaignFileError(f"{where}: {field_name}[{j}]: {item!r} is listed twice")
+        out.append(float(item))
+    return out
