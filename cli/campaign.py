@@ -1,0 +1,67 @@
+"""``navsim campaign``: a fast-time study campaign of a trained policy (navsim.campaign)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import click
+
+from channels.errors import NavsimError
+from cli.errors import reports_errors
+
+
+@click.command("campaign")
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--grid", "grid_file", required=True, type=click.Path(dir_okay=False),
+              help="campaign TOML: condition grid, randomisation, acceptance criteria")
+@click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
+@click.option("--vessels-per-case", "vessels_per_case", type=int, default=None,
+              help="randomised runs per condition [the campaign file's vessels_per_case]")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="output directory [RUN_DIR/campaign-NAME]")
+@click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="a checkpoint file [latest]")
+@click.option("--force", is_flag=True, help="replace another campaign's results in the output directory")
+@click.option("--no-report", is_flag=True, help="write the tables and tracks but not the report figures")
+@click.option("--json", "as_json", is_flag=True, help="print the per-condition summary as JSON")
+@reports_errors
+def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint, force, no_report, as_json) -> None:
+    """Sail every grid condition x N randomised runs through the channel (batched, dt = 0.1 s) and report
+    swept paths, margin distances, success rates, rudder use and drift against acceptance criteria.
+
+    An interrupted campaign resumes: rerun the same command and finished chunks are skipped."""
+    from algorithms.runner import load_policy
+    from channels.campaign import load_campaign
+    from navsim.campaign import run_campaign
+
+    spec = load_campaign(grid_file)
+    if vessels_per_case is not None:
+        if vessels_per_case < 1:
+            raise NavsimError(f"--vessels-per-case must be >= 1, got {vessels_per_case}")
+        spec = spec.with_vessels_per_case(vessels_per_case)
+    learner, resolved = load_policy(run_dir, checkpoint)
+    ckpt = Path(checkpoint) if checkpoint else Path(run_dir) / "checkpoints" / "latest.pt"
+    policy_id = f"{Path(run_dir).resolve()}#{hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]}"
+    out = Path(out_dir) if out_dir else Path(run_dir) / f"campaign-{spec.name}"
+    reset = getattr(learner, "reset_state", None)
+    result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
+                          channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
+                          policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
+                          report=not no_report)
+    if as_json:
+        click.echo(json.dumps({"out_dir": str(result.out_dir), "runs": result.n_runs,
+                               "chunks_run": result.chunks_run, "chunks_skipped": result.chunks_skipped,
+                               "sim_wall_s": result.sim_wall_s, "wall_s": result.wall_s,
+                               "conditions": result.conditions}, indent=2))
+        return
+    click.echo(f"{'condition':<18} {'runs':>5} {'success %':>9} {'accept %':>9} {'P(d<acc)':>9} {'d p5 m':>7} "
+               f"{'|rud| p50':>9} {'drift max':>9}")
+    for c in result.conditions:
+        drift = max(c["max_drift_straight_max_deg"], c["max_drift_bend_max_deg"])
+        click.echo(f"{c['condition']:<18} {c['runs']:>5} {100 * c['success_rate']:>9.1f} "
+                   f"{100 * c['accepted_rate']:>9.1f} {c['p_below_acceptance']:>9.3f} {c['min_distance_p5_m']:>7.1f} "
+                   f"{c['mean_abs_rudder_p50_deg']:>9.2f} {drift:>9.2f}")
+    click.echo(f"{result.n_runs} runs; {result.chunks_run} chunk(s) simulated in {result.sim_wall_s:.1f} s, "
+               f"{result.chunks_skipped} skipped (already done); total {result.wall_s:.1f} s; "
+               f"results in {result.out_dir}")
