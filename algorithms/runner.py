@@ -282,12 +282,18 @@ def _progress(total: int, initial: int):
     return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
 
 
+_EVAL_ENVS: dict[tuple, Any] = {}  # one full-channel evaluation batch per (channel, scenario, dt), reused
+
+
 def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
     """Greedy policy, full channel, the run's eval scenario (E10), dt = 0.1 s: the fraction reached (Fig. 15)."""
-    from navsim.evaluation import evaluate_policy
+    from navsim.evaluation import evaluate_policy, evaluation_env
 
+    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed)
+    if key not in _EVAL_ENVS:
+        _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed)
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
-                             dt=run.eval_dt, record=False, seed=run.seed)
+                             dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
     return float(result.summaries[0].fraction_reached)
 
 

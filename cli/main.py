@@ -148,6 +148,23 @@ def bench_env_cmd(sizes, arch, min_time, as_json):
     click.echo(f"single Gymnasium env (navsim/Channel-v0): {gym_rate:,.0f} steps/s")
 
 
+@bench.command("apex")
+@click.option("--seconds", type=float, default=3.0, show_default=True, help="timing per component")
+@click.option("--end-to-end-steps", type=int, default=200_000, show_default=True, help="0 skips the async run")
+@click.option("--json", "as_json", is_flag=True)
+@reports_errors
+def bench_apex_cmd(seconds, end_to_end_steps, as_json):
+    """Ape-X: actor experiences/s and learner updates/s measured separately, then together."""
+    from algorithms.apex.bench import bench_apex
+
+    result = bench_apex(seconds=seconds, end_to_end_steps=end_to_end_steps)
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+        return
+    for key, value in result.items():
+        click.echo(f"{key:>40}: {value:,.1f}")
+
+
 def _parse_sizes(sizes: str) -> list[int]:
     try:
         ns = [int(s) for s in sizes.split(",") if s.strip()]

@@ -94,18 +94,20 @@ def evaluate_policy(
     record: bool = True,
     seed: int = 0,
     start_offsets: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    env: BatchChannelEnv | None = None,
 ) -> EvaluationResult:
     """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
 
     ``start_offsets``: optional ``(lateral_m, heading_rad, speed_mps)`` start perturbations, scalars or one
     value per scenario (see :meth:`BatchChannelEnv.set_start_offsets`: m, + to starboard; rad; m/s).
+    ``env``: a batch from :func:`evaluation_env` to reuse (periodic evaluations during training build it once);
+    it must have been made for the same channel, scenarios, dt and recording.
     """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
-    checks = max(1, int(round(T_TRANSITION_S / record_every_s)))
-    env = BatchChannelEnv(channel, scenarios, n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
-                          checks_per_action=checks, autoreset=False, record=record,
-                          max_episode_steps=max_steps, seed=seed)
+    if env is None:
+        env = evaluation_env(channel, scenarios, dt=dt, vessel=vessel, record_every_s=record_every_s,
+                             max_steps=max_steps, record=record, seed=seed)
     if start_offsets is not None:
         env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
@@ -179,6 +181,16 @@ def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray) -> Tra
         max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
         rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
         mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan)
+
+
+def evaluation_env(channel: Channel | str, scenarios: Sequence[str | Scenario], *, dt: float = EVAL_DT_S,
+                   vessel: str = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
+                   record: bool = True, seed: int = 0) -> BatchChannelEnv:
+    """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs."""
+    checks = max(1, int(round(T_TRANSITION_S / record_every_s)))
+    return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
+                           checks_per_action=checks, autoreset=False, record=record, max_episode_steps=max_steps,
+                           seed=seed)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:

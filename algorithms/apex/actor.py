@@ -26,8 +26,9 @@ Weights = list[tuple[np.ndarray, np.ndarray]]
 class ActorMessage:
     """A flushed local buffer: transitions with initial priorities, and the episodes that ended."""
 
-    batch: dict[str, np.ndarray]
+    batch: dict[str, np.ndarray] | None
     priorities: np.ndarray
+    env_steps: int = 0  # vessel-steps collected since the previous flush (experiences, for budgets and eps)
     episode_returns: list[float] = field(default_factory=list)
     episode_lengths: list[float] = field(default_factory=list)
     epsilon_mean: float = float("nan")
@@ -120,6 +121,7 @@ class ActorWorker:
         self._pending: list[dict[str, np.ndarray]] = []
         self._pending_prio: list[np.ndarray] = []
         self._pending_size = 0
+        self._pending_steps = 0
         self._returns: list[float] = []
         self._lengths: list[float] = []
         self._eps_trace: list[float] = []
@@ -175,14 +177,15 @@ class ActorWorker:
             self._returns.extend(info["episode"]["return"][done].tolist())
             self._lengths.extend(info["episode"]["length"][done].tolist())
         self._eps_trace.append(float(eps.mean()))
+        self._pending_steps += self.n
         self.obs = next_obs
         self.since_sync += np.bincount(self.actor_of, minlength=self.n_local)
         if self._pending_size < self.config.local_buffer:
             return None
         message = ActorMessage({k: np.concatenate([b[k] for b in self._pending]) for k in self._pending[0]},
-                               np.concatenate(self._pending_prio), self._returns, self._lengths,
+                               np.concatenate(self._pending_prio), self._pending_steps, self._returns, self._lengths,
                                float(np.mean(self._eps_trace)))
-        self._pending, self._pending_prio, self._pending_size = [], [], 0
+        self._pending, self._pending_prio, self._pending_size, self._pending_steps = [], [], 0, 0
         self._returns, self._lengths, self._eps_trace = [], [], []
         return message
 

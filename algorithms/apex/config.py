@@ -15,9 +15,18 @@ How each paper setting is interpreted (learners.md §1.3 lists the ambiguities o
   vessels per actor every step is a flush.
 * ``actor_sync_every = 400``: T_actor is not given in the paper; RLlib's Ape-X default
   (max_weight_sync_delay = 400 experiences) is used.
-* One-step targets with a plain max (Eqs. 11 and 13): ``n_step = 1``, ``double_q = False``. Ape-X's n-step
-  returns (exact at episode ends: a truncated end keeps gamma^k and bootstraps) and double-Q target (argmax from
-  the online net, value from the target net) are options.
+* Targets: Eqs. 11 and 13 are written one-step with a plain max, but the paper ran RLlib's APEX-DQN, whose
+  defaults are 3-step returns and the double-Q target (learners.md §1.2-1.3). We follow the implementation:
+  ``n_step = 3`` (exact at episode ends: a truncated end keeps gamma^k and bootstraps from the final
+  observation, a terminal end does not bootstrap) and ``double_q = True`` (argmax from the online net, value
+  from the target net). ``n_step = 1, double_q = False`` gives the equations as printed. Measured on Porto
+  Sudeste (E04/E08/F04/F08, seed 0): with the printed one-step targets the greedy policy was still stuck at the
+  first bend (E10 fraction 0.37) after 6e6 experiences; with 3-step double-Q it first completed E10 after
+  0.6e6 (replay ratio 4) or 1.65e6 (replay ratio 1) experiences.
+* ``replay_ratio = 4`` trained samples per collected experience: not given by the paper (RLlib's Ape-X default
+  training_intensity is 1). 4 keeps the learner near its measured ~550 updates/s on this 2-core machine while the
+  actors run at ~17k experiences/s, and reached the adoption criterion in about a third of the experiences of
+  ratio 1 (numbers above).
 """
 
 from __future__ import annotations
@@ -43,13 +52,13 @@ class ApexConfig:
     priority_alpha: float = 0.6  # Ape-X paper / RLlib prioritized_replay_alpha
     priority_beta: float = 0.4  # Ape-X paper / RLlib prioritized_replay_beta (fixed, no annealing)
     priority_eps: float = 1e-6  # RLlib prioritized_replay_eps
-    replay_ratio: float = 1.0  # trained samples per collected experience (RLlib Ape-X training_intensity = 1)
+    replay_ratio: float = 4.0  # trained samples per collected experience (our choice, see the module docstring)
     learning_starts: int = 50_000  # RLlib Ape-X num_steps_sampled_before_learning_starts
     target_update_every: int = 800_000  # T_theta, in trained samples (see module docstring)
     grad_clip_norm: float = 40.0  # RLlib DQN grad_clip
     huber_delta: float = 1.0  # Eq. 12 + DQN: squared inside +-1, absolute outside
-    double_q: bool = False  # Eq. 13 uses max_a Q(s', a; theta-)
-    n_step: int = 1  # Eqs. 11 and 13 are one-step; Ape-X (and RLlib's APEX) use 3
+    double_q: bool = True  # RLlib APEX-DQN default (the paper's implementation); Eq. 13 as printed: False
+    n_step: int = 3  # RLlib APEX-DQN / Ape-X paper; Eqs. 11 and 13 as printed: 1
     exploration: str = "linear"  # "linear" (paper Fig. 12) or "per-actor" (Ape-X eps_i)
     epsilon_start: float = 1.0  # paper IV-C
     epsilon_end: float = 0.1  # paper IV-C

@@ -115,12 +115,12 @@ class ApexDQN(Learner):
             message = self._backend.next_message(self.env_steps)
             if message.batch is not None:  # the Ray backend's actors push to the replay shards themselves
                 self.replay.add(message.batch, message.priorities)
-            self.env_steps += message.size
+            self.env_steps += message.env_steps
             returns.extend(message.episode_returns)
             lengths.extend(message.episode_lengths)
             eps.append(message.epsilon_mean)
             if self.replay.size >= self.config.learning_starts:
-                self.owed_updates += message.size * self.config.replay_ratio / self.config.batch_size
+                self.owed_updates += message.env_steps * self.config.replay_ratio / self.config.batch_size
                 while self.owed_updates >= 1.0:
                     loss, td = self._train_step()
                     losses.append(loss)

@@ -114,19 +114,21 @@ def _remote_classes(ray):
                 due = self.worker.needs_sync()
                 if due.any():
                     self.worker.sync(weights, due)
-            size, returns, lengths, eps = 0, [], [], []
+            size, steps, returns, lengths, eps = 0, 0, [], [], []
             pushes = []
             for _ in range(n_messages):
                 message = None
                 while message is None:
-                    message = self.worker.collect(global_steps + size)
+                    message = self.worker.collect(global_steps + steps)
                 pushes.append(shard.add.remote(message.batch, message.priorities))
                 size += message.size
+                steps += message.env_steps
                 returns += message.episode_returns
                 lengths += message.episode_lengths
                 eps.append(message.epsilon_mean)
             ray.get(pushes)  # the experiences are in the replay before this call reports them
-            return {"size": size, "returns": returns, "lengths": lengths, "eps": float(np.mean(eps))}
+            return {"size": size, "steps": steps, "returns": returns, "lengths": lengths,
+                    "eps": float(np.mean(eps))}
 
     return (ray.remote(max_restarts=0, num_cpus=0)(ReplayShard),
             ray.remote(max_restarts=-1, max_task_retries=0, num_cpus=1)(RayActorWorker))
@@ -277,11 +279,11 @@ class RayActors:
                                           "resume from the checkpoint with `navsim train --resume RUN_DIR`") from None
                 raise
             self._failures_in_a_row[k] = 0
-            self._submit(k, global_steps + result["size"])
+            self._submit(k, global_steps + result["steps"])
             self.replay.size = min(self.replay.size + result["size"], self.capacity)
             return ActorMessage(batch=None, priorities=np.zeros(result["size"], dtype=np.float32),
-                                episode_returns=result["returns"], episode_lengths=result["lengths"],
-                                epsilon_mean=result["eps"])
+                                env_steps=result["steps"], episode_returns=result["returns"],
+                                episode_lengths=result["lengths"], epsilon_mean=result["eps"])
 
     def publish(self, weights, global_steps: int) -> None:
         self.weights_ref = self.ray.put(weights)
