@@ -28,3 +28,46 @@ def save(fig, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+#: Colour and legend label of each learner, the same in every figure (paper Figs. 13-15: orange and blue).
+ALGO_STYLE = {
+    "apex-dqn": ("tab:orange", "Ape-X DQN"),
+    "ppo": ("tab:blue", "PPO"),
+    "fqi": ("tab:green", "FQI (Extra-Trees)"),
+    "q-learning": ("tab:purple", "tabular Q-learning"),
+    "autopilot": ("tab:brown", "LOS autopilot (CEM gains search)"),
+}
+#: Colours of the four ships of paper Figs. 21 and 22: blue, orange, purple, green.
+SHIP_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:green", "tab:red", "tab:cyan", "tab:olive", "tab:pink")
+
+
+def algo_colour(algo: str) -> str:
+    """The colour of ``algo`` (grey for a learner without one)."""
+    return ALGO_STYLE.get(algo, ("0.4", algo))[0]
+
+
+def algo_label(algo: str) -> str:
+    """The legend label of ``algo`` (its registry name for a learner without one)."""
+    return ALGO_STYLE.get(algo, ("0.4", algo))[1]
+
+
+def figure_grid(width_in: float, height_in: float, nrows: int = 1, ncols: int = 1, **kwargs):
+    """A pyplot figure of exactly ``width_in`` x ``height_in`` inches with constrained layout, project style.
+
+    Returns ``(fig, axes)`` as :func:`matplotlib.pyplot.subplots` does (``squeeze`` as given in kwargs).
+    """
+    plt.rcParams.update(STYLE)
+    return plt.subplots(nrows, ncols, figsize=(width_in, height_in), layout="constrained", **kwargs)
+
+
+def save_figure(fig, path) -> None:
+    """Save at the style's dpi without cropping (the PNG is exactly the figure size) and close it."""
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def pixel_size(width_in: float, height_in: float) -> tuple[int, int]:
+    """The (width, height) in pixels of a PNG saved by :func:`save_figure` from a figure of that size."""
+    dpi = STYLE["savefig.dpi"]
+    return int(round(width_in * dpi)), int(round(height_in * dpi))
