@@ -1,0 +1,236 @@
+"""What ``navsim figures`` trains: the ``quick`` and ``paper`` profiles, as data, and their time estimate.
+
+A :class:`Profile` lists, per learner, the seeds, the budget in experiences and the settings handed to
+:func:`algorithms.runner.resolve_config` (``settings``: learner or run keys, as ``--set`` takes them).
+Run directories are ``<runs>/<algo>-s<seed>``.
+
+``paper`` is the paper's IV-D experiment: Ape-X DQN and PPO, three trials each, 6e6 experiences, the
+run defaults (Porto Sudeste, E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 iterations); beyond the
+paper, FQI, tabular Q-learning and the autopilot with three seeds each at their learners' own default
+budgets. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds of
+Ape-X, PPO and Q-learning so the mean +- std path is exercised, one of FQI and the autopilot.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from algorithms.registry import get_learner_class
+
+#: The Table 4 wind variants of E08 (paper Fig. 21) and the other unseen scenarios (Fig. 22).
+WIND_VARIANTS = ("E08WM20-", "E08WM20+", "E08WD250", "E08WD290")
+OTHER_UNSEEN = ("F05", "E10", "E05", "E06")
+
+
+@dataclass(frozen=True)
+class AlgoPlan:
+    """One learner of a profile: its seeds, budget (None: the learner's ``default_steps``) and settings."""
+
+    algo: str
+    seeds: tuple[int, ...]
+    steps: int | None = None
+    settings: dict[str, str] = field(default_factory=dict)
+
+    def budget(self) -> int:
+        """Experiences per run: ``steps``, else the learner's ``default_steps``, else the run default (6e6)."""
+        if self.steps is not None:
+            return int(self.steps)
+        default = getattr(get_learner_class(self.algo), "default_steps", None)
+        if default is not None:
+            return int(default)
+        from algorithms.base import RunConfig
+
+        return int(RunConfig().steps)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A set of runs and the evaluations drawn from them."""
+
+    name: str
+    description: str
+    algos: tuple[AlgoPlan, ...]
+    #: run settings shared by every learner of the profile (``resolve_config`` settings)
+    run_settings: dict[str, str] = field(default_factory=dict)
+    #: the learner whose first seed is evaluated for Figs. 16-23
+    evaluation_algo: str = "apex-dqn"
+    transit_scenario: str = "E08"
+    wind_variants: tuple[str, ...] = WIND_VARIANTS
+    other_scenarios: tuple[str, ...] = OTHER_UNSEEN
+    #: Fig. 11 panels: the flood and the ebb scenario whose current is drawn
+    flood_scenario: str = "F08"
+    ebb_scenario: str = "E08"
+    eval_dt: float = 0.1  # paper IV-C: Delta T_eval
+
+    def plan_for(self, algo: str) -> AlgoPlan:
+        for plan in self.algos:
+            if plan.algo == algo:
+                return plan
+        raise KeyError(f"profile {self.name!r} has no learner {algo!r}; it has {', '.join(self.algo_names)}")
+
+    @property
+    def algo_names(self) -> tuple[str, ...]:
+        return tuple(p.algo for p in self.algos)
+
+    @property
+    def unseen_scenarios(self) -> tuple[str, ...]:
+        """The eight scenarios not seen in training (Fig. 23 order: F05, E10, E05, E06, then Table 4)."""
+        return self.other_scenarios + self.wind_variants
+
+    @property
+    def evaluation_scenarios(self) -> tuple[str, ...]:
+        return (self.transit_scenario, *self.unseen_scenarios)
+
+    def settings_for(self, plan: AlgoPlan) -> dict[str, str]:
+        return {**self.run_settings, **plan.settings}
+
+
+PAPER = Profile(
+    name="paper",
+    description="paper IV-D: Ape-X DQN and PPO, 3 trials x 6e6 experiences on E04/E08/F04/F08; baselines beyond "
+                "the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds each",
+    algos=(
+        AlgoPlan("apex-dqn", (0, 1, 2), 6_000_000),
+        AlgoPlan("ppo", (0, 1, 2), 6_000_000),
+        AlgoPlan("fqi", (0, 1, 2)),
+        AlgoPlan("q-learning", (0, 1, 2)),
+        AlgoPlan("autopilot", (0, 1, 2)),
+    ),
+)
+
+QUICK = Profile(
+    name="quick",
+    description="smoke test of the whole pipeline: tiny budgets with 8 vessels, E10 evaluation every 2 "
+                "iterations; numbers say nothing about the paper's claims",
+    algos=(
+        AlgoPlan("apex-dqn", (0, 1), 6_000, {"mode": "sync", "learning_starts": "1000", "n_actors": "2"}),
+        AlgoPlan("ppo", (0, 1), 6_000),
+        AlgoPlan("fqi", (0,), 4_000, {"round_steps": "2000", "n_regression_iterations": "5", "n_estimators": "10",
+                                      "n_jobs": "1"}),
+        AlgoPlan("q-learning", (0, 1), 6_000),
+        AlgoPlan("autopilot", (0,), 4_000, {"population": "2", "search_max_steps": "200"}),
+    ),
+    run_settings={"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "5"},
+)
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (QUICK, PAPER)}
+
+
+# ------------------------------------------------------------------ time estimate
+@dataclass(frozen=True)
+class Throughput:
+    """Measured training speed of one learner under a profile: experiences per second, wall clock."""
+
+    experiences_per_s: float
+    source: str
+    #: whether the measured run evaluated in E10 as often as the profile does (else :data:`EVAL_S` is added)
+    eval_included: bool = True
+
+
+#: Measured on this project's 2-core development machine (host "vm"), E10 evaluation at dt = 0.1 s every
+#: 10 iterations included where the run had it; from the run directories named (metrics.csv, last row).
+#: Used only when no existing run has exactly the settings the profile resolves today (see
+#: paper_figures.figure_runs.estimates, which prefers such a run's measured speed).
+MEASURED_CORES = 2
+THROUGHPUT: dict[tuple[str, str], Throughput] = {
+    ("paper", "apex-dqn"): Throughput(2_000_906 / 233.6, "runs/apex-probe-n3: 2,000,906 experiences in 234 s (3-step "
+                                      "double-Q, replay ratio 4; ratio 1 ran 6e6 in 1,086 s)"),
+    ("paper", "ppo"): Throughput(1_000_448 / 548.9, "runs/ppo-1m-s0: 1,000,448 experiences in 549 s"),
+    ("paper", "fqi"): Throughput(60_416 / 580.1, "runs/fqi-paper4-s0: 60,416 experiences in 580 s (rounds of "
+                                                 "30,000; the regressions grow with the data set, so rough)"),
+    ("paper", "q-learning"): Throughput(6_000_640 / 271.2, "runs/qlearning-paper4-s0: 6,000,640 experiences in 271 s "
+                                        "(evaluation every 200 iterations)", eval_included=False),
+    ("paper", "autopilot"): Throughput(1_000_800 / 168.5, "runs/autopilot-s0: 1,000,800 experiences in 169 s"),
+    ("quick", "apex-dqn"): Throughput(2_000.0, "quick profile, measured (sync mode)"),
+    ("quick", "ppo"): Throughput(2_000.0, "quick profile, measured"),
+    ("quick", "fqi"): Throughput(1_200.0, "quick profile, measured"),
+    ("quick", "q-learning"): Throughput(2_800.0, "quick profile, measured"),
+    ("quick", "autopilot"): Throughput(2_000.0, "quick profile, measured"),
+}
+#: Extra time per E10 evaluation (dt = 0.1 s, one vessel) for runs whose throughput was measured without
+#: the paper's every-10-iterations evaluation (Q-learning above); about 0.6 s for a full transit here.
+EVAL_S = 0.6
+#: Evaluating the 9 transits of Figs. 16-23 and drawing every figure, s (quick profile: about 8 s here;
+#: full-channel transits take longer to evaluate and draw).
+DRAW_S = 30.0
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    algo: str
+    seed: int
+    remaining_steps: int
+    seconds: float
+    source: str
+
+
+def estimate_run(profile: Profile, plan: AlgoPlan, seed: int, done_steps: int = 0, done_wall_s: float = 0.0,
+                 measured: tuple[float, str] | None = None) -> RunEstimate:
+    """Seconds left for one run: from its own progress when it has some, else from ``measured``
+    (experiences/s, where from) when given, else from :data:`THROUGHPUT`."""
+    budget = plan.budget()
+    remaining = max(0, budget - int(done_steps))
+    if done_steps > 0 and done_wall_s > 0:
+        progress = f"its own progress ({done_steps:,} experiences in {done_wall_s:.0f} s)"
+        return RunEstimate(plan.algo, seed, remaining, remaining * done_wall_s / done_steps, progress)
+    if measured is not None:
+        return RunEstimate(plan.algo, seed, remaining, remaining / measured[0], measured[1])
+    known = THROUGHPUT.get((profile.name, plan.algo))
+    if known is None:
+        return RunEstimate(plan.algo, seed, remaining, math.nan, "no measured throughput")
+    seconds = remaining / known.experiences_per_s
+    if not known.eval_included:
+        settings = profile.settings_for(plan)
+        every = int(settings.get("eval_every_iterations", 10))
+        per_iteration = int(settings.get("steps_per_iteration", 1000))
+        seconds += remaining / per_iteration / every * EVAL_S
+    return RunEstimate(plan.algo, seed, remaining, seconds, known.source)
+
+
+def format_duration(seconds: float) -> str:
+    """``1 h 05 min``, ``12 min``, ``40 s``."""
+    if not math.isfinite(seconds):
+        return "unknown"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    minutes = int(round(seconds / 60))
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours} h {minutes:02d} min" if hours else f"{minutes} min"
+
+
+def estimate_lines(profile: Profile, estimates: Iterable[RunEstimate]) -> list[str]:
+    """Human-readable estimate: per learner, then the total, with where the numbers come from."""
+    estimates = list(estimates)
+    lines = []
+    cores = os.cpu_count() or 1
+    by_algo: dict[str, list[RunEstimate]] = {}
+    for e in estimates:
+        by_algo.setdefault(e.algo, []).append(e)
+    total = 0.0
+    for algo, items in by_algo.items():
+        seconds = sum(e.seconds for e in items)
+        total += seconds
+        steps = sum(e.remaining_steps for e in items)
+        lines.append(f"  {algo:<11} {len(items)} run(s), {steps:,} experiences to train: {format_duration(seconds)}"
+                     f"  [{items[0].source}]")
+    lines.append(f"  evaluation of the transits and drawing: about {format_duration(DRAW_S)}")
+    total += DRAW_S
+    note = "" if cores == MEASURED_CORES else (f" (throughputs measured on a {MEASURED_CORES}-core machine; this one "
+                                               f"has {cores} cores)")
+    lines.append(f"estimated total on this machine: {format_duration(total)}{note}")
+    return lines
+
+
+def default_runs_dir(profile: Profile) -> Path:
+    """``runs/figures-<profile>``."""
+    return Path("runs") / f"figures-{profile.name}"
+
+
+def default_out_dir(profile: Profile) -> Path:
+    """``paper_figures`` for the paper profile (the committed outputs); ``runs/figures-<profile>/figures``
+    for any other, so a smoke test never overwrites them."""
+    return Path("paper_figures") if profile.name == "paper" else default_runs_dir(profile) / "figures"
