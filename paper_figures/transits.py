@@ -1,0 +1,136 @@
+"""Full-channel transits of one trained policy (paper Figs. 16-23), evaluated once and cached.
+
+The policy is the best available one of the profile's evaluation learner (Ape-X DQN), first seed:
+``checkpoints/best.pt`` when the run has one, else ``checkpoints/latest.pt`` (the final policy). It sails
+E08 and the eight unseen scenarios at dt = 0.1 s in one batch (:func:`navsim.evaluation.evaluate_policy`).
+The result is saved beside the figures as ``evaluation.csv`` / ``evaluation.npz`` (the evaluation runner's
+own format) plus ``evaluation.json`` (per-vessel summaries and the cache key: run, checkpoint size and
+modification time, scenarios, dt); a later call with the same key reads the files instead of re-running.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from channels.errors import NavsimError
+
+STEM = "evaluation"
+_COLUMNS_KEY = "columns"
+
+
+class TransitError(NavsimError):
+    """No policy to evaluate, or a transit missing from the evaluation."""
+
+
+@dataclass
+class TransitData:
+    """The evaluated transits: per scenario, a summary (TransitSummary fields) and the recorded series."""
+
+    run_label: str
+    run_dir: str
+    checkpoint: str
+    checkpoint_env_steps: int
+    channel: str
+    dt: float
+    scenarios: list[str]
+    summaries: list[dict[str, Any]]
+    series: list[np.ndarray]
+    columns: tuple[str, ...]
+
+    def index(self, scenario: str) -> int:
+        if scenario not in self.scenarios:
+            raise TransitError(f"scenario {scenario!r} was not evaluated; evaluated: {', '.join(self.scenarios)}")
+        return self.scenarios.index(scenario)
+
+    def summary(self, scenario: str) -> dict[str, Any]:
+        return self.summaries[self.index(scenario)]
+
+    def column(self, scenario: str, name: str) -> np.ndarray:
+        """One recorded column of ``scenario``'s transit (see navsim.evaluation.SERIES_COLUMNS)."""
+        return self.series[self.index(scenario)][:, self.columns.index(name)]
+
+    @property
+    def policy_label(self) -> str:
+        return f"{self.run_label} ({Path(self.checkpoint).name}, {self.checkpoint_env_steps:,} experiences)"
+
+
+def policy_checkpoint(run_dir: Path) -> Path:
+    """``checkpoints/best.pt`` if the run has one, else ``checkpoints/latest.pt``."""
+    best = Path(run_dir) / "checkpoints" / "best.pt"
+    return best if best.is_file() else Path(run_dir) / "checkpoints" / "latest.pt"
+
+
+def _cache_key(run_dir: Path, checkpoint: Path, scenarios: Sequence[str], dt: float) -> dict[str, Any]:
+    stat = checkpoint.stat()
+    return {"run_dir": str(Path(run_dir).resolve()), "checkpoint": checkpoint.name, "size": stat.st_size,
+            "mtime_ns": stat.st_mtime_ns, "scenarios": list(scenarios), "dt": float(dt)}
+
+
+def _checkpoint_env_steps(run_dir: Path, checkpoint: Path) -> int:
+    if checkpoint.name == "latest.pt":
+        from paper_figures.figure_runs import read_metrics
+
+        steps = read_metrics(Path(run_dir) / "metrics.csv").get("env_steps", np.zeros(0))
+        return int(steps[-1]) if len(steps) else 0
+    from algorithms.runner import load_checkpoint
+
+    return int(load_checkpoint(checkpoint)["driver"]["env_steps"])
+
+
+def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
+    """The cached evaluation in ``out_dir`` if its key equals ``key``, else None."""
+    meta_path, npz_path = Path(out_dir) / f"{STEM}.json", Path(out_dir) / f"{STEM}.npz"
+    if not (meta_path.is_file() and npz_path.is_file()):
+        return None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except json.JSONDecodeError:
+        return None
+    if meta.get("key") != key:
+        return None
+    with np.load(npz_path, allow_pickle=False) as data:
+        columns = tuple(str(c) for c in data[_COLUMNS_KEY])
+        scenarios = [str(s) for s in data["scenarios"]]
+        series = [data[f"series_{v}"].astype(np.float64) for v in range(len(scenarios))]
+    return TransitData(meta["run_label"], meta["run_dir"], meta["checkpoint"], int(meta["checkpoint_env_steps"]),
+                       meta["channel"], float(meta["dt"]), scenarios, meta["summaries"], series, columns)
+
+
+def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out_dir: Path, *, dt: float = 0.1,
+                    log=print) -> TransitData:
+    """Evaluate the run's best available policy in ``scenarios`` at ``dt`` (or read the cached result)."""
+    from algorithms.runner import load_policy
+    from navsim.evaluation import evaluate_policy
+
+    run_dir = Path(run_dir)
+    checkpoint = policy_checkpoint(run_dir)
+    if not checkpoint.is_file():
+        raise TransitError(f"{run_dir} has no checkpoint to evaluate ({checkpoint})")
+    key = _cache_key(run_dir, checkpoint, scenarios, dt)
+    cached = load_cached(out_dir, key)
+    if cached is not None:
+        log(f"transits: cached evaluation of {run_label} ({out_dir / (STEM + '.npz')})")
+        return cached
+    log(f"transits: evaluating {run_label} ({checkpoint.name}) in {', '.join(scenarios)} at dt = {dt} s")
+    learner, resolved = load_policy(run_dir, checkpoint)
+    if hasattr(learner, "reset_state"):
+        learner.reset_state()
+    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, list(scenarios),
+                             dt=dt, seed=resolved.run.seed)
+    learner.close()
+    out_dir = Path(out_dir)
+    result.save(out_dir, stem=STEM)
+    meta = {"key": key, "run_label": run_label, "run_dir": str(run_dir), "checkpoint": str(checkpoint),
+            "checkpoint_env_steps": _checkpoint_env_steps(run_dir, checkpoint), "channel": resolved.run.channel,
+            "dt": float(dt), "summaries": [s.to_dict() for s in result.summaries]}
+    (out_dir / f"{STEM}.json").write_text(json.dumps(meta, indent=1))
+    loaded = load_cached(out_dir, key)  # the figures always read the saved files (float32 series)
+    if loaded is None:  # pragma: no cover - the files were just written
+        raise TransitError(f"could not read back the evaluation written to {out_dir}")
+    return loaded
