@@ -1,0 +1,91 @@
+"""What every figure function receives: the profile, the loaded runs, the transits and the output folder."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from channels.errors import NavsimError
+from paper_figures.figure_runs import RunData
+from paper_figures.profiles import Profile
+from paper_figures.style import algo_label
+from paper_figures.transits import TransitData
+
+
+class MissingInputError(NavsimError):
+    """A figure needs runs or transits that the context does not hold."""
+
+
+@dataclass(frozen=True)
+class FigureOutput:
+    """One drawn figure: its key (``fig13``), the PNG and the data file it was drawn from."""
+
+    key: str
+    png: Path
+    data: Path
+    caption: str
+
+
+@dataclass
+class FigureContext:
+    """Inputs of the figure functions. ``runs``: learner -> its runs in seed order."""
+
+    profile: Profile
+    out_dir: Path
+    runs: dict[str, list[RunData]] = field(default_factory=dict)
+    transits: TransitData | None = None
+    channel_name: str = "porto-sudeste"
+    vessel_name: str = "suezmax"
+
+    def runs_of(self, algo: str) -> list[RunData]:
+        runs = self.runs.get(algo, [])
+        if not runs:
+            raise MissingInputError(f"no finished {algo} run is loaded")
+        return runs
+
+    def available(self, algos: tuple[str, ...]) -> list[str]:
+        """Those of ``algos`` with at least one loaded run, in the given order."""
+        return [a for a in algos if self.runs.get(a)]
+
+    def require_transits(self) -> TransitData:
+        if self.transits is None:
+            raise MissingInputError("the transits (E08 and the unseen scenarios) were not evaluated")
+        return self.transits
+
+    @functools.cached_property
+    def channel(self):
+        from channels.loader import load_channel
+
+        return load_channel(self.channel_name)
+
+    @functools.cached_property
+    def vessel(self):
+        from navsim.vessels import load_vessel
+
+        return load_vessel(self.vessel_name)
+
+    def path(self, stem: str, suffix: str) -> Path:
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        return self.out_dir / f"{stem}{suffix}"
+
+    def training_caption(self, algos: list[str]) -> str:
+        """What was trained: seeds and experiences per learner, scenarios and channel, the profile."""
+        parts, scenarios, channels = [], set(), set()
+        for algo in algos:
+            runs = self.runs.get(algo, [])
+            if not runs:
+                continue
+            steps = sorted({r.env_steps for r in runs})
+            steps_text = f"{steps[0]:,}" if len(steps) == 1 else f"{steps[0]:,}-{steps[-1]:,}"
+            seeds = ",".join(str(r.seed) for r in runs)
+            parts.append(f"{algo_label(algo)}: {len(runs)} seed(s) ({seeds}) x {steps_text} exp.")
+            for r in runs:
+                scenarios.add(", ".join(r.scenarios))
+                channels.add(r.channel)
+        where = f"trained on {' / '.join(sorted(scenarios))} ({', '.join(sorted(channels))})" if scenarios else ""
+        return "; ".join(parts) + (f"; {where}" if where else "") + f"; profile {self.profile.name}"
+
+    def transit_caption(self) -> str:
+        t = self.require_transits()
+        return (f"policy {t.policy_label}, full channel at dt = {t.dt:g} s, greedy; profile {self.profile.name}")
