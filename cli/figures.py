@@ -1,0 +1,29 @@
+"""``navsim figures``: regenerate the paper's figures and the results table (parse, call, print)."""
+
+from __future__ import annotations
+
+import click
+
+from cli.errors import reports_errors
+
+
+@click.command("figures")
+@click.option("--profile", type=click.Choice(["quick", "paper"]), default="quick", show_default=True,
+              help="quick: tiny smoke-test budgets; paper: 3 trials x 6e6 experiences (hours)")
+@click.option("--runs", "runs_dir", type=click.Path(file_okay=False), default=None,
+              help="run directories, one per learner and seed [runs/figures-PROFILE]")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="figures, data files and README.md [paper: paper_figures/; quick: runs/figures-quick/figures]")
+@click.option("--only", default=None, help="comma-separated figures to draw, e.g. fig13,fig16 (and/or readme)")
+@click.option("--plan", "plan_only", is_flag=True, help="print the runs to train and the time estimate, then exit")
+@reports_errors
+def figures(profile: str, runs_dir: str | None, out_dir: str | None, only: str | None, plan_only: bool) -> None:
+    """Train the missing runs, evaluate, and draw the paper's figures (figNN_<subject>.png + data)."""
+    from paper_figures.figures import make_figures
+
+    report = make_figures(profile, runs_dir=runs_dir, out_dir=out_dir, only=only, log=click.echo,
+                          plan_only=plan_only)
+    if plan_only:
+        return
+    timing = ", ".join(f"{k} {v:.1f} s" for k, v in report.seconds.items())
+    click.echo(f"{len(report.outputs)} figure(s) in {report.out_dir}; {len(report.trained)} run(s) trained; {timing}")
