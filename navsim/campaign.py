@@ -208,18 +208,25 @@ class StationFrame:
 
     def project(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(station_m, offset_m) of points (any shape); offset + to starboard of the centreline."""
-        p = np.stack([np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)], axis=-1)
-        flat = p.reshape(-1, 2)
-        out_s = np.full(len(flat), np.nan)
-        out_o = np.full(len(flat), np.nan)
-        ok = np.all(np.isfinite(flat), axis=1)
+        station, offset, _ = self.project_with_heading(x, y)
+        return station, offset
+
+    def project_with_heading(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(station_m, offset_m, centreline heading in rad) at the nearest centreline point; NaN for NaN input."""
+        xs = np.asarray(x, dtype=np.float64)
+        ys = np.asarray(y, dtype=np.float64)
+        flat = np.column_stack([xs.ravel(), ys.ravel()])
+        out = np.full((3, len(flat)), np.nan)
+        ok = np.isfinite(flat).all(axis=1)
         if ok.any():
-            _, j = self._tree.query(flat[ok], workers=-1)
-            rel = flat[ok] - self.points[j]
-            t = self.tangents[j]
-            out_s[ok] = self.stations[j] + rel[:, 0] * t[:, 0] + rel[:, 1] * t[:, 1]
-            out_o[ok] = rel[:, 0] * t[:, 1] - rel[:, 1] * t[:, 0]
-        return out_s.reshape(p.shape[:-1]), out_o.reshape(p.shape[:-1])
+            q = flat[ok]
+            _, j = self._tree.query(q, workers=-1)
+            tx, ty = self.tangents[j, 0], self.tangents[j, 1]
+            rx, ry = q[:, 0] - self.points[j, 0], q[:, 1] - self.points[j, 1]
+            out[0, ok] = self.stations[j] + rx * tx + ry * ty
+            out[1, ok] = rx * ty - ry * tx
+            out[2, ok] = np.arctan2(tx, ty)
+        return out[0].reshape(xs.shape), out[1].reshape(xs.shape), out[2].reshape(xs.shape)
 
     def in_bend(self, station_m: np.ndarray) -> np.ndarray:
         """True where a station lies in one of the channel's bends."""
@@ -262,14 +269,28 @@ def _densify(line: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray
 
 def hull_corner_offsets(frame: StationFrame, x: np.ndarray, y: np.ndarray, heading_deg: np.ndarray,
                         loa_m: float, beam_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(station_m, offset_m) of the four corners of the Loa x Beam hull rectangle, shape (..., 4)."""
-    psi = np.radians(heading_deg)[..., None]
-    bx = np.array([0.5, 0.5, -0.5, -0.5]) * loa_m
-    by = np.array([0.5, -0.5, -0.5, 0.5]) * beam_m
+    """(station_m, offset_m) of the four corners of the Loa x Beam hull rectangle, shape (..., 4).
+
+    The bow and stern midpoints are projected onto the centreline; each corner is half a beam to port or
+    starboard of them, measured in the centreline frame at that projection (order: bow starboard, bow port,
+    stern port, stern starboard). In a bend of radius R this differs from projecting the corner itself by
+    about beam^2 / (8 R) (0.2 m for a 48 m beam at R = 1600 m).
+    """
+    psi = np.radians(np.asarray(heading_deg, dtype=np.float64))
     sn, cs = np.sin(psi), np.cos(psi)
-    cx = np.asarray(x)[..., None] + bx * sn + by * cs
-    cy = np.asarray(y)[..., None] + bx * cs - by * sn
-    return frame.project(cx, cy)
+    half_l = 0.5 * loa_m
+    ends_x = np.stack([x + half_l * sn, x - half_l * sn], axis=-1)
+    ends_y = np.stack([y + half_l * cs, y - half_l * cs], axis=-1)
+    station, offset, heading = frame.project_with_heading(ends_x, ends_y)
+    rel = psi[..., None] - heading
+    lateral = 0.5 * beam_m * np.cos(rel)
+    along = 0.5 * beam_m * np.sin(rel)
+    side = np.array([1.0, -1.0])
+    c_station = np.concatenate([station[..., :1] - side * along[..., :1],
+                                station[..., 1:] - side[::-1] * along[..., 1:]], axis=-1)
+    c_offset = np.concatenate([offset[..., :1] + side * lateral[..., :1],
+                               offset[..., 1:] + side[::-1] * lateral[..., 1:]], axis=-1)
+    return c_station, c_offset
 
 
 # ------------------------------------------------------------------ results
@@ -496,7 +517,6 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
     lengths = np.array([len(s) for s in series])
     allrows = np.concatenate(series)
     owner = np.repeat(np.arange(len(series)), lengths)
-    station, offset = frame.project(allrows[:, 1], allrows[:, 2])
     c_station, c_offset = hull_corner_offsets(frame, allrows[:, 1], allrows[:, 2], allrows[:, 3], vessel.loa_m,
                                               vessel.beam_m)
     n_bins = len(bins) - 1
@@ -510,19 +530,21 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
     np.maximum.at(high, flat, c_offset[ok])
     extents[..., 0] = np.where(np.isfinite(low), low, np.nan).reshape(len(series), n_bins)
     extents[..., 1] = np.where(np.isfinite(high), high, np.nan).reshape(len(series), n_bins)
-    bend = frame.in_bend(station)
+    bend = frame.in_bend(allrows[:, 13] * frame.channel.waypoint_stations_m[-1])  # progress -> station
     a = spec.acceptance
     every = int(round(spec.output.track_every_s))
     rows, tracks = [], []
     start = np.concatenate([[0], np.cumsum(lengths)])
+    closest = np.array([_closest_row(ser) for ser in series], dtype=np.int64)
+    closest_station = frame.project(allrows[start[:-1] + closest, 1], allrows[start[:-1] + closest, 2])[0]
+    keep = (np.abs(np.mod(allrows[:, 0], every)) < 1e-6) | np.isin(np.arange(len(allrows)), start[1:] - 1)
+    keep_station, keep_offset = frame.project(allrows[keep, 1], allrows[keep, 2])
+    kept_start = np.concatenate([[0], np.cumsum(np.add.reduceat(keep.astype(np.int64), start[:-1]))])
     for v, (plan, s, ser) in enumerate(zip(plans, summaries, series, strict=True)):
-        sl = slice(start[v], start[v + 1])
-        st, off, in_bend = station[sl], offset[sl], bend[sl]
+        in_bend = bend[start[v]:start[v + 1]]
         cond = spec.conditions[plan.condition_index]
         drift = np.abs(ser[:, 6])
-        d = np.minimum(ser[:, 10], ser[:, 11])
-        d = np.where(np.isnan(d), np.inf, d)
-        m = int(np.argmin(d))
+        m = int(closest[v])
         side = "port" if ser[m, 10] <= ser[m, 11] else "starboard"
         rudder = np.abs(ser[:, 8])
         commanded = np.abs(ser[:, 7])
@@ -551,7 +573,7 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
             "fraction_reached": s.fraction_reached, "duration_s": s.duration_s,
             "min_margin_distance_m": s.min_margin_distance_m, "min_margin_side": side,
             "min_margin_at_t_s": s.min_margin_at_t_s, "min_margin_at_x_m": s.min_margin_at_x_m,
-            "min_margin_at_y_m": s.min_margin_at_y_m, "min_margin_at_station_m": float(st[m]),
+            "min_margin_at_y_m": s.min_margin_at_y_m, "min_margin_at_station_m": float(closest_station[v]),
             "min_margin_at_fraction": float(ser[m, 13]), "max_drift_deg": s.max_drift_deg,
             "max_drift_straight_deg": straight_drift, "max_drift_bend_deg": bend_drift,
             "mean_abs_rudder_deg": s.mean_abs_rudder_deg, "peak_abs_rudder_deg": peak,
@@ -563,10 +585,17 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
             "drift_within_criteria": bool(drift_ok), "success": bool(success),
             "accepted": bool(success and not below and rudder_ok and drift_ok),
         })
-        keep = (np.abs(np.mod(ser[:, 0], every)) < 1e-6) | (np.arange(len(ser)) == len(ser) - 1)
-        tracks.append(np.column_stack([ser[keep][:, [0, 1, 2, 3, 6, 7, 8, 10, 11]], st[keep], off[keep]])
+        ks = slice(kept_start[v], kept_start[v + 1])
+        kept = ser[keep[start[v]:start[v + 1]]]
+        tracks.append(np.column_stack([kept[:, [0, 1, 2, 3, 6, 7, 8, 10, 11]], keep_station[ks], keep_offset[ks]])
                       .astype(np.float32))
     return rows, extents.astype(np.float32), tracks
+
+
+def _closest_row(series: np.ndarray) -> int:
+    """Index of the row with the smallest hull-to-margin distance (the evaluation runner's rule)."""
+    d = np.minimum(series[:, 10], series[:, 11])
+    return int(np.argmin(np.where(np.isnan(d), np.inf, d)))
 
 
 def _nanmax(values: np.ndarray) -> float:
