@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from pathlib import Path
 
 import click
@@ -45,10 +46,14 @@ def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint,
     policy_id = f"{Path(run_dir).resolve()}#{hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]}"
     out = Path(out_dir) if out_dir else Path(run_dir) / f"campaign-{spec.name}"
     reset = getattr(learner, "reset_state", None)
-    result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
-                          channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
-                          policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
-                          report=not no_report)
+    try:
+        result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
+                              channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
+                              policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
+                              report=not no_report)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
+        sys.exit(130)
     if as_json:
         click.echo(json.dumps({"out_dir": str(result.out_dir), "runs": result.n_runs,
                                "chunks_run": result.chunks_run, "chunks_skipped": result.chunks_skipped,
