@@ -6,6 +6,9 @@ Run directory layout::
     RUN/meta.json            versions, host, start time
     RUN/metrics.csv          one row per training iteration (every 1,000 experiences, paper IV-C)
     RUN/checkpoints/latest.pt  the last checkpoint (every K iterations, on Ctrl-C and at the end)
+    RUN/checkpoints/best.pt    the policy with the best periodic evaluation so far
+    RUN/checkpoints/adopted.pt the first policy whose evaluation reached 95 % of the channel (paper IV-D)
+    RUN/final_eval.json      the evaluation of the final policy (and when the policy was first adopted)
     RUN/tb/                  TensorBoard events, when tensorboard is installed
 
 A run killed with SIGKILL loses at most one checkpoint interval: ``--resume`` continues from the last
@@ -39,6 +42,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
 BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
                 "epsilon", "env_steps_per_s")
 CHECKPOINT_VERSION = 1
@@ -375,6 +379,14 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
             if driver["iteration"] % run.eval_every_iterations == 0:
                 driver["last_eval"] = evaluate_fraction(learner, run)
                 row[eval_key] = driver["last_eval"]
+                if driver["last_eval"] > driver.get("best_eval", -1.0):
+                    # the best greedy policy so far, and the first that meets the adoption criterion (IV-D)
+                    driver["best_eval"] = driver["last_eval"]
+                    save_checkpoint(out / "checkpoints" / "best.pt", learner, snapshot(), resolved)
+                if driver["last_eval"] >= ADOPTION_FRACTION and "adopted_at_env_steps" not in driver:
+                    driver["adopted_at_env_steps"] = driver["env_steps"]
+                    driver["adopted_at_wall_s"] = driver["wall_s"]
+                    save_checkpoint(out / "checkpoints" / "adopted.pt", learner, snapshot(), resolved)
             writer.writerow(row)
             fh.flush()
             if tb is not None:
@@ -409,8 +421,11 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
     save_checkpoint(ckpt_path, learner, snapshot(), resolved)
     if not interrupted:
         # the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's last point)
-        final = {"iteration": driver["iteration"], "env_steps": driver["env_steps"],
-                 f"eval_fraction_{run.eval_scenario}": evaluate_fraction(learner, run)}
+        final = {"iteration": driver["iteration"], "env_steps": driver["env_steps"], "wall_s": driver["wall_s"],
+                 f"eval_fraction_{run.eval_scenario}": evaluate_fraction(learner, run),
+                 "best_eval_fraction": driver.get("best_eval"),
+                 "adopted_at_env_steps": driver.get("adopted_at_env_steps"),
+                 "adopted_at_wall_s": driver.get("adopted_at_wall_s")}
         driver["last_eval"] = final[f"eval_fraction_{run.eval_scenario}"]
         (out / "final_eval.json").write_text(json.dumps(final, indent=2))
     learner.close()
