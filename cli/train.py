@@ -44,7 +44,7 @@ def algos() -> None:
 @click.option("--force", is_flag=True, help="overwrite an existing run directory")
 @click.option("--backend", type=click.Choice(["local", "ray"]), default=None, help="Ape-X actors: local or ray")
 @click.option("--ray-address", default=None, help="Ray cluster address (auto or HOST:PORT)")
-@click.option("--actors", type=int, default=None, help="number of Ape-X actors")
+@click.option("--actors", type=int, default=None, help="number of Ape-X actor processes (Ray actors with --backend ray)")
 @reports_errors
 def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_dir, force, backend, ray_address,
           actors) -> None:
@@ -53,9 +53,13 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
     from algorithms.runner import train as run_training
 
     settings = _parse_sets(sets)
-    for key, value in (("backend", backend), ("ray_address", ray_address), ("n_actors", actors)):
+    for key, value in (("backend", backend), ("ray_address", ray_address), ("actor_processes", actors)):
         if value is not None:
             settings[key] = str(value)
+    if actors is not None and "n_actors" not in settings:
+        from algorithms.apex.config import SHARED_N_ACTORS
+
+        settings["n_actors"] = str(max(SHARED_N_ACTORS, actors))  # at least one logical actor per process
     if resume_dir:
         ignored = [name for name, value in (("--scenarios", scenarios), ("--channel", channel), ("--seed", seed),
                                             ("--set", settings or None), ("--config", config_file), ("--out", out))

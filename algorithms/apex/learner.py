@@ -230,6 +230,7 @@ def _validate(c: ApexConfig) -> None:
         (c.replay_ratio > 0, "replay_ratio must be > 0"),
         (c.n_actors >= 1, "n_actors must be >= 1"),
         (c.actor_processes >= 1, "actor_processes must be >= 1"),
+        (c.n_actors >= c.actor_processes, "n_actors (logical actors) must be >= actor_processes"),
         (c.local_buffer >= 1, "local_buffer must be >= 1"),
         (c.n_step >= 1, "n_step must be >= 1"),
         (c.target_update_every >= 1, "target_update_every must be >= 1"),
