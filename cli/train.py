@@ -44,7 +44,7 @@ def algos() -> None:
 @click.option("--force", is_flag=True, help="overwrite an existing run directory")
 @click.option("--backend", type=click.Choice(["local", "ray"]), default=None, help="Ape-X actors: local or ray")
 @click.option("--ray-address", default=None, help="Ray cluster address (auto or HOST:PORT)")
-@click.option("--actors", type=int, default=None, help="number of Ape-X actor processes (Ray actors with --backend ray)")
+@click.option("--actors", type=int, default=None, help="Ape-X actor processes (Ray actors with --backend ray)")
 @reports_errors
 def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_dir, force, backend, ray_address,
           actors) -> None:
