@@ -250,7 +250,8 @@ def write_report(out_dir: str | Path, *, spec: Any, channel: Any, vessel: Any, r
         "",
         "Lateral offsets (m, + starboard) of the hull corners from the centreline, per "
         f"{spec.output.envelope_bin_m:g} m station bin, at envelope levels {levels} %: level L is the starboard "
-        "offset not exceeded in L % of the runs and the port offset not exceeded (to port) in L % of the runs.",
+        "offset not exceeded in L % of the runs and the port offset not exceeded (to port) in L % of the runs. "
+        "A station's percentiles are over the runs that reached it (a run that touched a margin ends there).",
         "",
         *[f"![swept path]({p.name})" for p in figures[:-3]],
         "",
