@@ -188,7 +188,7 @@ def claim_unseen(ctx: FigureContext) -> Claim:
 
 
 def claim_throughput(ctx: FigureContext) -> Claim:
-    title = f"{PAPER_BUDGET:.0e} experiences of Ape-X DQN in < {PAPER_HOURS:g} h"
+    title = f"{PAPER_BUDGET / 1e6:g}e6 experiences of Ape-X DQN in < {PAPER_HOURS:g} h"
     paper = f"< {PAPER_HOURS:g} h on {PAPER_CORES} cores at 2.5 GHz (IV-D)"
     figures = ("fig27",)
     runs = ctx.runs.get("apex-dqn", [])
