@@ -9,7 +9,6 @@ names; every key of a table is optional unless marked *required*)::
     description = ""
     vessel = "suezmax"                # built-in vessel name or vessel TOML
     vessels_per_case = 100            # randomised runs per condition (CLI --vessels-per-case overrides)
-    seed = 0                          # seed of the randomisation
     dt_s = 0.1                        # RK4 step (s); the evaluation step of the paper (IV-C)
     chunk_conditions = 0              # conditions per batched simulation (0: as many as fit 512 vessels)
 
@@ -21,6 +20,7 @@ names; every key of a table is optional unless marked *required*)::
     current_scale = [1.0]             # optional multiplier of the current speed
 
     [randomisation]                   # each run draws uniformly in [-value, +value]
+    seed = 0                          # seed of the draws (an integer >= 0)
     lateral_offset_m = 20.0           # start offset from the path, m (+ = starboard)
     heading_deg = 3.0                 # start heading offset, deg
     speed_kn = 0.3                    # start speed offset, kn
@@ -109,8 +109,9 @@ class Condition:
 class Randomisation:
     """Per-run draws, uniform in [-value, +value]: start lateral offset (m), heading (deg), speed (kn), wind
     direction (deg, rounded to ``wind_direction_resolution_deg``) and a reaction delay of 0 to
-    ``max_reaction_delay_s`` (s, whole control steps)."""
+    ``max_reaction_delay_s`` (s, whole control steps); ``seed`` (integer) seeds the draws."""
 
+    seed: int = 0
     lateral_offset_m: float = 0.0
     heading_deg: float = 0.0
     speed_kn: float = 0.0
@@ -154,13 +155,17 @@ class CampaignSpec:
     description: str = ""
     vessel: str = "suezmax"
     vessels_per_case: int = 10
-    seed: int = 0
     dt_s: float = 0.1
     chunk_conditions: int = 0
     randomisation: Randomisation = Randomisation()
     acceptance: Acceptance = Acceptance()
     output: OutputSettings = OutputSettings()
     source: str = ""
+
+    @property
+    def seed(self) -> int:
+        """The randomisation seed."""
+        return self.randomisation.seed
 
     def with_vessels_per_case(self, n: int) -> CampaignSpec:
         """A copy with ``vessels_per_case = n`` (validated)."""
@@ -185,7 +190,7 @@ class CampaignSpec:
 
 
 _SECTIONS = ("campaign", "grid", "randomisation", "acceptance", "output")
-_CAMPAIGN_KEYS = ("name", "description", "vessel", "vessels_per_case", "seed", "dt_s", "chunk_conditions")
+_CAMPAIGN_KEYS = ("name", "description", "vessel", "vessels_per_case", "dt_s", "chunk_conditions")
 _GRID_KEYS = ("tide", "current_speed_kn", "wind_speed_kn", "wind_from_deg", "current_scale")
 _GRID_REQUIRED = ("tide", "current_speed_kn", "wind_speed_kn", "wind_from_deg")
 
@@ -216,7 +221,6 @@ def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> Cam
     vessel = _string(head.get("vessel", "suezmax"), "campaign.vessel", where, allow_empty=False)
     n = _check_int(head.get("vessels_per_case", CampaignSpec.vessels_per_case), "campaign.vessels_per_case", 1,
                    where)
-    seed = _check_int(head.get("seed", 0), "campaign.seed", 0, where)
     dt = _number(head.get("dt_s", 0.1), "campaign.dt_s", where, positive=True)
     if dt > 10.0:
         raise CampaignFileError(f"{where}: campaign.dt_s: must be at most the 10 s control interval, got {dt!r}")
@@ -228,7 +232,7 @@ def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> Cam
     _check_randomisation(randomisation, where)
     _check_output(output, where)
     return CampaignSpec(conditions=conditions, name=name, description=description, vessel=vessel,
-                        vessels_per_case=n, seed=seed, dt_s=dt, chunk_conditions=chunk,
+                        vessels_per_case=n, dt_s=dt, chunk_conditions=chunk,
                         randomisation=randomisation, acceptance=acceptance, output=output, source=source)
 
 
@@ -280,7 +284,9 @@ def _section(document: Mapping[str, Any], name: str, cls: type, where: str) -> A
     values: dict[str, Any] = {}
     for key, value in table.items():
         field_name = f"{name}.{key}"
-        if key == "percentiles":
+        if key == "seed":
+            values[key] = _check_int(value, field_name, 0, where)
+        elif key == "percentiles":
             items = _numbers(value, field_name, where, "%")
             if any(not 0.0 <= p <= 100.0 for p in items):
                 raise CampaignFileError(f"{where}: {field_name}: percentiles must be in [0, 100], got {value!r}")

@@ -32,7 +32,6 @@ TINY = """
 [campaign]
 name = "tiny"
 vessels_per_case = 3
-seed = 7
 chunk_conditions = 1
 
 [[grid]]
@@ -48,6 +47,7 @@ wind_speed_kn = [20.0]
 wind_from_deg = [270.0]
 
 [randomisation]
+seed = 7
 lateral_offset_m = 20.0
 heading_deg = 3.0
 speed_kn = 0.3
@@ -76,7 +76,8 @@ def _write(tmp_path, text, name="campaign.toml"):
 # ------------------------------------------------------------------ schema
 @pytest.mark.parametrize("text, field", [
     (TINY + "\n[extra]\nx = 1\n", "extra: unknown key"),
-    (TINY.replace("seed = 7", "seed = 7\nsead = 1"), "campaign.sead: unknown key"),
+    (TINY.replace("chunk_conditions = 1", "chunk_conditions = 1\nsead = 1"), "campaign.sead: unknown key"),
+    (TINY.replace("seed = 7", "seed = 1.5"), "randomisation.seed: must be an integer >= 0"),
     (TINY.replace("lateral_offset_m", "lateral_ofset_m"), "randomisation.lateral_ofset_m: unknown key"),
     (TINY.replace('tide = ["ebb"]', 'tide = ["ebb"]\nwind = 3'), "grid[0].wind: unknown key"),
     (TINY.replace("current_speed_kn = [0.4]", "current_speed_kn = []"), "grid[0].current_speed_kn: empty list"),
@@ -137,8 +138,9 @@ def test_reaction_delay_must_be_whole_control_steps():
 def test_plans_are_bounded_rounded_and_independent_of_n():
     spec = parse_campaign({"grid": {"tide": "ebb", "current_speed_kn": 0.4, "wind_speed_kn": 20, "wind_from_deg": 0},
                            "randomisation": {"lateral_offset_m": 20.0, "heading_deg": 3.0, "speed_kn": 0.3,
-                                             "wind_direction_deg": 15.0, "max_reaction_delay_s": 20.0},
-                           "campaign": {"vessels_per_case": 200, "seed": 3}})
+                                             "wind_direction_deg": 15.0, "max_reaction_delay_s": 20.0,
+                                             "seed": 3},
+                           "campaign": {"vessels_per_case": 200}})
     plans = plan_runs(spec, 0)
     assert len(plans) == 200
     lat = np.array([p.lateral_offset_m for p in plans])
