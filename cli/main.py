@@ -201,7 +201,9 @@ def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_
 
 def _register_optional_commands() -> None:
     """Command families living in their own modules."""
+    from cli import campaign as campaign_commands
     from cli import channels as channel_commands
+    from cli import figures as figure_commands
     from cli import train as train_commands
 
     cli.add_command(channel_commands.channels)
@@ -209,6 +211,8 @@ def _register_optional_commands() -> None:
     cli.add_command(train_commands.train)
     cli.add_command(train_commands.evaluate)
     cli.add_command(train_commands.algos)
+    cli.add_command(figure_commands.figures)
+    cli.add_command(campaign_commands.campaign)
 
 
 _register_optional_commands()
