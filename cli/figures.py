@@ -8,8 +8,9 @@ from cli.errors import reports_errors
 
 
 @click.command("figures")
-@click.option("--profile", type=click.Choice(["quick", "paper"]), default="quick", show_default=True,
-              help="quick: tiny smoke-test budgets; paper: 3 trials x 6e6 experiences (hours)")
+@click.option("--profile", type=click.Choice(["quick", "paper", "session"]), default="quick", show_default=True,
+              help="quick: tiny smoke-test budgets; paper: 3 trials x 6e6 experiences (hours); session: the part "
+                   "of paper one session here could run")
 @click.option("--runs", "runs_dir", type=click.Path(file_okay=False), default=None,
               help="run directories, one per learner and seed [runs/figures-PROFILE]")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
