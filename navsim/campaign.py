@@ -687,8 +687,9 @@ def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, po
         if manifest.get("key") == key and not force:
             return manifest
         if not force:
-            raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, "
-                                    f"channel, policy or chunking); use --force to replace them or another --out")
+            raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, runs "
+                                    f"per condition, channel, policy or chunking); use --force to replace them or "
+                                    f"another --out")
         _remove_outputs(out)
     elif out.exists() and any(out.iterdir()) and not force:
         raise CampaignFileError(f"{out}: exists, is not empty and is not a campaign directory (no manifest.json); "
