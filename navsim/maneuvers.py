@@ -22,8 +22,18 @@ from navsim.vessels import load_vessel
 DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step; TD changes < 0.1 % from 2 s to 0.25 s (physics.md §7)
 
 
+class _JsonResult:
+    """``to_json_dict``: the fields without the track, an infinite depth as null."""
+
+    def to_json_dict(self) -> dict:
+        d = asdict(self)
+        d.pop("track")
+        d["depth_m"] = None if math.isinf(self.depth_m) else self.depth_m
+        return d
+
+
 @dataclass
-class TurningResult:
+class TurningResult(_JsonResult):
     """Turning-circle indices (m and multiples of Lpp) and the IMO verdict."""
 
     vessel: str
@@ -42,15 +52,9 @@ class TurningResult:
     imo_criteria: dict[str, float] = field(default_factory=dict)
     track: np.ndarray | None = field(default=None, repr=False)
 
-    def to_json_dict(self) -> dict:
-        d = asdict(self)
-        d.pop("track")
-        d["depth_m"] = None if math.isinf(self.depth_m) else self.depth_m
-        return d
-
 
 @dataclass
-class ZigzagResult:
+class ZigzagResult(_JsonResult):
     """Zig-zag overshoot angles (deg) and the IMO verdict."""
 
     vessel: str
@@ -63,12 +67,6 @@ class ZigzagResult:
     imo_pass: bool
     imo_criteria: dict[str, float] = field(default_factory=dict)
     track: np.ndarray | None = field(default=None, repr=False)
-
-    def to_json_dict(self) -> dict:
-        d = asdict(self)
-        d.pop("track")
-        d["depth_m"] = None if math.isinf(self.depth_m) else self.depth_m
-        return d
 
 
 def imo_zigzag_limits(lpp_m: float, speed_mps: float, angle_deg: float) -> dict[str, float]:
