@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -68,10 +69,9 @@ def test_killing_an_actor_does_not_stop_training(local_ray):
         learner.run_iteration()
         size_before = learner.replay.size
         ray.kill(learner._backend.actors[0], no_restart=False)
-        for _ in range(40):  # the dead actor's failed call comes back among the survivor's results
-            result = learner.run_iteration()
-            if learner._backend.restarts >= 1:
-                break
+        deadline = time.monotonic() + 180.0  # a restart starts a new process (Taichi, the env): slow under load
+        while learner._backend.restarts == 0 and time.monotonic() < deadline:
+            result = learner.run_iteration()  # the surviving actor keeps training going meanwhile
         result = learner.run_iteration()  # training goes on after the restart
         assert learner._backend.restarts >= 1
         assert result.diagnostics["actor_restarts"] >= 1

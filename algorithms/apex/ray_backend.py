@@ -7,9 +7,10 @@
   of capacity / shards. The learner, in the driver, samples prioritized batches from them (prefetching a
   few calls ahead so the RPC latency overlaps SGD) and writes priorities back to the shard they came from.
 * Weights are broadcast through the object store (``ray.put``), every ``actor_sync_every`` experiences.
-* Fault tolerance: actors are created with ``max_restarts=-1``; a call on an actor that died raises
-  ``RayActorError``, Ray restarts the actor (its constructor builds a fresh environment) and the driver
-  counts the restart and resubmits. Experiences already in the replay are unaffected because the replay
+* Fault tolerance: actors are created with ``max_restarts=-1``; Ray restarts an actor that died (its
+  constructor builds a fresh environment); a call in flight at the death raises ``RayActorError`` and is
+  resubmitted. Each actor incarnation reports a fresh id with its results, so every restart is counted,
+  also one that happened between two calls. Experiences already in the replay are unaffected because the replay
   lives in other processes. A replay shard is not restarted (its contents would be gone): losing one ends
   the run with :class:`ReplayLostError`; the driver then writes a checkpoint (network, optimiser, counters;
   the replay contents are lost) to resume from.
@@ -18,6 +19,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import numpy as np
@@ -43,7 +45,8 @@ class ActorsFailingError(NavsimError):
     pass
 
 
-MAX_FAILURES_IN_A_ROW = 5  # an actor that cannot restart (e.g. its environment fails to build) ends the run
+ACTOR_RESTART_TIMEOUT_S = 300.0  # an actor that produces nothing this long (e.g. cannot restart) ends the run
+RETRY_DELAY_S = 0.5  # wait before resubmitting to an actor that Ray is restarting
 
 
 def import_ray():
@@ -94,11 +97,14 @@ def _remote_classes(ray):
 
         def __init__(self, make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, weights,
                      first_actor: int, n_actors_total: int, n_local: int):
+            import uuid
+
             from algorithms.common.networks import set_torch_threads
             from navsim.runtime import ensure_init
 
             ensure_init("cpu", cpu_threads=1)
             set_torch_threads(1)
+            self.incarnation = uuid.uuid4().hex  # a restarted actor (constructor run again) reports a new one
             self.worker = ActorWorker(make_env, config, n_vessels=n_vessels, seed=seed, gamma=gamma,
                                       weights=weights, first_actor=first_actor, n_actors_total=n_actors_total,
                                       n_local=n_local)
@@ -128,7 +134,7 @@ def _remote_classes(ray):
                 eps.append(message.epsilon_mean)
             ray.get(pushes)  # the experiences are in the replay before this call reports them
             return {"size": size, "steps": steps, "returns": returns, "lengths": lengths,
-                    "eps": float(np.mean(eps))}
+                    "eps": float(np.mean(eps)), "incarnation": self.incarnation}
 
     return (ray.remote(max_restarts=0, num_cpus=0)(ReplayShard),
             ray.remote(max_restarts=-1, max_task_retries=0, num_cpus=1)(RayActorWorker))
@@ -246,7 +252,9 @@ class RayActors:
         self.messages_per_call = max(1, config.actor_sync_every // per_message)
         self.weights_ref = ray.put(weights)
         self.restarts = 0
-        self._failures_in_a_row = [0] * n_proc
+        self._unavailable_since: list[float | None] = [None] * n_proc
+        self._retry_at: dict[int, float] = {}
+        self._incarnations: list[str | None] = [None] * n_proc
         self._calls = {}
         for k in range(len(self.actors)):
             self._submit(k, env_steps)
@@ -259,26 +267,40 @@ class RayActors:
     def next_message(self, global_steps: int) -> ActorMessage:
         ray = self.ray
         while True:
-            ready, _ = ray.wait(list(self._calls), num_returns=1)
+            now = time.monotonic()
+            for k, due in list(self._retry_at.items()):
+                if now >= due:
+                    del self._retry_at[k]
+                    self._submit(k, global_steps)
+            if not self._calls:
+                time.sleep(RETRY_DELAY_S)
+                continue
+            ready, _ = ray.wait(list(self._calls), num_returns=1, timeout=RETRY_DELAY_S)
+            if not ready:
+                continue
             ref = ready[0]
             k = self._calls.pop(ref)
             try:
                 result = ray.get(ref)
             except ray.exceptions.RayActorError as exc:
-                self.restarts += 1  # Ray restarts the actor process; resubmit to the restarted actor
-                self._failures_in_a_row[k] += 1
-                if self._failures_in_a_row[k] > MAX_FAILURES_IN_A_ROW:
+                # the actor died with this call in flight, or is being restarted by Ray: retry it shortly
+                since = self._unavailable_since[k] or time.monotonic()
+                self._unavailable_since[k] = since
+                if time.monotonic() - since > ACTOR_RESTART_TIMEOUT_S:
                     raise ActorsFailingError(
-                        f"Ape-X actor {k} failed {self._failures_in_a_row[k]} times in a row without producing "
-                        f"experiences; last error: {str(exc).splitlines()[0][:300]}") from None
-                self._submit(k, global_steps)
+                        f"Ape-X actor {k} produced nothing for {ACTOR_RESTART_TIMEOUT_S:.0f} s (it keeps failing or "
+                        f"cannot restart); last error: {str(exc).splitlines()[0][:300]}") from None
+                self._retry_at[k] = time.monotonic() + RETRY_DELAY_S
                 continue
             except ray.exceptions.RayTaskError as exc:
                 if "ReplayLost" in str(exc) or "RayActorError" in str(exc):
                     raise ReplayLostError("a replay memory actor died while an actor was pushing to it; "
                                           "resume from the checkpoint with `navsim train --resume RUN_DIR`") from None
                 raise
-            self._failures_in_a_row[k] = 0
+            self._unavailable_since[k] = None
+            if self._incarnations[k] is not None and result["incarnation"] != self._incarnations[k]:
+                self.restarts += 1  # a new process answered: the actor was restarted
+            self._incarnations[k] = result["incarnation"]
             self._submit(k, global_steps + result["steps"])
             self.replay.size = min(self.replay.size + result["size"], self.capacity)
             return ActorMessage(batch=None, priorities=np.zeros(result["size"], dtype=np.float32),
