@@ -216,9 +216,14 @@ class BatchChannelEnv:
         terminated = out[:, K.O_TERMINATED] > 0.5
         truncated = out[:, K.O_TRUNCATED] > 0.5
         done = terminated | truncated
-        info = {"_final": done, "final_obs": out[:, K.O_FINAL_OBS:K.O_FINAL_OBS + OBS_DIM].astype(np.float32),
-                "episode": {key: out[:, col].copy() for key, col in zip(EPISODE_KEYS, _EPISODE_COLUMNS, strict=True)},
-                "progress": out[:, K.O_PROGRESS].copy()}
+        if done.any():
+            final_obs = out[:, K.O_FINAL_OBS:K.O_FINAL_OBS + OBS_DIM].astype(np.float32)
+            episode = {key: out[:, col].copy() for key, col in zip(EPISODE_KEYS, _EPISODE_COLUMNS, strict=True)}
+        else:  # nothing ended: fresh zeros (cheaper than copying the kernel's columns)
+            final_obs = np.zeros((self.n, OBS_DIM), dtype=np.float32)
+            zeros = np.zeros(self.n, dtype=self.dtype)
+            episode = {key: zeros.copy() for key in EPISODE_KEYS}
+        info = {"_final": done, "final_obs": final_obs, "episode": episode, "progress": out[:, K.O_PROGRESS].copy()}
         return obs, reward, terminated, truncated, info
 
     def set_start_offsets(self, lateral_m: Any = 0.0, heading_rad: Any = 0.0, speed_mps: Any = 0.0) -> None:
