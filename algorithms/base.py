@@ -65,6 +65,14 @@ class IterationResult:
 MakeEnv = Callable[..., Any]
 
 
+def episode_seed(seed: int, env_steps: int) -> int:
+    """The environment seed of a run's ``setup``: ``seed`` at the start; on resume (``env_steps`` > 0) a seed of
+    its own, derived from both, so a resumed run starts fresh episodes instead of replaying the first ones."""
+    if env_steps == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(env_steps)]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
 class Learner(ABC):
     """Base of every learner. Subclasses set ``name``, ``description`` and ``Config`` (a dataclass)."""
 

@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
+from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, episode_seed
 
 log = logging.getLogger(__name__)
 
@@ -275,9 +275,7 @@ class FittedQIteration(Learner):
 
     # ------------------------------------------------------------------ the driver's interface
     def setup(self, make_env: MakeEnv) -> None:
-        # a resumed run starts fresh episodes from a seed of its own, so it does not replay the first ones
-        seed = self.seed if self.env_steps == 0 else int(np.random.SeedSequence([self.seed, self.env_steps])
-                                                          .generate_state(1)[0] & 0x7FFFFFFF)
+        seed = episode_seed(self.seed, self.env_steps)
         self.env = make_env(n_vessels=self.run.n_vessels, seed=seed)
         self.obs = self.env.reset(seed=seed)
 
