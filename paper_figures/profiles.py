@@ -119,13 +119,13 @@ QUICK = Profile(
 
 SESSION = Profile(
     name="session",
-    description="what one 2-core session could run of the paper profile: Ape-X DQN 3 trials x 6e6 experiences "
-                "(as the paper); PPO 3 trials x 1e6 (the paper: 6e6; at ~3-5k experiences/s here 6e6 x 3 would "
-                "take hours); one seed of FQI (6e4 experiences, 2 collection rounds of 3e4, 20 regressions), "
-                "tabular Q-learning (6e6) and the autopilot (1e6)",
+    description="what one 2-core session could run of the paper profile: Ape-X DQN and PPO 3 trials x 6e6 "
+                "experiences each (as the paper; PPO trained to 1e6 first, then resumed to 6e6); one seed of FQI "
+                "(6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular Q-learning (6e6) and the "
+                "autopilot (1e6)",
     algos=(
         AlgoPlan("apex-dqn", (0, 1, 2), 6_000_000),
-        AlgoPlan("ppo", (0, 1, 2), 1_000_000),
+        AlgoPlan("ppo", (0, 1, 2), 6_000_000),
         AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
         AlgoPlan("q-learning", (0,), 6_000_000, {"eval_every_iterations": "200"}),
         AlgoPlan("autopilot", (0,)),
