@@ -56,18 +56,13 @@ import itertools
 import json
 import math
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from channels.errors import NavsimError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
+from channels.files import describe, finite_float, is_number, kind_hint, read_toml
 
 TIDES = ("ebb", "flood", "none")
 TIDE_LETTERS = {"ebb": "E", "flood": "F", "none": "N"}
@@ -94,7 +89,8 @@ class Condition:
     def label(self) -> str:
         """Short name, e.g. ``E04 w20/000`` (ebb 0.4 kn, 20 kn wind from 000); ``x1.2`` for a scale."""
         tenths = self.current_speed_kn * 10.0
-        speed = f"{round(tenths):02d}" if abs(tenths - round(tenths)) < 1e-9 else f"{self.current_speed_kn:g}kn"
+        whole = math.isfinite(tenths) and abs(tenths - round(tenths)) < 1e-9
+        speed = f"{round(tenths):02d}" if whole else f"{self.current_speed_kn:g}kn"
         text = f"{TIDE_LETTERS[self.tide]}{speed} w{self.wind_speed_kn:g}/{self.wind_from_deg:03g}"
         return text if self.current_scale == 1.0 else f"{text} x{self.current_scale:g}"
 
@@ -198,21 +194,16 @@ _GRID_REQUIRED = ("tide", "current_speed_kn", "wind_speed_kn", "wind_from_deg")
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
     """Read and validate a campaign TOML file."""
     path = Path(path)
-    try:
-        with path.open("rb") as handle:
-            document = tomllib.load(handle)
-    except FileNotFoundError:
-        raise CampaignFileError(f"{path}: no such campaign file") from None
-    except IsADirectoryError:
-        raise CampaignFileError(f"{path}: is a directory, not a campaign file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignFileError(f"{path}: not valid TOML: {exc}") from None
-    return parse_campaign(document, source=str(path))
+    return parse_campaign(read_toml(path, CampaignFileError, "campaign file"), source=str(path))
 
 
 def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> CampaignSpec:
     """Validate a campaign given as a mapping (the parsed TOML); ``source`` names it in errors."""
     where = source
+    if not isinstance(document, Mapping):
+        raise CampaignFileError(f"{where}: expected a table of sections, got {type(document).__name__}")
+    if set(document) - set(_SECTIONS) and (hint := kind_hint(dict(document), "campaign file")):
+        raise CampaignFileError(f"{where}: not a campaign file (top-level keys {', '.join(sorted(document))}){hint}")
     _no_unknown(document, _SECTIONS, where, "")
     head = _table(document, "campaign", where)
     _no_unknown(head, _CAMPAIGN_KEYS, where, "campaign.")
@@ -243,7 +234,7 @@ def _grid(document: Mapping[str, Any], where: str) -> tuple[Condition, ...]:
         raise CampaignFileError(f"{where}: grid: missing; a campaign needs at least one [[grid]] table")
     tables = [raw] if isinstance(raw, dict) else raw
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
-        raise CampaignFileError(f"{where}: grid: expected one or more [[grid]] tables, got {raw!r}")
+        raise CampaignFileError(f"{where}: grid: expected one or more [[grid]] tables, got {describe(raw)}")
     conditions: list[Condition] = []
     seen: dict[Condition, str] = {}
     for k, table in enumerate(tables):
@@ -322,17 +313,16 @@ def _no_unknown(table: Mapping[str, Any], allowed: tuple[str, ...], where: str, 
 def _table(document: Mapping[str, Any], name: str, where: str) -> Mapping[str, Any]:
     table = document.get(name, {})
     if not isinstance(table, dict):
-        raise CampaignFileError(f"{where}: {name}: expected a [{name}] table, got {table!r}")
+        raise CampaignFileError(f"{where}: {name}: expected a [{name}] table, got {describe(table)}")
     return table
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+_is_number = is_number
 
 
 def _number(value: object, field_name: str, where: str, *, positive: bool) -> float:
     """A finite number >= 0 (> 0 with ``positive``)."""
-    if not (_is_number(value) and math.isfinite(value)):
+    if finite_float(value) is None:
         raise CampaignFileError(f"{where}: {field_name}: must be a finite number, got {value!r}")
     if value < 0 or (positive and value == 0):
         bound = "> 0" if positive else ">= 0"
@@ -365,7 +355,7 @@ def _numbers(value: object, field_name: str, where: str, unit: str) -> list[floa
     items = _list(value, field_name, where)
     out: list[float] = []
     for j, item in enumerate(items):
-        if not (_is_number(item) and math.isfinite(item)):
+        if finite_float(item) is None:
             raise CampaignFileError(f"{where}: {field_name}[{j}]: must be a finite number, got {item!r}")
         if item < 0:
             raise CampaignFileError(f"{where}: {field_name}[{j}]: must be >= 0{' ' + unit if unit else ''}, "

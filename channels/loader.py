@@ -11,17 +11,12 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 from channels.errors import ChannelFileError, NavsimError
+from channels.files import describe, is_number, kind_hint, read_toml
 from channels.model import Channel, Frame, TidalCurrentParams
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -73,10 +68,7 @@ def channel_path(name_or_path: str | os.PathLike[str]) -> Path:
     """The file behind a built-in name (``porto-sudeste`` or ``porto_sudeste``) or a ``.toml`` path."""
     text = os.fspath(name_or_path)
     if isinstance(name_or_path, os.PathLike) or text.endswith(".toml") or os.sep in text or "/" in text:
-        path = Path(text)
-        if not path.is_file():
-            raise ChannelFileError(f"{path}: no such channel file")
-        return path
+        return Path(text)  # read_toml names a missing file, a directory, ...
     path = DATA_DIR / f"{text.replace('-', '_')}.toml"
     if not path.is_file():
         raise ChannelFileError(
@@ -92,14 +84,7 @@ def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None =
     With ``beam_m`` (vessel beam, m) the minimum channel width must be at least the beam.
     """
     path = channel_path(name_or_path)
-    try:
-        with path.open("rb") as handle:
-            document = tomllib.load(handle)
-    except tomllib.TOMLDecodeError as exc:
-        raise ChannelFileError(f"{path}: not valid TOML: {exc}") from None
-    except OSError as exc:
-        raise ChannelFileError(f"{path}: cannot read: {exc.strerror}") from None
-    channel = channel_from_document(document, path)
+    channel = channel_from_document(read_toml(path, ChannelFileError, "channel file"), path)
     if beam_m is not None:
         if not (isinstance(beam_m, (int, float)) and math.isfinite(beam_m) and beam_m > 0):
             raise NavsimError(f"beam_m must be a finite number > 0, got {beam_m!r}")
@@ -114,6 +99,8 @@ def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None =
 def channel_from_document(document: dict[str, Any], path: Path | None = None) -> Channel:
     """Build a :class:`Channel` from a parsed TOML document (dict); ``path`` only labels messages."""
     label = str(path) if path is not None else "<document>"
+    if isinstance(document, dict) and set(document) - set(_TOP_KEYS) and (hint := kind_hint(document, "channel file")):
+        raise ChannelFileError(f"{label}: not a channel file (top-level keys {', '.join(sorted(document))}){hint}")
     top = _checked_table(document, _TOP_KEYS, "", label)
     geometry = _checked_table(top["geometry"], _GEOMETRY_KEYS, "geometry.", label)
     frame = None
@@ -139,8 +126,15 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
     )
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+_is_number = is_number
+
+
+def _float(value: int | float, name: str, label: str) -> float:
+    """A TOML number as a float; an integer beyond the float range is an error (NaN/inf pass, checked later)."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ChannelFileError(f"{label}: {name}: {describe(value)} is too large for a float") from None
 
 
 def _checked_table(table: object, schema: dict[str, tuple[str, bool]], prefix: str, label: str) -> dict[str, Any]:
@@ -165,7 +159,7 @@ def _checked_table(table: object, schema: dict[str, tuple[str, bool]], prefix: s
         elif kind == "number":
             if not _is_number(value):
                 raise ChannelFileError(f"{label}: {name}: must be a number, got {_describe(value)}")
-            checked[key] = float(value)
+            checked[key] = _float(value, name, label)
         elif kind == "table":
             if not isinstance(value, dict):
                 raise ChannelFileError(f"{label}: {name}: must be a table [{key}], got {_describe(value)}")
@@ -173,7 +167,10 @@ def _checked_table(table: object, schema: dict[str, tuple[str, bool]], prefix: s
         elif kind == "polyline":
             checked[key] = _checked_pairs(value, name, label, "[x, y]")
         else:  # direction
-            checked[key] = float(value) if _is_number(value) else _checked_pairs(value, name, label, "[station_m, deg]")
+            if _is_number(value):
+                checked[key] = _float(value, name, label)
+            else:
+                checked[key] = _checked_pairs(value, name, label, "[station_m, deg]")
     return checked
 
 
@@ -185,13 +182,11 @@ def _checked_pairs(value: object, name: str, label: str, what: str) -> tuple[tup
     for k, item in enumerate(value):
         if not (isinstance(item, list) and len(item) == 2 and all(_is_number(v) for v in item)):
             raise ChannelFileError(f"{label}: {name}[{k}]: must be a {what} pair of numbers, got {_describe(item)}")
-        pairs.append((float(item[0]), float(item[1])))
+        pairs.append((_float(item[0], f"{name}[{k}]", label), _float(item[1], f"{name}[{k}]", label)))
     return tuple(pairs)
 
 
-def _describe(value: object) -> str:
-    text = repr(value)
-    return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+_describe = describe
 
 
 def to_geojson(channel: Channel, *, in_crs: bool = False) -> dict[str, Any]:

@@ -42,6 +42,12 @@ LEG_TRIM_TOLERANCE_DEG = 0.02
 #: A way-point remainder shorter than this is not a separate last segment (the end replaces it), m.
 _WAYPOINT_REMAINDER_M = 1e-6
 
+#: Largest coordinate magnitude accepted, m (local frame; far beyond any channel, small enough that squared
+#: distances cannot overflow).
+MAX_COORDINATE_M = 1e9
+#: Most way-points a channel may have (``waypoint_spacing_m`` too small for the channel length otherwise).
+MAX_WAYPOINTS = 10_000
+
 #: Builds the error for (field name, problem); the channel's label is bound in.
 FailFn = Callable[[str, str], ChannelFileError]
 
@@ -318,6 +324,11 @@ class Channel:
                 "geometry.waypoint_spacing_m",
                 f"{spacing:g} m is longer than the channel ({length:.1f} m)",
             )
+        if length / spacing > MAX_WAYPOINTS:
+            raise fail(
+                "geometry.waypoint_spacing_m",
+                f"{spacing:g} m gives more than {MAX_WAYPOINTS} way-points on the {length:.1f} m channel",
+            )
         wp_stations = _waypoint_stations(length, spacing)
         waypoints = np.column_stack(
             [np.interp(wp_stations, stations, center[:, 0]), np.interp(wp_stations, stations, center[:, 1])]
@@ -423,7 +434,7 @@ def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarra
     """``value`` as a float64 (K, 2) array with K >= 2, finite, no repeated consecutive points."""
     try:
         array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise fail(field_name, f"must be a list of [x, y] number pairs ({exc})") from None
     if array.ndim != 2 or array.shape[1] != 2:
         raise fail(field_name, f"must be a list of [x, y] pairs, got shape {array.shape}")
@@ -432,6 +443,10 @@ def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarra
     bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
     if bad.size:
         raise fail(field_name, f"point {bad[0]} is not finite: {array[bad[0]].tolist()}")
+    far = np.nonzero(np.any(np.abs(array) > MAX_COORDINATE_M, axis=1))[0]
+    if far.size:
+        raise fail(field_name, f"point {far[0]} is beyond {MAX_COORDINATE_M:g} m of the origin: "
+                               f"{array[far[0]].tolist()}")
     repeated = np.nonzero(np.all(np.diff(array, axis=0) == 0.0, axis=1))[0]
     if repeated.size:
         k = int(repeated[0])

@@ -17,19 +17,13 @@ A user scenario file holds one or several ``[[scenario]]`` tables with the field
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from channels.errors import ScenarioError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
+from channels.files import finite_float, is_number, kind_hint, read_toml
 
 TIDES = ("ebb", "flood", "none")
 
@@ -61,7 +55,7 @@ class Scenario:
             raise ScenarioError(f"{label}: tide: must be one of {', '.join(TIDES)}, got {self.tide!r}")
         for key in ("current_speed_kn", "wind_speed_kn", "current_scale"):
             value = getattr(self, key)
-            if not (_is_number(value) and math.isfinite(value) and value >= 0):
+            if not ((number := finite_float(value)) is not None and number >= 0):
                 raise ScenarioError(f"{label}: {key}: must be a finite number >= 0, got {value!r}")
         if not (_is_number(self.wind_from_deg) and 0.0 <= self.wind_from_deg < 360.0):
             raise ScenarioError(f"{label}: wind_from_deg: must be in [0, 360) deg, got {self.wind_from_deg!r}")
@@ -83,8 +77,7 @@ class Scenario:
         return dataclasses.asdict(self)
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+_is_number = is_number
 
 
 def _paper_tables() -> tuple[Scenario, ...]:
@@ -177,16 +170,11 @@ def get_scenario(name_or_path: str | os.PathLike[str], *, file: str | os.PathLik
 def load_scenario_file(path: str | os.PathLike[str]) -> tuple[Scenario, ...]:
     """The scenarios of a TOML file with one or several ``[[scenario]]`` tables."""
     path = Path(path)
-    try:
-        with path.open("rb") as handle:
-            document = tomllib.load(handle)
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    document = read_toml(path, ScenarioError, "scenario file")
     unknown_top = sorted(set(document) - {"scenario"})
     if unknown_top:
-        raise ScenarioError(f"{path}: {unknown_top[0]}: unknown key (a scenario file holds [[scenario]] tables)")
+        raise ScenarioError(f"{path}: {unknown_top[0]}: unknown key (a scenario file holds [[scenario]] tables)"
+                            f"{kind_hint(document, 'scenario file')}")
     tables = document.get("scenario")
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         raise ScenarioError(f"{path}: scenario: expected one or more [[scenario]] tables")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from channels.errors import ChannelFileError, NavsimError, ScenarioError
 
-__all__ = ["NavsimError", "ChannelFileError", "ScenarioError", "SimulationInputError", "RuntimeConfigError"]
+__all__ = ["NavsimError", "ChannelFileError", "ScenarioError", "SimulationInputError", "RuntimeConfigError",
+           "VesselFileError"]
 
 
 class SimulationInputError(NavsimError, ValueError):
@@ -13,3 +14,7 @@ class SimulationInputError(NavsimError, ValueError):
 
 class RuntimeConfigError(NavsimError):
     """Taichi was asked to initialise twice with different settings, or an unavailable arch was requested."""
+
+
+class VesselFileError(NavsimError):
+    """An unknown vessel name, or a vessel TOML file that is missing, malformed or out of range."""

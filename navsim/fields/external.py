@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from channels.files import read_npz, read_text
 from navsim.errors import NavsimError, SimulationInputError
 from navsim.fields.grid import FieldGrid
 
@@ -33,6 +34,9 @@ __all__ = [
 
 #: Allowed deviation of an axis from even spacing, relative to the spacing.
 AXIS_RTOL = 1e-6
+
+#: What a NetCDF backend raises on a file it cannot parse (the backends differ).
+_NETCDF_ERRORS = (OSError, ValueError, TypeError, KeyError, IndexError, RuntimeError, EOFError, AttributeError)
 
 NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf")
 
@@ -51,6 +55,8 @@ def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, flo
     a = np.asarray(values)
     if a.ndim != 1 or a.size < 1:
         raise _fail(path, f"axis {axis!r} must be a non-empty 1-D array, got shape {a.shape}")
+    if a.dtype.kind not in "iuf":
+        raise _fail(path, f"axis {axis!r} is not numeric (dtype {a.dtype})")
     eps = float(np.finfo(a.dtype).eps) if np.issubdtype(a.dtype, np.floating) else 0.0
     try:
         a = a.astype(np.float64)
@@ -60,12 +66,16 @@ def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, flo
         raise _fail(path, f"axis {axis!r} contains NaN or inf")
     if a.size == 1:
         return float(a[0]), 1.0
-    steps = np.diff(a)
+    with np.errstate(over="ignore"):
+        steps = np.diff(a)
     if np.any(steps <= 0.0):
         k = int(np.flatnonzero(steps <= 0.0)[0])
         pair = f"{axis}[{k}]={a[k]:g}, {axis}[{k + 1}]={a[k + 1]:g}"
         raise _fail(path, f"axis {axis!r} is not strictly increasing ({pair})")
-    spacing = (a[-1] - a[0]) / (a.size - 1)
+    with np.errstate(over="ignore"):
+        spacing = (a[-1] - a[0]) / (a.size - 1)
+    if not math.isfinite(spacing):
+        raise _fail(path, f"axis {axis!r} spans more than the float range ({a[0]:g} to {a[-1]:g})")
     error = np.abs(a - (a[0] + spacing * np.arange(a.size)))
     tol = AXIS_RTOL * spacing + 4.0 * eps * float(np.max(np.abs(a)))
     if np.max(error) > tol:
@@ -94,6 +104,8 @@ def _build(
     shape = (np.size(x), np.size(y))[::-1]
     out = []
     for var, arr in zip(names[2:], comps, strict=True):
+        if np.asarray(arr).dtype.kind not in "iuf":
+            raise _fail(path, f"variable {var!r} is not numeric (dtype {np.asarray(arr).dtype})")
         a = np.asarray(arr, dtype=np.float64)
         if a.shape != shape:
             raise _fail(path, f"variable {var!r} has shape {a.shape}, expected (ny, nx) = {shape}")
@@ -152,11 +164,7 @@ def load_field_grid(
 def _load_npz(
     path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
 ) -> FieldGrid:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise _fail(path, f"not a readable NPZ archive ({exc})") from None
+    arrays = read_npz(path, lambda problem: _fail(path, problem))
     missing = [k for k in (*coords, *variables) if k not in arrays]
     if missing:
         raise _fail(
@@ -166,6 +174,12 @@ def _load_npz(
     x, y = (arrays[c] for c in coords)
     u, v = (arrays[k] for k in variables)
     return _build(path, (x, y), (u, v), (*coords, *variables), name or stored, fill_value)
+
+
+def _short(exc: BaseException) -> str:
+    """``Type: message`` of an exception on one line, at most 120 characters."""
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def _merge_close(values: np.ndarray) -> np.ndarray:
@@ -181,10 +195,15 @@ def _merge_close(values: np.ndarray) -> np.ndarray:
 def _load_csv(
     path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
 ) -> FieldGrid:
-    with path.open(newline="") as fh:
+    text = read_text(path, SimulationInputError, "field grid file", "CSV")
+    try:
         rows = [
-            (n, r) for n, r in enumerate(csv.reader(fh), start=1) if r and not r[0].lstrip().startswith("#")
+            (n, r)
+            for n, r in enumerate(csv.reader(text.splitlines()), start=1)
+            if r and not r[0].lstrip().startswith("#")
         ]
+    except csv.Error as exc:
+        raise _fail(path, f"not readable as CSV ({exc})") from None
     if not rows:
         raise _fail(path, "empty CSV")
     header_line, header = rows[0]
@@ -209,26 +228,32 @@ def _load_csv(
     x, y = table[:, 0], table[:, 1]
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise _fail(path, "x or y contains NaN or inf")
+    with np.errstate(over="ignore"):
+        span = max(float(np.ptp(x)), float(np.ptp(y)))
+    if not math.isfinite(span):
+        raise _fail(path, "x or y spans more than the float range")
     xs, ys = _merge_close(x), _merge_close(y)
     x0, dx = _regular_axis(xs, path, coords[0])
     y0, dy = _regular_axis(ys, path, coords[1])
-    i = np.rint((x - x0) / dx).astype(np.int64)
-    j = np.rint((y - y0) / dy).astype(np.int64)
     nx, ny = xs.size, ys.size
+    fi, fj = np.rint((x - x0) / dx), np.rint((y - y0) / dy)
+    if not (np.all((fi >= 0) & (fi < nx)) and np.all((fj >= 0) & (fj < ny))):
+        raise _fail(path, "the x, y of the rows do not fall on one regular grid")
+    i, j = fi.astype(np.int64), fj.astype(np.int64)
     flat = j * nx + i
-    counts = np.bincount(flat, minlength=nx * ny)
+    nodes, counts = np.unique(flat, return_counts=True)
     if np.any(counts > 1):
-        node = int(np.flatnonzero(counts > 1)[0])
+        node = int(nodes[np.flatnonzero(counts > 1)[0]])
         lines = [body[k][0] for k in np.flatnonzero(flat == node)]
         raise _fail(
             path, f"node x={xs[node % nx]:g}, y={ys[node // nx]:g} appears more than once (lines {lines})"
         )
-    if np.any(counts == 0):
-        holes = np.flatnonzero(counts == 0)
-        node = int(holes[0])
+    if nodes.size < nx * ny:
+        gaps = np.flatnonzero(nodes != np.arange(nodes.size))
+        node = int(gaps[0]) if gaps.size else int(nodes.size)  # the first missing node index
         raise _fail(
             path,
-            f"grid is incomplete: {holes.size} of {nx} x {ny} = {nx * ny} nodes missing, "
+            f"grid is incomplete: {nx * ny - nodes.size} of {nx} x {ny} = {nx * ny} nodes missing, "
             f"e.g. x={xs[node % nx]:g}, y={ys[node // nx]:g}",
         )
     u = np.empty(nx * ny)
@@ -250,13 +275,13 @@ def _load_netcdf(
         ) from None
     try:
         ds = xr.open_dataset(path)
-    except (ImportError, ValueError) as exc:
+    except ImportError as exc:
         raise NavsimError(
             f"field file {path}: xarray could not open it ({exc}); "
             "for NetCDF support: pip install navsim[netcdf]"
         ) from None
-    except OSError as exc:
-        raise _fail(path, f"not a readable NetCDF file ({exc})") from None
+    except _NETCDF_ERRORS as exc:
+        raise _fail(path, f"not a readable NetCDF file ({_short(exc)})") from None
     try:
         missing = [k for k in (*coords, *variables) if k not in ds]
         if missing:
@@ -265,6 +290,10 @@ def _load_netcdf(
         x = np.asarray(ds[xname].values)
         y = np.asarray(ds[yname].values)
         comps = [_grid_variable(path, var, ds[var], xname, yname) for var in variables]
+    except NavsimError:
+        raise
+    except _NETCDF_ERRORS as exc:
+        raise _fail(path, f"damaged NetCDF file ({_short(exc)})") from None
     finally:
         ds.close()
     return _build(path, (x, y), (comps[0], comps[1]), (*coords, *variables), name, fill_value)

@@ -7,18 +7,14 @@ Built-in ships: ``suezmax`` (the paper's, default) and ``kvlcc2`` (full scale, t
 from __future__ import annotations
 
 import math
-import sys
+import os
 from dataclasses import dataclass, fields
-from functools import cache
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from navsim.errors import NavsimError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from channels.files import describe, finite_float, kind_hint, parse_toml, read_bytes
+from navsim.errors import VesselFileError
 
 _DATA_DIR = Path(__file__).parent
 DEFAULT_VESSEL = "suezmax"
@@ -116,32 +112,47 @@ class Vessel:
 
 
 _SECTIONS = ("particulars", "added_mass", "hull", "propeller", "rudder", "wind", "engine")
+#: Keys that must be > 0 (sizes, densities, speeds, rudder limits and lag; divisors in the model).
+_POSITIVE = ("lpp_m", "loa_m", "beam_m", "draft_m", "displacement_m3", "block_coefficient",
+             "yaw_radius_of_gyration_lpp", "water_density", "design_speed_mps", "propeller_diameter_m",
+             "rudder_span_m", "rudder_area_m2", "max_angle_deg", "max_rate_deg_s", "time_constant_s")
 
 
 def vessel_from_dict(data: dict[str, Any], source: str) -> Vessel:
-    """Build a Vessel from the parsed TOML layout; errors name the file and the key."""
+    """Build a Vessel from the parsed TOML layout; a :class:`VesselFileError` names the file and the key."""
+    if not isinstance(data, dict):
+        raise VesselFileError(f"{source}: expected a table of sections, got {describe(data)}")
+    unknown_top = set(data) - set(_SECTIONS) - {"name", "description"}
+    if unknown_top:
+        raise VesselFileError(f"{source}: unknown key(s) {sorted(unknown_top)}{kind_hint(data, 'vessel file')}")
     flat: dict[str, Any] = {}
     for key in ("name", "description"):
         if key not in data:
-            raise NavsimError(f"{source}: missing key {key!r}")
+            raise VesselFileError(f"{source}: missing key {key!r}")
+        if not isinstance(data[key], str):
+            raise VesselFileError(f"{source}: {key}: must be a string, got {describe(data[key])}")
         flat[key] = data[key]
-    unknown_top = set(data) - set(_SECTIONS) - {"name", "description"}
-    if unknown_top:
-        raise NavsimError(f"{source}: unknown key(s) {sorted(unknown_top)}")
-    names = {f.name for f in fields(Vessel)}
+    names = {f.name for f in fields(Vessel)} - {"name", "description"}
     for section in _SECTIONS:
         table = data.get(section)
+        if table is None:
+            raise VesselFileError(f"{source}: missing section [{section}]")
         if not isinstance(table, dict):
-            raise NavsimError(f"{source}: missing section [{section}]")
+            raise VesselFileError(f"{source}: {section}: must be a table [{section}], got {describe(table)}")
         for key, value in table.items():
             if key not in names:
-                raise NavsimError(f"{source}: [{section}] unknown key {key!r}")
-            if not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-                raise NavsimError(f"{source}: [{section}] {key} must be a finite number, got {value!r}")
-            flat[key] = float(value)
+                raise VesselFileError(f"{source}: [{section}] unknown key {key!r}")
+            if key in flat:
+                raise VesselFileError(f"{source}: [{section}] {key} is given twice")
+            number = finite_float(value)
+            if number is None:
+                raise VesselFileError(f"{source}: [{section}] {key} must be a finite number, got {describe(value)}")
+            if key in _POSITIVE and number <= 0:
+                raise VesselFileError(f"{source}: [{section}] {key} must be > 0, got {value!r}")
+            flat[key] = number
     missing = names - set(flat)
     if missing:
-        raise NavsimError(f"{source}: missing key(s) {sorted(missing)}")
+        raise VesselFileError(f"{source}: missing key(s) {sorted(missing)}")
     return Vessel(**flat)
 
 
@@ -149,18 +160,24 @@ def list_vessels() -> list[str]:
     return sorted(p.stem for p in _DATA_DIR.glob("*.toml"))
 
 
-@cache
-def load_vessel(name_or_path: str = DEFAULT_VESSEL) -> Vessel:
-    """A built-in vessel by name (``suezmax``, ``kvlcc2``) or a vessel TOML file by path."""
+def load_vessel(name_or_path: str | os.PathLike[str] = DEFAULT_VESSEL) -> Vessel:
+    """A built-in vessel by name (``suezmax``, ``kvlcc2``) or a vessel TOML file by path.
+
+    The file is read on every call and parsed once per content (an edited file is parsed again; a failed
+    parse is never cached). Raises :class:`VesselFileError` naming the file (and the key) on any problem.
+    """
     path = Path(name_or_path)
     if path.suffix != ".toml":
-        path = _DATA_DIR / f"{name_or_path}.toml"
-        if not path.exists():
-            raise NavsimError(f"unknown vessel {name_or_path!r}; known: {', '.join(list_vessels())}")
-    if not path.exists():
-        raise NavsimError(f"vessel file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise NavsimError(f"{path}: not valid TOML ({exc})") from exc
-    return vessel_from_dict(data, str(path))
+        path = _DATA_DIR / f"{os.fspath(name_or_path)}.toml"
+        if not path.is_file():
+            raise VesselFileError(f"unknown vessel {os.fspath(name_or_path)!r}; known: {', '.join(list_vessels())} "
+                                  "(or give a path to a .toml file)")
+    return _parse_vessel(str(path), read_bytes(path, VesselFileError, "vessel file"))
+
+
+@lru_cache(maxsize=32)
+def _parse_vessel(path: str, data: bytes) -> Vessel:
+    return vessel_from_dict(parse_toml(data, path, VesselFileError, "vessel file"), path)
+
+
+load_vessel.cache_clear = _parse_vessel.cache_clear  # type: ignore[attr-defined]
