@@ -23,14 +23,16 @@ row):
 
 The action is an input column of one regressor (Ernst et al.'s X × U input space) or, with
 ``action_encoding = "per_action"``, each action has its own regressor on x alone. Any object with
-``fit(X, y)`` / ``predict(X)`` can replace Extra-Trees (``regressor_factory``; the tests use a lookup table).
+``fit(X, y)`` / ``predict(X)`` can replace Extra-Trees (``regressor_factory``; the tests use a lookup table), but
+only forests can be checkpointed: they are stored as arrays (:mod:`algorithms.common.array_forest`, no pickled
+objects) and restored as :class:`~algorithms.common.array_forest.ArrayForest` predictors with bit-identical
+predictions; later regressions fit new Extra-Trees on top of them (warm start).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import pickle
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,7 +40,17 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, episode_seed
+from algorithms.base import (
+    ConfigError,
+    IterationResult,
+    Learner,
+    MakeEnv,
+    RunConfig,
+    environment_state,
+    episode_seed,
+    start_environment,
+)
+from algorithms.common.array_forest import ArrayForest
 
 log = logging.getLogger(__name__)
 
@@ -128,7 +140,9 @@ def _predict(model: Regressor, x: np.ndarray, n_jobs: int) -> np.ndarray:
     if trees is None:
         return np.asarray(model.predict(x), dtype=np.float64)
     x = np.ascontiguousarray(x, dtype=np.float32)  # the trees' own input type
-    if n_jobs == 1 or len(x) < 5000:
+    if isinstance(model, ArrayForest):  # a forest restored from a checkpoint: all trees descend together
+        parts = model.tree_predictions(x)
+    elif n_jobs == 1 or len(x) < 5000:
         parts = [tree.predict(x, check_input=False) for tree in trees]
     else:
         from joblib import Parallel, delayed
@@ -177,6 +191,7 @@ class FittedQIteration(Learner):
         self.round = 0  # completed collection rounds (each ended by its regressions)
         self.history: list[dict[str, float]] = []  # one entry per regression
         self.env: Any = None
+        self._saved_environment: dict[str, Any] | None = None  # a checkpoint's batch, restored by setup
         self.obs: np.ndarray | None = None
 
     def _extra_trees(self, seed: int) -> Regressor:
@@ -275,9 +290,9 @@ class FittedQIteration(Learner):
 
     # ------------------------------------------------------------------ the driver's interface
     def setup(self, make_env: MakeEnv) -> None:
-        seed = episode_seed(self.seed, self.env_steps)
-        self.env = make_env(n_vessels=self.run.n_vessels, seed=seed)
-        self.obs = self.env.reset(seed=seed)
+        self.env, self.obs = start_environment(make_env, self.run.n_vessels, episode_seed(self.seed, self.env_steps),
+                                               self._saved_environment)
+        self._saved_environment = None
 
     def run_iteration(self) -> IterationResult:
         n_vessels = len(self.obs)
@@ -304,12 +319,17 @@ class FittedQIteration(Learner):
         return IterationResult(self.env_steps, returns, lengths, diagnostics)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"models": None if self.models is None else pickle.dumps(self.models, protocol=pickle.HIGHEST_PROTOCOL),
+        """The fitted Q̂ as arrays (:func:`model_state`: no pickled objects), F's columns, counters, RNG."""
+        return {"models": None if self.models is None else [model_state(m) for m in self.models],
                 "dataset": self.data.columns(), "env_steps": self.env_steps, "round": self.round,
-                "history": list(self.history), "rng": self.rng.bit_generator.state}
+                "history": list(self.history), "rng": self.rng.bit_generator.state,
+                "environment": environment_state(self.env, self.obs)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        models = None if state["models"] is None else pickle.loads(state["models"])
+        """Restored forests predict with :class:`ArrayForest`; later regressions fit new Extra-Trees."""
+        if state["models"] is not None and type(state["models"]) is not list:
+            raise ValueError("the checkpoint's 'models' must be a list of stored regressors")
+        models = None if state["models"] is None else [model_from_state(m) for m in state["models"]]
         expected = 1 if self.config.action_encoding == "input" else self.n_actions
         if models is not None and len(models) != expected:
             raise ConfigError(f"the checkpoint holds {len(models)} regressor(s); action_encoding = "
@@ -320,6 +340,7 @@ class FittedQIteration(Learner):
         self.round = int(state["round"])
         self.history = list(state["history"])
         self.rng.bit_generator.state = state["rng"]
+        self._saved_environment = state.get("environment")
 
 
 class _Constant:
@@ -330,3 +351,31 @@ class _Constant:
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         return np.full(len(x), self.value)
+
+
+def model_state(model: Regressor) -> dict[str, Any]:
+    """A fitted regressor as plain data and arrays: a forest's trees as arrays (:mod:`algorithms.common.array_forest`),
+    a constant as its value. Any other regressor cannot be stored safely (ConfigError)."""
+    if isinstance(model, _Constant):
+        return {"kind": "constant", "value": model.value}
+    if isinstance(model, ArrayForest):
+        return {"kind": "forest", **model.state()}
+    try:
+        return {"kind": "forest", **ArrayForest.from_sklearn(model).state()}
+    except TypeError:
+        raise ConfigError(f"an fqi regressor of type {type(model).__module__}.{type(model).__qualname__} cannot be "
+                          f"stored in a checkpoint safely: only Extra-Trees / random forests (stored as arrays) "
+                          f"can; train with the default regressor to save checkpoints") from None
+
+
+def model_from_state(state: dict[str, Any]) -> Regressor:
+    """Reverse :func:`model_state`: an :class:`ArrayForest` (prediction only) or a :class:`_Constant`."""
+    kind = state.get("kind") if isinstance(state, dict) else None
+    if kind == "constant":
+        value = state["value"]
+        if type(value) not in (int, float):
+            raise ValueError(f"a stored constant regressor's value must be a number, got {type(value).__name__}")
+        return _Constant(value)
+    if kind == "forest":
+        return ArrayForest.from_state(state)
+    raise ValueError(f"unknown stored regressor kind {kind!r}")

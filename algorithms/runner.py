@@ -36,16 +36,16 @@ import numpy as np
 from algorithms.base import ConfigError, Learner, RunConfig, apply_settings, to_plain
 from algorithms.registry import get_learner_class
 from channels.errors import NavsimError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from channels.files import describe, kind_hint, read_text, read_toml
+from navsim.files import LOCK_NAME, DirectoryLock, atomic_write_text
 
 ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
 BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
                 "epsilon", "env_steps_per_s")
-CHECKPOINT_VERSION = 1
+#: 2: tensors and plain data only, read with torch.load(weights_only=True) (algorithms.common.checkpoint_codec);
+#: 1: pickled numpy / scikit-learn objects (earlier releases), refused: convert with CONVERT_COMMAND
+CHECKPOINT_VERSION = 2
+CONVERT_COMMAND = "python -m algorithms.convert_checkpoint OLD.pt NEW.pt --trust"
 
 
 class RunDirectoryError(NavsimError):
@@ -96,20 +96,15 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
         run = apply_settings(run, {"steps": default_steps})
     algo_cfg = cls.Config()
     if config_file:
-        path = Path(config_file)
-        if not path.is_file():
-            raise ConfigError(f"config file {config_file!r} does not exist")
-        try:
-            doc = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{config_file}: not valid TOML ({exc})") from None
+        doc = read_toml(config_file, ConfigError, "run configuration file")
         unknown = set(doc) - {"run", "algo_config", "algo"}
         if unknown:
-            raise ConfigError(f"{config_file}: unknown table(s) {sorted(unknown)}; use [run] and [algo_config]")
+            raise ConfigError(f"{config_file}: unknown table(s) {sorted(unknown)}; use [run] and [algo_config]"
+                              f"{kind_hint(doc, 'run configuration')}")
         if "algo" in doc and doc["algo"] != algo:
-            raise ConfigError(f"{config_file}: algo = {doc['algo']!r} but --algo {algo!r} was given")
-        run = apply_settings(run, doc.get("run", {}))
-        algo_cfg = apply_settings(algo_cfg, doc.get("algo_config", {}))
+            raise ConfigError(f"{config_file}: algo = {describe(doc['algo'])} but --algo {algo!r} was given")
+        run = _config_table(run, doc, "run", config_file, ConfigError)
+        algo_cfg = _config_table(algo_cfg, doc, "algo_config", config_file, ConfigError)
     if overrides:
         run = apply_settings(run, {k: v for k, v in overrides.items() if v is not None})
     run_keys = set(RunConfig.__dataclass_fields__)
@@ -121,7 +116,12 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
             run = apply_settings(run, {key: value})
         else:
             raise ConfigError(f"unknown setting {key!r} for {algo}; valid: {', '.join(sorted(algo_keys | run_keys))}")
-    _validate_run(run)
+    try:
+        _validate_run(run)
+    except NavsimError as exc:
+        if not config_file:
+            raise
+        raise type(exc)(f"{exc} (settings from {config_file} and the command line)") from None
     return ResolvedConfig(algo, run, algo_cfg)
 
 
@@ -146,41 +146,112 @@ def load_run_config(run_dir: Path) -> ResolvedConfig:
     path = run_dir / "config.toml"
     if not path.is_file():
         raise RunDirectoryError(f"{run_dir} is not a navsim run directory (no config.toml)")
-    try:
-        doc = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise RunDirectoryError(f"{path}: not valid TOML ({exc})") from None
+    doc = read_toml(path, RunDirectoryError, "run configuration file")
+    unknown = set(doc) - {"run", "algo_config", "algo"}
+    if unknown:
+        raise RunDirectoryError(f"{path}: unknown table(s) {sorted(unknown)}; a run's config.toml has algo, [run] "
+                                f"and [algo_config]{kind_hint(doc, 'run configuration')}")
     algo = doc.get("algo")
-    cls = get_learner_class(algo)
-    run = apply_settings(RunConfig(), doc.get("run", {}))
-    algo_cfg = apply_settings(cls.Config(), doc.get("algo_config", {}))
+    if not isinstance(algo, str):
+        problem = "missing" if algo is None else f"must be a learner name, got {describe(algo)}"
+        raise RunDirectoryError(f"{path}: algo: {problem}")
+    try:
+        cls = get_learner_class(algo)
+    except NavsimError as exc:
+        raise RunDirectoryError(f"{path}: algo: {exc}") from None
+    run = _config_table(RunConfig(), doc, "run", path, RunDirectoryError)
+    algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
     return ResolvedConfig(algo, run, algo_cfg)
+
+
+def _config_table(obj: Any, doc: dict, table: str, path: str | Path, error_cls: type[NavsimError]) -> Any:
+    """``obj`` with the settings of ``doc[table]`` applied; a bad table or value raises ``error_cls`` naming the
+    file, the table and the key."""
+    values = doc.get(table, {})
+    if not isinstance(values, dict):
+        raise error_cls(f"{path}: {table}: must be a table [{table}], got {describe(values)}")
+    try:
+        return apply_settings(obj, values)
+    except ConfigError as exc:
+        raise error_cls(f"{path}: [{table}] {exc}") from None
 
 
 # ------------------------------------------------------------------ checkpoints
 def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: ResolvedConfig) -> None:
-    """Write atomically (temporary file + rename), so a crash mid-write never destroys the last checkpoint."""
-    import torch
+    """Write atomically (temporary file + rename), so a crash mid-write never destroys the last checkpoint.
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    torch.save({"version": CHECKPOINT_VERSION, "algo": resolved.algo, "learner": learner.state_dict(),
-                "driver": driver_state, "config": resolved.to_toml_dict()}, tmp)
-    os.replace(tmp, path)
+    The payload is encoded to tensors and plain data (:mod:`algorithms.common.checkpoint_codec`), so that
+    :func:`load_checkpoint` can read it with ``weights_only=True``; a state that holds anything else is refused.
+    """
+    from algorithms.common import checkpoint_codec
+
+    payload = {"version": CHECKPOINT_VERSION, "algo": resolved.algo, "learner": learner.state_dict(),
+               "driver": driver_state, "config": resolved.to_toml_dict()}
+    try:
+        checkpoint_codec.save(Path(path), payload)
+    except checkpoint_codec.CodecError as exc:
+        raise CheckpointError(f"cannot save checkpoint {str(path)!r}: {exc}") from None
+
+
+def _refused_message(path: Path, exc: Exception) -> str:
+    """Why ``torch.load(weights_only=True)`` refused ``path``; torch's own advice (allow-list the global, or load
+    with weights_only=False) is deliberately not repeated."""
+    import re
+
+    found = re.search(r"GLOBAL ([\w.]+)", str(exc))
+    name = found.group(1) if found else None
+    if name is None:  # an opcode the restricted unpickler does not accept, or not a pickle at all
+        detail = re.search(r"WeightsUnpickler error:\s*([^\n]+)", str(exc))
+        return (f"checkpoint {str(path)!r} is corrupt or holds objects other than tensors and plain data"
+                f"{f' ({detail.group(1).strip()})' if detail else ''} and was refused; nothing in it was run")
+    message = (f"checkpoint {str(path)!r} holds objects other than tensors and plain data ({name}) and was "
+               f"refused; nothing in it was run")
+    if name and name.split(".")[0] in ("numpy", "sklearn"):
+        message += (f". It looks like a checkpoint written by an earlier navsim release (version 1) with unsafe "
+                    f"pickling: only if you trust where it came from, convert it once with `{CONVERT_COMMAND}`")
+    return message
 
 
 def load_checkpoint(path: Path) -> dict:
+    """A checkpoint's payload, read with ``torch.load(weights_only=True)`` only, so a crafted file cannot run
+    code; arrays are decoded back to numpy. Raises CheckpointError on anything but a well-formed version-2
+    navsim checkpoint."""
+    import pickle
+
     import torch
 
+    from algorithms.common import checkpoint_codec
+
+    path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} does not exist")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # noqa: BLE001 - any unpickling failure means the file is unusable
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:  # weights_only refused a global or an opcode: never retried unsafely
+        raise CheckpointError(_refused_message(path, exc)) from None
+    except Exception as exc:  # noqa: BLE001 - any other failure means the file is unusable
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or unreadable ({type(exc).__name__})") from None
-    if not isinstance(data, dict) or data.get("version") != CHECKPOINT_VERSION or "learner" not in data:
-        raise CheckpointError(f"checkpoint {str(path)!r} is not a navsim checkpoint of version {CHECKPOINT_VERSION}")
-    return data
+    version = data.get("version") if isinstance(data, dict) else None
+    if type(version) is not int:
+        raise CheckpointError(f"{str(path)!r} is not a navsim checkpoint (no version)")
+    if version == 1:
+        raise CheckpointError(f"checkpoint {str(path)!r} was written by an earlier navsim release (version 1) with "
+                              f"unsafe pickling and is no longer loaded; only if you trust where it came from, "
+                              f"convert it once with `{CONVERT_COMMAND}`")
+    if version != CHECKPOINT_VERSION:
+        raise CheckpointError(f"checkpoint {str(path)!r} has version {version}; this navsim reads version "
+                              f"{CHECKPOINT_VERSION}")
+    for key, kind in (("algo", str), ("learner", dict), ("driver", dict), ("config", dict)):
+        if not isinstance(data.get(key), kind):
+            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {key!r} is missing or not a {kind.__name__}")
+    for key in ("iteration", "env_steps"):
+        value = data["driver"].get(key)
+        if type(value) is not int or value < 0:
+            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} is {value!r}, not a count")
+    try:
+        return checkpoint_codec.decode(data)
+    except checkpoint_codec.CodecError as exc:
+        raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {exc}") from None
 
 
 def build_learner(resolved: ResolvedConfig) -> Learner:
@@ -229,13 +300,19 @@ def _metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
 
 
 def prepare_run_dir(out: Path, *, force: bool) -> None:
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and any(not p.name.startswith(LOCK_NAME) for p in out.iterdir()):
         if not force:
             raise RunDirectoryError(f"run directory {out} exists and is not empty; use --resume {out} to continue "
                                     f"it or --force to overwrite it")
         if not (out / "config.toml").is_file():
             raise RunDirectoryError(f"refusing to --force over {out}: it is not a navsim run directory")
-        shutil.rmtree(out)
+        for entry in out.iterdir():  # everything but the lock this process holds
+            if entry.name.startswith(LOCK_NAME):
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
     out.mkdir(parents=True, exist_ok=True)
 
 
@@ -250,18 +327,33 @@ def _write_meta(out: Path) -> None:
             versions[pkg] = None
     meta = {"versions": versions, "python": platform.python_version(), "host": platform.node(),
             "started_unix": time.time()}
-    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+    atomic_write_text(out / "meta.json", json.dumps(meta, indent=2))
 
 
 def _truncate_metrics(path: Path, last_iteration: int) -> None:
     if not path.exists():
         return
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    damaged = "the metrics file is damaged; restore it, or start the run again with --force"
+    try:
+        rows = list(csv.reader(read_text(path, RunDirectoryError, "metrics file", "CSV").splitlines()))
+    except csv.Error as exc:
+        raise RunDirectoryError(f"{path}: not readable as CSV ({exc}); {damaged}") from None
     if not rows:
         return
     header, body = rows[0], rows[1:]
-    keep = [r for r in body if r and int(r[0]) <= last_iteration]
+    if header[:1] != ["iteration"]:
+        raise RunDirectoryError(f"{path}: line 1: the header does not start with 'iteration'; {damaged}")
+    keep = []
+    for line, r in enumerate(body, start=2):
+        if not r:
+            continue
+        try:
+            iteration = int(r[0])
+        except ValueError:
+            raise RunDirectoryError(f"{path}: line {line}: iteration {r[0][:20]!r} is not an integer; "
+                                    f"{damaged}") from None
+        if iteration <= last_iteration:
+            keep.append(r)
     tmp = path.with_suffix(".tmp")
     with tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -305,10 +397,20 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
           quiet: bool = False, stop_after_iterations: int | None = None) -> TrainResult:
     """Train ``resolved.algo`` into run directory ``out`` (or continue it with ``resume=True``).
 
-    ``stop_after_iterations`` stops (with a checkpoint) after that many iterations in this call: used by
-    tests to interrupt a run deterministically.
+    One writer per run directory: a second ``train`` on a directory that a live process holds raises
+    :class:`navsim.files.DirectoryLockedError`. ``stop_after_iterations`` stops (with a checkpoint) after
+    that many iterations in this call: used by tests to interrupt a run deterministically.
     """
     out = Path(out)
+    if resume and not (out / "config.toml").is_file():
+        raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
+    with DirectoryLock(out, what="run directory"):
+        return _train_locked(resolved, out, force=force, resume=resume, quiet=quiet,
+                             stop_after_iterations=stop_after_iterations)
+
+
+def _train_locked(resolved: ResolvedConfig, out: Path, *, force: bool, resume: bool, quiet: bool,
+                  stop_after_iterations: int | None) -> TrainResult:
     cls = get_learner_class(resolved.algo)
     metrics_path = out / "metrics.csv"
     ckpt_path = out / "checkpoints" / "latest.pt"
@@ -332,7 +434,7 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
         prepare_run_dir(out, force=force)
         import tomli_w
 
-        (out / "config.toml").write_text(tomli_w.dumps(resolved.to_toml_dict()))
+        atomic_write_text(out / "config.toml", tomli_w.dumps(resolved.to_toml_dict()))
         _write_meta(out)
     run = resolved.run
     columns = _metric_columns(cls, run)
@@ -427,7 +529,7 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
                  "adopted_at_env_steps": driver.get("adopted_at_env_steps"),
                  "adopted_at_wall_s": driver.get("adopted_at_wall_s")}
         driver["last_eval"] = final[f"eval_fraction_{run.eval_scenario}"]
-        (out / "final_eval.json").write_text(json.dumps(final, indent=2))
+        atomic_write_text(out / "final_eval.json", json.dumps(final, indent=2))
     learner.close()
     return TrainResult(out, int(driver["iteration"]), int(driver["env_steps"]), float(driver["wall_s"]),
                        interrupted, float(driver["last_eval"]), metrics_path)

@@ -96,7 +96,7 @@ def test_act_before_fit_is_midships_and_explore_is_random():
 def test_state_dict_holds_models_and_dataset():
     learner = chain_fqi(1_000, n_regression_iterations=3, n_estimators=5, round_steps=600)
     state = learner.state_dict()
-    assert isinstance(state["models"], bytes) and len(pickle.loads(state["models"])) == 1
+    assert len(state["models"]) == 1 and state["models"][0]["kind"] == "forest"  # arrays, no pickled objects
     assert len(state["dataset"]["obs"]) == 1_000
     clone = FittedQIteration(ChainSpec(), dataclasses.replace(Config(), n_estimators=5, round_steps=600), 0,
                              RunConfig(gamma=GAMMA))
