@@ -361,6 +361,7 @@ class Autopilot(Learner):
         self._search_controller: TrackKeepingController | None = None
         self._obs: np.ndarray | None = None
         self._results: dict[str, np.ndarray] = {}
+        self._saved_generation: dict[str, Any] | None = None  # a checkpoint's generation in progress, for setup
 
     # ---- acting
     def act(self, observations: np.ndarray, explore: bool = False,
@@ -396,6 +397,14 @@ class Autopilot(Learner):
         self._env = make_env(n_vessels=n, mode="full", checks_per_action=self.config.search_checks_per_action,
                              autoreset=False, max_episode_steps=self.config.search_max_steps,
                              vessel_scenarios=[scenarios[i % len(scenarios)] for i in range(n)])
+        saved, self._saved_generation = self._saved_generation, None
+        if saved is not None:  # resume the generation the checkpoint cut, exactly where it was
+            self._start_generation()
+            self._env.set_state(saved["env"])
+            self._obs = np.array(saved["obs"])
+            self._results = {key: np.array(value) for key, value in saved["results"].items()}
+            for key, value in saved["controller"].items():
+                getattr(self._search_controller, key)[...] = np.asarray(value)
 
     def _start_generation(self) -> None:
         if self._population is None:
@@ -464,8 +473,17 @@ class Autopilot(Learner):
         return {"gains": asdict(self.gains), "best_score": self.best_score, "search": self.search.state_dict(),
                 "env_steps": self.env_steps, "candidates_evaluated": self.candidates_evaluated,
                 "last_generation": dict(self.last_generation),
-                # a generation cut by the checkpoint is sailed again, from its start, on resume
-                "population": None if self._population is None else self._population.tolist()}
+                "population": None if self._population is None else self._population.tolist(),
+                # a generation cut by the checkpoint continues where it was (its batch, controllers, results)
+                "generation": self._generation_state()}
+
+    def _generation_state(self) -> dict[str, Any] | None:
+        c = self._search_controller
+        if c is None or self._env is None:
+            return None
+        return {"env": self._env.get_state(), "obs": np.array(self._obs), "results": dict(self._results),
+                "controller": {"integral": c.integral.copy(), "previous": c.previous.copy(),
+                               "last_dwp": c.last_dwp.copy()}}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.gains = Gains(**{k: float(v) for k, v in state["gains"].items()})
@@ -478,6 +496,7 @@ class Autopilot(Learner):
         self._population = None if pop is None else np.asarray(pop, dtype=np.float64)
         self._search_controller = None
         self._act_controller = None
+        self._saved_generation = state.get("generation") if pop is not None else None
 
 
 def _validate(config: AutopilotConfig) -> None:

@@ -73,6 +73,28 @@ def episode_seed(seed: int, env_steps: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(env_steps)]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
+def environment_state(env: Any, obs: Any) -> dict[str, Any] | None:
+    """The running training batch and its last observations, for a checkpoint (None before ``setup``).
+
+    With it a resumed run continues the very episodes it was sailing, so a run interrupted and resumed
+    gives the same metrics as one that ran through.
+    """
+    if env is None or obs is None or not hasattr(env, "get_state"):
+        return None
+    return {"env": env.get_state(), "obs": np.array(obs, dtype=np.float32)}
+
+
+def start_environment(make_env: MakeEnv, n_vessels: int, seed: int,
+                      saved: dict[str, Any] | None) -> tuple[Any, np.ndarray]:
+    """Build the training batch and its first observations: reset with ``seed``, or restored from ``saved``
+    (an :func:`environment_state` of a checkpoint)."""
+    env = make_env(n_vessels=n_vessels, seed=seed)
+    if saved is None:
+        return env, env.reset(seed=seed)
+    env.set_state(saved["env"])
+    return env, np.array(saved["obs"], dtype=np.float32)
+
+
 class Learner(ABC):
     """Base of every learner. Subclasses set ``name``, ``description`` and ``Config`` (a dataclass)."""
 
@@ -126,8 +148,9 @@ def parse_value(cls: type, key: str, raw: Any) -> Any:
     target = hints[key]
     try:
         return _convert(target, raw)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"setting {key!r}: cannot use {raw!r} as {_type_name(target)} ({exc})") from None
+    except (TypeError, ValueError, OverflowError) as exc:
+        shown = repr(raw) if len(repr(raw)) <= 60 else repr(raw)[:57] + "..."
+        raise ConfigError(f"setting {key!r}: cannot use {shown} as {_type_name(target)} ({exc})") from None
 
 
 def _type_name(t: Any) -> str:
@@ -138,6 +161,8 @@ def _convert(target: Any, raw: Any) -> Any:
     origin = typing.get_origin(target)
     if origin is tuple:
         args = typing.get_args(target)
+        if not isinstance(raw, (str, list, tuple)):
+            raise TypeError(f"expected a list or a comma-separated string, got {type(raw).__name__}")
         items = raw.split(",") if isinstance(raw, str) else list(raw)
         inner = args[0] if args else str
         return tuple(_convert(inner, x.strip() if isinstance(x, str) else x) for x in items if x != "")
@@ -155,7 +180,7 @@ def _convert(target: Any, raw: Any) -> Any:
             return False
         raise ValueError("expected true or false")
     if target is int:
-        if isinstance(raw, bool):
+        if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
             raise ValueError("expected an integer")
         if isinstance(raw, float):
             if not raw.is_integer():
@@ -168,17 +193,23 @@ def _convert(target: Any, raw: Any) -> Any:
             return int(value)
         return int(value)
     if target is float:
+        if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+            raise TypeError(f"expected a number, got {type(raw).__name__}")
         value = float(raw)
         if value != value:
             raise ValueError("NaN is not allowed")
         return value
     if target is str:
-        return str(raw)
+        if not isinstance(raw, str):
+            raise TypeError(f"expected a string, got {type(raw).__name__}")
+        return raw
     return raw
 
 
 def apply_settings(obj: Any, settings: dict[str, Any]) -> Any:
     """A copy of dataclass ``obj`` with ``settings`` (key -> raw value) converted and applied."""
+    if not isinstance(settings, dict):
+        raise ConfigError(f"settings must be a table of key = value, got {type(settings).__name__}")
     converted = {k: parse_value(type(obj), k, v) for k, v in settings.items()}
     return dataclasses.replace(obj, **converted)
 

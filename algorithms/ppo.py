@@ -38,7 +38,15 @@ import torch
 from torch import nn
 
 from algorithms.apex.config import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
+from algorithms.base import (
+    ConfigError,
+    IterationResult,
+    Learner,
+    MakeEnv,
+    RunConfig,
+    environment_state,
+    start_environment,
+)
 from algorithms.common.networks import mlp, set_torch_threads
 
 # PPO-specific defaults and their sources (Schulman et al. 2017 unless stated).
@@ -197,6 +205,7 @@ class PPO(Learner):
         self.iterations = 0
         self.gradient_steps = 0
         self.env: Any = None
+        self._saved_environment: dict[str, Any] | None = None  # a checkpoint's batch, restored by setup
         self.obs: np.ndarray | None = None
         self.last_update_stats: list[dict[str, float]] = []  # per minibatch of the last update (tests)
 
@@ -219,10 +228,11 @@ class PPO(Learner):
     def setup(self, make_env: MakeEnv) -> None:
         """Build the batched training environment (``run.n_vessels`` vessels) and reset it."""
         set_torch_threads(self.config.torch_threads)
-        # A resumed run cannot restore the environment; it restarts episodes from a new, deterministic seed.
+        # A resumed run continues the checkpoint's batch (older checkpoints: new episodes from a derived seed).
         env_seed = self.seed + self.iterations
-        self.env = make_env(n_vessels=self.run.n_vessels, seed=env_seed)
-        self.obs = np.asarray(self.env.reset(seed=env_seed), dtype=np.float32)
+        self.env, obs = start_environment(make_env, self.run.n_vessels, env_seed, self._saved_environment)
+        self.obs = np.asarray(obs, dtype=np.float32)
+        self._saved_environment = None
 
     # ------------------------------------------------------------------ one iteration
     def run_iteration(self) -> IterationResult:
@@ -339,11 +349,11 @@ class PPO(Learner):
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
-        """Networks, optimiser, counters and the RNG state; the environment is rebuilt by :meth:`setup`."""
+        """Networks, optimiser, counters, the RNG state and the running batch (restored by :meth:`setup`)."""
         return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "env_steps": self.env_steps,
                 "iterations": self.iterations, "gradient_steps": self.gradient_steps,
-                "rng": self.rng.bit_generator.state}
+                "rng": self.rng.bit_generator.state, "environment": environment_state(self.env, self.obs)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.actor.load_state_dict(state["actor"])
@@ -353,6 +363,7 @@ class PPO(Learner):
         self.iterations = int(state["iterations"])
         self.gradient_steps = int(state["gradient_steps"])
         self.rng.bit_generator.state = state["rng"]
+        self._saved_environment = state.get("environment")
 
     def close(self) -> None:
         self.env = None

@@ -29,7 +29,16 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, episode_seed
+from algorithms.base import (
+    ConfigError,
+    IterationResult,
+    Learner,
+    MakeEnv,
+    RunConfig,
+    environment_state,
+    episode_seed,
+    start_environment,
+)
 from algorithms.common.schedules import (
     PAPER_EPSILON_DECAY_STEPS,
     PAPER_EPSILON_END,
@@ -218,6 +227,7 @@ class TabularQLearning(Learner):
         self.rng = np.random.default_rng(self.seed)
         self.env_steps = 0
         self.env: Any = None
+        self._saved_environment: dict[str, Any] | None = None  # a checkpoint's batch, restored by setup
         self.obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ acting
@@ -267,9 +277,9 @@ class TabularQLearning(Learner):
 
     # ------------------------------------------------------------------ the driver's interface
     def setup(self, make_env: MakeEnv) -> None:
-        seed = episode_seed(self.seed, self.env_steps)
-        self.env = make_env(n_vessels=self.run.n_vessels, seed=seed)
-        self.obs = self.env.reset(seed=seed)
+        self.env, self.obs = start_environment(make_env, self.run.n_vessels, episode_seed(self.seed, self.env_steps),
+                                               self._saved_environment)
+        self._saved_environment = None
 
     def run_iteration(self) -> IterationResult:
         n_vessels = len(self.obs)
@@ -295,9 +305,11 @@ class TabularQLearning(Learner):
         return IterationResult(self.env_steps, returns, lengths, diagnostics)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"table": self.table.state_dict(), "env_steps": self.env_steps, "rng": self.rng.bit_generator.state}
+        return {"table": self.table.state_dict(), "env_steps": self.env_steps, "rng": self.rng.bit_generator.state,
+                "environment": environment_state(self.env, self.obs)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.table.load_state_dict(state["table"])
         self.env_steps = int(state["env_steps"])
         self.rng.bit_generator.state = state["rng"]
+        self._saved_environment = state.get("environment")

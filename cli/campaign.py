@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from channels.errors import NavsimError
-from cli.errors import reports_errors
+from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 
 
 @click.command("campaign")
@@ -47,10 +47,11 @@ def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint,
     out = Path(out_dir) if out_dir else Path(run_dir) / f"campaign-{spec.name}"
     reset = getattr(learner, "reset_state", None)
     try:
-        result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
-                              channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
-                              policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
-                              report=not no_report)
+        with interrupts_as_keyboard_interrupt():
+            result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
+                                  channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
+                                  policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
+                                  report=not no_report)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)

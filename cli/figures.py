@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
-from cli.errors import reports_errors
+from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 
 
 @click.command("figures")
@@ -22,8 +24,14 @@ def figures(profile: str, runs_dir: str | None, out_dir: str | None, only: str |
     """Train the missing runs, evaluate, and draw the paper's figures (figNN_<subject>.png + data)."""
     from paper_figures.figures import make_figures
 
-    report = make_figures(profile, runs_dir=runs_dir, out_dir=out_dir, only=only, log=click.echo,
-                          plan_only=plan_only)
+    try:
+        with interrupts_as_keyboard_interrupt():
+            report = make_figures(profile, runs_dir=runs_dir, out_dir=out_dir, only=only, log=click.echo,
+                                  plan_only=plan_only)
+    except KeyboardInterrupt:
+        click.echo("interrupted: finished runs, checkpoints and figures are kept; rerun the same command to "
+                   "resume", err=True)
+        sys.exit(130)
     if plan_only:
         return
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in report.seconds.items())

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
 import click
 
 from channels.errors import NavsimError
-from cli.errors import reports_errors
+from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 
 
 def _parse_sets(values: tuple[str, ...]) -> dict[str, str]:
@@ -32,7 +33,7 @@ def algos() -> None:
 
 
 @click.command("train")
-@click.option("--algo", required=True, help="learner name (see `navsim algos`)")
+@click.option("--algo", default=None, help="learner name (see `navsim algos`); with --resume, the run's own")
 @click.option("--scenarios", default=None, help="comma-separated training scenarios [E04,E08,F04,F08]")
 @click.option("--channel", default=None, help="built-in channel name or channel file [porto-sudeste]")
 @click.option("--steps", type=int, default=None, help="budget in environment steps (experiences) [6e6]")
@@ -68,20 +69,27 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
             raise NavsimError(f"--resume continues a run with its saved settings; {', '.join(ignored)} cannot "
                               f"change them (only --steps can extend the budget)")
         resolved = load_run_config(Path(resume_dir))
-        if resolved.algo != algo:
-            raise NavsimError(f"{resume_dir} is a {resolved.algo!r} run, not {algo!r}")
+        if algo is not None and resolved.algo != algo:
+            raise NavsimError(f"--algo {algo} does not match the run: {resume_dir} is a {resolved.algo!r} run "
+                              f"(leave --algo out to resume it)")
         if steps is not None:
             from algorithms.base import apply_settings
 
             resolved.run = apply_settings(resolved.run, {"steps": steps})
         target = Path(resume_dir)
     else:
+        if algo is None:
+            raise NavsimError("--algo is required for a new run (see `navsim algos`), or --resume DIR to continue one")
         overrides = {"scenarios": scenarios, "channel": channel, "steps": steps, "seed": seed}
         resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
         target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    result = run_training(resolved, target, force=force, resume=bool(resume_dir))
-    state = "interrupted (checkpoint saved)" if result.interrupted else "finished"
-    click.echo(f"{state}: {result.iterations} iterations, {result.env_steps:,} env steps in {result.wall_s:.1f} s; "
+    with interrupts_as_keyboard_interrupt():
+        result = run_training(resolved, target, force=force, resume=bool(resume_dir))
+    if result.interrupted:
+        click.echo(f"interrupted after {result.iterations} iterations, {result.env_steps:,} env steps: checkpoint "
+                   f"saved in {result.run_dir}; resume with: navsim train --resume {result.run_dir}", err=True)
+        sys.exit(130)
+    click.echo(f"finished: {result.iterations} iterations, {result.env_steps:,} env steps in {result.wall_s:.1f} s; "
                f"last eval fraction {result.last_eval_fraction:.3f}; run directory {result.run_dir}")
 
 

@@ -23,6 +23,8 @@ so a run's draws depend on its condition and index only (not on the grid order, 
 Resume: each chunk's results are written to ``OUT/chunks/`` when it finishes and recorded in
 ``OUT/manifest.json``, keyed by a hash of the campaign (its canonical form), the channel, the policy
 identity (run directory and checkpoint hash) and the chunking; a rerun skips the chunks recorded there.
+A recorded chunk whose files do not read back whole is computed again; a damaged manifest is an error that
+asks for ``--force`` (which chunks it recorded, and for which campaign, is unknown).
 
 Outputs (``OUT/``): ``runs.csv`` (and ``runs.parquet`` when pyarrow is installed), one row per run
 (:data:`RUN_COLUMNS`); ``conditions.csv``, one row per condition; ``tracks.npz`` (the runs' tracks,
@@ -54,6 +56,7 @@ from typing import Any
 import numpy as np
 
 from channels.campaign import CampaignFileError, CampaignSpec, Condition
+from channels.files import read_npz, read_text
 from channels.loader import load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
@@ -63,6 +66,7 @@ from navsim.evaluation import Policy, TransitSummary, sail_full_channel, summari
 from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
 from navsim.fields.scenario import ScenarioFields
 from navsim.fields.tidal import uniform_wind
+from navsim.files import LOCK_NAME, DirectoryLock, atomic_path, atomic_write_text
 from navsim.physics.simulator import BatchSimulator
 from navsim.vessels import Vessel, load_vessel
 
@@ -371,6 +375,15 @@ def run_campaign(
     vessel = load_vessel(spec.vessel)
     check_runnable(spec, channel)
     out = Path(out_dir)
+    with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
+        return _run_campaign_locked(spec, policy, channel, vessel, out, policy_id, policy_label, reset_policy,
+                                    force, show_progress, max_chunks, report, t_start)
+
+
+def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
+                         policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
+                         show_progress: bool | None, max_chunks: int | None, report: bool,
+                         t_start: float) -> CampaignResult:
     key = campaign_key(spec, channel, policy_id)
     manifest = _open_manifest(out, key, spec, channel, policy_id, force)
     chunks = chunk_conditions(spec)
@@ -678,20 +691,24 @@ def envelope_percentiles(extents: np.ndarray, condition_index: np.ndarray, n_con
 # ------------------------------------------------------------------ files
 def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, policy_id: str,
                    force: bool) -> dict[str, Any]:
+    """The manifest of ``out`` for campaign ``key``: the one there, or a new one (``force`` removes another
+    campaign's outputs first). A damaged manifest (not UTF-8, not JSON, or not the manifest layout) is an error
+    without ``force``: which chunks it recorded, and for which campaign, is unknown, so they are neither reused
+    nor deleted; with ``force`` the outputs are removed and the campaign starts over."""
     path = out / "manifest.json"
     if path.is_file():
-        try:
-            manifest = json.loads(path.read_text())
-        except json.JSONDecodeError:
-            manifest = {}
-        if manifest.get("key") == key and not force:
+        manifest, problem = _read_manifest(path)
+        if manifest is not None and manifest.get("key") == key and not force:
             return manifest
+        if problem and not force:
+            raise CampaignFileError(f"{path}: damaged ({problem}); which chunks it records is unknown: use --force "
+                                    f"to discard {out}'s results and compute the campaign again, or another --out")
         if not force:
             raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, runs "
                                     f"per condition, channel, policy or chunking); use --force to replace them or "
                                     f"another --out")
         _remove_outputs(out)
-    elif out.exists() and any(out.iterdir()) and not force:
+    elif out.exists() and any(not p.name.startswith(LOCK_NAME) for p in out.iterdir()) and not force:
         raise CampaignFileError(f"{out}: exists, is not empty and is not a campaign directory (no manifest.json); "
                                 f"choose another --out")
     out.mkdir(parents=True, exist_ok=True)
@@ -714,25 +731,68 @@ def _remove_outputs(out: Path) -> None:
         png.unlink()
 
 
+def _read_manifest(path: Path) -> tuple[dict[str, Any] | None, str]:
+    """(manifest, "") or (None, what is wrong with the file)."""
+    try:
+        manifest = json.loads(read_text(path, CampaignFileError, "campaign manifest", "JSON"))
+    except CampaignFileError as exc:
+        return None, str(exc).removeprefix(f"{path}: ")
+    except (json.JSONDecodeError, RecursionError) as exc:
+        return None, f"not valid JSON: {exc}" if isinstance(exc, json.JSONDecodeError) else "nested too deeply"
+    if not (isinstance(manifest, dict) and isinstance(manifest.get("key"), str)
+            and isinstance(manifest.get("chunks"), dict)):
+        return None, "not a campaign manifest: expected a JSON object with 'key' and 'chunks'"
+    return manifest, ""
+
+
 def _chunk_done(out: Path, manifest: dict[str, Any], c: int) -> bool:
+    """Chunk ``c`` is recorded in the manifest and its files read back whole; a damaged or missing chunk file
+    (a disk problem, a copy cut short) is not done, so a rerun computes the chunk again."""
     entry = manifest["chunks"].get(str(c))
-    return bool(entry) and (out / entry["rows"]).is_file() and (out / entry["arrays"]).is_file()
+    if not (isinstance(entry, dict) and type(entry.get("runs")) is int
+            and isinstance(entry.get("sim_wall_s"), (int, float)) and not isinstance(entry["sim_wall_s"], bool)):
+        return False
+    try:
+        rows, _, _ = _read_chunk(out, c)
+    except CampaignFileError:
+        return False
+    return len(rows) == entry["runs"]
+
+
+def _read_chunk(out: Path, c: int) -> tuple[list[dict[str, Any]], np.ndarray, list[np.ndarray]]:
+    """Rows, extents and tracks of chunk ``c``; CampaignFileError naming the chunk file when it is damaged."""
+    rows_path = out / "chunks" / f"chunk-{c:04d}.json"
+    arrays_path = out / "chunks" / f"chunk-{c:04d}.npz"
+    try:
+        rows = json.loads(read_text(rows_path, CampaignFileError, f"campaign chunk file (chunk {c})", "JSON"))
+    except (json.JSONDecodeError, RecursionError):
+        raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, not valid JSON") from None
+    if not (isinstance(rows, list) and all(isinstance(r, dict) and set(RUN_COLUMNS) <= set(r) for r in rows)):
+        raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, expected a list of per-run rows")
+    arrays = read_npz(arrays_path, lambda problem: CampaignFileError(f"{arrays_path}: chunk {c}: {problem}"))
+    damaged = f"{arrays_path}: chunk {c}: damaged"
+    if not {"extents", "track_offsets", "track_data"} <= set(arrays):
+        raise CampaignFileError(f"{damaged}, it lacks extents, track_offsets or track_data")
+    extents, offsets, track_data = arrays["extents"], arrays["track_offsets"], arrays["track_data"]
+    n = len(rows)
+    if not (extents.ndim == 3 and extents.shape[0] == n and track_data.ndim == 2
+            and offsets.ndim == 1 and offsets.dtype.kind in "iu" and offsets.shape == (n + 1,)
+            and offsets[0] == 0 and offsets[-1] == len(track_data) and np.all(np.diff(offsets) >= 0)):
+        raise CampaignFileError(f"{damaged} (arrays do not match its {n} runs)")
+    return rows, extents, np.split(track_data, offsets[1:-1])
 
 
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=True))
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=True))
 
 
 def _write_chunk(out: Path, c: int, result: _ChunkOutput) -> None:
     directory = out / "chunks"
     directory.mkdir(parents=True, exist_ok=True)
     lengths = [len(t) for t in result.tracks]
-    tmp = directory / f"chunk-{c:04d}.tmp.npz"
-    np.savez_compressed(tmp, extents=result.extents, track_data=np.concatenate(result.tracks),
-                        track_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64))
-    os.replace(tmp, directory / f"chunk-{c:04d}.npz")
+    with atomic_path(directory / f"chunk-{c:04d}.npz") as tmp:
+        np.savez_compressed(tmp, extents=result.extents, track_data=np.concatenate(result.tracks),
+                            track_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64))
     _write_json(directory / f"chunk-{c:04d}.json", result.rows)
 
 
@@ -740,11 +800,13 @@ def _load_chunks(out: Path, n_chunks: int) -> tuple[list[dict[str, Any]], np.nda
     rows: list[dict[str, Any]] = []
     extents, tracks = [], []
     for c in range(n_chunks):
-        rows.extend(json.loads((out / "chunks" / f"chunk-{c:04d}.json").read_text()))
-        with np.load(out / "chunks" / f"chunk-{c:04d}.npz") as data:
-            extents.append(data["extents"])
-            offsets = data["track_offsets"]
-            tracks.extend(np.split(data["track_data"], offsets[1:-1]))
+        chunk_rows, chunk_extents, chunk_tracks = _read_chunk(out, c)
+        if extents and chunk_extents.shape[1:] != extents[0].shape[1:]:
+            raise CampaignFileError(f"{out / 'chunks' / f'chunk-{c:04d}.npz'}: chunk {c}: damaged, its extents have "
+                                    f"shape {chunk_extents.shape[1:]} per run, chunk 0's {extents[0].shape[1:]}")
+        rows.extend(chunk_rows)
+        extents.append(chunk_extents)
+        tracks.extend(chunk_tracks)
     return rows, np.concatenate(extents), tracks
 
 
@@ -759,35 +821,35 @@ def _write_outputs(out: Path, spec: CampaignSpec, frame: StationFrame, bins: np.
     if parquet is not None:
         files["runs_parquet"] = parquet
     lengths = [len(t) for t in tracks]
-    np.savez_compressed(files["tracks"], columns=np.array(TRACK_COLUMNS),
-                        data=np.concatenate(tracks) if tracks else np.zeros((0, len(TRACK_COLUMNS)), np.float32),
-                        offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
-                        condition=np.array([r["condition"] for r in rows]),
-                        condition_index=np.array([r["condition_index"] for r in rows], dtype=np.int64),
-                        run=np.array([r["run"] for r in rows], dtype=np.int64),
-                        every_s=spec.output.track_every_s)
+    with atomic_path(files["tracks"]) as tmp:
+        np.savez_compressed(tmp, columns=np.array(TRACK_COLUMNS),
+                            data=np.concatenate(tracks) if tracks else np.zeros((0, len(TRACK_COLUMNS)), np.float32),
+                            offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+                            condition=np.array([r["condition"] for r in rows]),
+                            condition_index=np.array([r["condition_index"] for r in rows], dtype=np.int64),
+                            run=np.array([r["run"] for r in rows], dtype=np.int64),
+                            every_s=spec.output.track_every_s)
     centres = 0.5 * (bins[:-1] + bins[1:])
     left, right = frame.margin_offsets(centres)
     index = np.array([r["condition_index"] for r in rows], dtype=np.int64)
     levels = np.array(spec.output.percentiles, dtype=np.float64)
-    np.savez_compressed(files["envelope"], station_m=centres, bin_edges_m=bins, left_margin_m=left,
-                        right_margin_m=right, levels_pct=levels, conditions=np.array([c.label for c in
-                                                                                       spec.conditions]),
-                        envelope_m=envelope_percentiles(extents, index, len(spec.conditions), levels),
-                        run_extents_m=extents, run_condition_index=index,
-                        bends_m=np.array(frame.bends, dtype=np.float64).reshape(-1, 2))
+    with atomic_path(files["envelope"]) as tmp:
+        np.savez_compressed(tmp, station_m=centres, bin_edges_m=bins, left_margin_m=left,
+                            right_margin_m=right, levels_pct=levels, conditions=np.array([c.label for c in
+                                                                                           spec.conditions]),
+                            envelope_m=envelope_percentiles(extents, index, len(spec.conditions), levels),
+                            run_extents_m=extents, run_condition_index=index,
+                            bends_m=np.array(frame.bends, dtype=np.float64).reshape(-1, 2))
     return files
 
 
 def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> Path:
     """Rows as CSV with the given columns (floats in full precision, booleans as true/false)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(columns)
         for row in rows:
             writer.writerow([_cell(row[c]) for c in columns])
-    os.replace(tmp, path)
     return path
 
 
@@ -807,7 +869,8 @@ def write_parquet(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[
     except ImportError:
         return None
     table = pa.table({c: [row[c] for row in rows] for c in columns})
-    pq.write_table(table, path)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
     return path
 
 

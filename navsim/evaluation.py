@@ -24,6 +24,7 @@ from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
 from navsim.env.batch import BatchChannelEnv
 from navsim.env.spec import REASON_NAMES, T_TRANSITION_S
+from navsim.files import atomic_path
 from navsim.physics.simulator import EVAL_DT_S
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -69,7 +70,7 @@ class EvaluationResult:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         csv_path = directory / f"{stem}.csv"
-        with csv_path.open("w", newline="") as fh:
+        with atomic_path(csv_path) as tmp, tmp.open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(("vessel", "scenario") + SERIES_COLUMNS)
             for v, (summary, rows) in enumerate(zip(self.summaries, self.series, strict=True)):
@@ -77,8 +78,9 @@ class EvaluationResult:
                     writer.writerow([v, summary.scenario] + [f"{x:.6g}" for x in row])
         npz_path = directory / f"{stem}.npz"
         arrays = {f"series_{v}": rows.astype(np.float32) for v, rows in enumerate(self.series)}
-        np.savez_compressed(npz_path, columns=np.array(SERIES_COLUMNS), scenarios=np.array(
-            [s.scenario for s in self.summaries]), dt=self.dt, **arrays)
+        with atomic_path(npz_path) as tmp:
+            np.savez_compressed(tmp, columns=np.array(SERIES_COLUMNS), scenarios=np.array(
+                [s.scenario for s in self.summaries]), dt=self.dt, **arrays)
         return csv_path, npz_path
 
 

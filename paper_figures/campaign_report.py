@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from navsim.files import atomic_path, atomic_write_text
 from paper_figures.style import STYLE, plt
 
 #: Conditions per swept-path figure (more conditions give several figures).
@@ -37,7 +38,8 @@ def _figure(width_in: float, height_in: float, nrows: int = 1, ncols: int = 1, *
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
     return path
 
@@ -275,5 +277,5 @@ def write_report(out_dir: str | Path, *, spec: Any, channel: Any, vessel: Any, r
         "",
     ]
     md = out / "report.md"
-    md.write_text("\n".join(lines))
+    atomic_write_text(md, "\n".join(lines))
     return md, figures

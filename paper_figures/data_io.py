@@ -28,6 +28,15 @@ from typing import Any
 
 import numpy as np
 
+from channels.errors import NavsimError
+from channels.files import read_npz as _read_npz_arrays
+from channels.files import read_text
+from navsim.files import atomic_path
+
+
+class DataFileError(NavsimError, ValueError):
+    """A figure data file (CSV table or NPZ archive) that is missing, damaged or not in the layout written here."""
+
 
 @dataclass
 class Table:
@@ -70,7 +79,7 @@ def write_table(path: str | Path, columns: Mapping[str, Sequence | np.ndarray], 
     if len(set(lengths.values())) > 1:
         raise ValueError(f"{path.name}: columns of different lengths {lengths}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         for key, value in meta.items():
             text = str(value).replace("\n", " ")
             fh.write(f"# {key}: {text}\n")
@@ -94,17 +103,22 @@ def read_table(path: str | Path) -> Table:
     """Read a file written by :func:`write_table`."""
     path = Path(path)
     meta: dict[str, str] = {}
-    with path.open(newline="") as fh:
-        lines = fh.read().splitlines()
+    lines = read_text(path, DataFileError, "figure data table", "CSV").splitlines()
     k = 0
     while k < len(lines) and lines[k].startswith("#"):
         key, _, value = lines[k][1:].strip().partition(":")
         meta[key.strip()] = value.strip()
         k += 1
-    rows = list(csv.reader(lines[k:]))
+    try:
+        rows = list(csv.reader(lines[k:]))
+    except csv.Error as exc:
+        raise DataFileError(f"{path}: not readable as CSV ({exc})") from None
     if not rows:
-        raise ValueError(f"{path}: no header line")
+        raise DataFileError(f"{path}: no header line")
     header, body = rows[0], rows[1:]
+    for n, row in enumerate(body):
+        if len(row) != len(header):
+            raise DataFileError(f"{path}: line {k + n + 2}: {len(row)} fields, the header has {len(header)}")
     columns = {name: _column([r[i] for r in body]) for i, name in enumerate(header)}
     return Table(columns, meta)
 
@@ -115,16 +129,23 @@ def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping[
     path.parent.mkdir(parents=True, exist_ok=True)
     if "meta_json" in arrays:
         raise ValueError("'meta_json' is reserved for the metadata")
-    np.savez_compressed(path, meta_json=np.array(json.dumps(dict(meta))), **{k: np.asarray(v) for k, v in
-                                                                             arrays.items()})
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, meta_json=np.array(json.dumps(dict(meta))),
+                            **{k: np.asarray(v) for k, v in arrays.items()})
     return path
 
 
 def read_npz(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a file written by :func:`write_npz`: (arrays, meta)."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files if k != "meta_json"}
-        meta = json.loads(str(data["meta_json"])) if "meta_json" in data.files else {}
+    path = Path(path)
+    arrays = _read_npz_arrays(path, lambda problem: DataFileError(f"{path}: {problem}"))
+    text = str(arrays.pop("meta_json", "{}"))
+    try:
+        meta = json.loads(text)
+    except (json.JSONDecodeError, RecursionError):
+        raise DataFileError(f"{path}: meta_json: not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise DataFileError(f"{path}: meta_json: expected a JSON object, got {type(meta).__name__}")
     return arrays, meta
 
 

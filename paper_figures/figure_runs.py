@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from channels.errors import NavsimError
+from channels.files import read_text
 from paper_figures.profiles import AlgoPlan, Profile, RunEstimate, estimate_run
 
 Log = Callable[[str], None]
@@ -82,9 +83,12 @@ def run_dir_for(runs_dir: Path, algo: str, seed: int) -> Path:
 
 
 def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
-    """metrics.csv as float64 columns (an empty cell is NaN)."""
-    with Path(path).open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    """metrics.csv as float64 columns (an empty or unreadable cell is NaN); RunsError naming the file when it is
+    missing, not UTF-8 text or not CSV."""
+    try:
+        rows = list(csv.reader(read_text(path, RunsError, "metrics file", "CSV").splitlines()))
+    except csv.Error as exc:
+        raise RunsError(f"{path}: not readable as CSV ({exc})") from None
     if not rows:
         return {}
     header, body = rows[0], [r for r in rows[1:] if r]
@@ -107,7 +111,10 @@ def _progress(run_dir: Path) -> tuple[int, float]:
     steps, wall = metrics.get("env_steps", np.zeros(0)), metrics.get("wall_s", np.zeros(0))
     if not len(steps):
         return 0, 0.0
-    return int(steps[-1]), float(wall[-1])
+    if not (math.isfinite(steps[-1]) and steps[-1] >= 0):
+        raise RunsError(f"{metrics_path}: the last row's env_steps is not a number of experiences; the file is "
+                        f"damaged (restore it, or move the run away to train it again)")
+    return int(steps[-1]), float(wall[-1]) if len(wall) == len(steps) else math.nan
 
 
 def is_finished(run_dir: Path, budget: int) -> bool:
@@ -218,9 +225,9 @@ def train_missing(profile: Profile, plans: Iterable[RunPlan], log: Log = print) 
             resolved = resolve(profile, algo_plan, p.seed)
             log(f"training {p.algo} seed {p.seed}: {p.budget:,} experiences -> {p.run_dir}")
             result = train(resolved, p.run_dir, force=p.status == "restart", quiet=True)
-        if result.interrupted:
-            raise RunsError(f"training of {p.run_dir} was interrupted at {result.env_steps:,} experiences; "
-                                f"run the command again to resume it")
+        if result.interrupted:  # Ctrl-C or SIGTERM: the run kept its checkpoint; stop the whole command
+            log(f"  interrupted at {result.env_steps:,} experiences (checkpoint saved in {p.run_dir})")
+            raise KeyboardInterrupt(str(p.run_dir))
         log(f"  done: {result.env_steps:,} experiences in {result.wall_s:.1f} s")
         trained.append(p)
     return trained

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
 from paper_figures.fig_training import ADOPTION_FRACTION, adoption_steps, aggregate
 from paper_figures.fig_transit import PAPER_DRIFT_LIMIT_DEG, PAPER_MIN_DISTANCE_M, PAPER_SOG_RANGE_MPS
@@ -348,5 +349,5 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
         tag = "paper" if spec.paper else "beyond the paper"
         lines += [f"### {spec.key}: {spec.subject} ({tag})", "", out.caption, "",
                   f"![{spec.key}]({out.png.name})", "", f"Data: [`{out.data.name}`]({out.data.name})", ""]
-    path.write_text("\n".join(lines).rstrip() + "\n")
+    atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
     return path

@@ -7,6 +7,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from navsim.files import atomic_path
+
 STYLE = {
     "figure.dpi": 110,
     "savefig.dpi": 130,
@@ -26,7 +28,8 @@ def new_figure(width_in: float = 7.0, height_in: float = 5.0):
 
 def save(fig, path: str) -> None:
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
 
 
@@ -63,7 +66,8 @@ def figure_grid(width_in: float, height_in: float, nrows: int = 1, ncols: int = 
 
 def save_figure(fig, path) -> None:
     """Save at the style's dpi without cropping (the PNG is exactly the figure size) and close it."""
-    fig.savefig(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
 
 

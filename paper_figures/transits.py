@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 
 from channels.errors import NavsimError
+from channels.files import read_text
+from navsim.files import atomic_write_text
 
 STEM = "evaluation"
 _COLUMNS_KEY = "columns"
@@ -84,22 +86,40 @@ def _checkpoint_env_steps(run_dir: Path, checkpoint: Path) -> int:
 
 
 def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
-    """The cached evaluation in ``out_dir`` if its key equals ``key``, else None."""
+    """The cached evaluation in ``out_dir`` if its key equals ``key``, else None (also when ``evaluation.json``
+    is unreadable: its key is unknown). A cache whose key matches but whose files are damaged raises
+    TransitError naming the file."""
     meta_path, npz_path = Path(out_dir) / f"{STEM}.json", Path(out_dir) / f"{STEM}.npz"
     if not (meta_path.is_file() and npz_path.is_file()):
         return None
     try:
-        meta = json.loads(meta_path.read_text())
-    except json.JSONDecodeError:
+        meta = json.loads(read_text(meta_path, TransitError, "evaluation cache", "JSON"))
+    except (TransitError, json.JSONDecodeError, RecursionError):
         return None
-    if meta.get("key") != key:
+    if not isinstance(meta, dict) or meta.get("key") != key:
         return None
-    with np.load(npz_path, allow_pickle=False) as data:
-        columns = tuple(str(c) for c in data[_COLUMNS_KEY])
-        scenarios = [str(s) for s in data["scenarios"]]
-        series = [data[f"series_{v}"].astype(np.float64) for v in range(len(scenarios))]
-    return TransitData(meta["run_label"], meta["run_dir"], meta["checkpoint"], int(meta["checkpoint_env_steps"]),
-                       meta["channel"], float(meta["dt"]), scenarios, meta["summaries"], series, columns)
+    from paper_figures.data_io import DataFileError, read_npz
+
+    try:
+        arrays, _ = read_npz(npz_path)
+    except DataFileError as exc:
+        raise TransitError(f"damaged evaluation cache: {exc}") from None
+    try:
+        columns = tuple(str(c) for c in arrays[_COLUMNS_KEY])
+        scenarios = [str(s) for s in arrays["scenarios"]]
+        series = [arrays[f"series_{v}"] for v in range(len(scenarios))]
+        if any(s.dtype.kind not in "iuf" or s.ndim != 2 or s.shape[1] != len(columns) for s in series):
+            raise ValueError("a series does not have one column per name")
+        summaries = meta["summaries"]
+        if not (isinstance(summaries, list) and len(summaries) == len(scenarios)
+                and all(isinstance(s, dict) for s in summaries)):
+            raise ValueError("summaries do not match the scenarios")
+        return TransitData(str(meta["run_label"]), str(meta["run_dir"]), str(meta["checkpoint"]),
+                           int(meta["checkpoint_env_steps"]), str(meta["channel"]), float(meta["dt"]), scenarios,
+                           summaries, [s.astype(np.float64) for s in series], columns)
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise TransitError(f"{npz_path}, {meta_path.name}: damaged evaluation cache ({type(exc).__name__}: "
+                           f"{str(exc)[:80]})") from None
 
 
 def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out_dir: Path, *, dt: float = 0.1,
@@ -113,7 +133,11 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
     if not checkpoint.is_file():
         raise TransitError(f"{run_dir} has no checkpoint to evaluate ({checkpoint})")
     key = _cache_key(run_dir, checkpoint, scenarios, dt)
-    cached = load_cached(out_dir, key)
+    try:
+        cached = load_cached(out_dir, key)
+    except TransitError as exc:  # a damaged cache is computed again
+        log(f"transits: {exc}; evaluating again")
+        cached = None
     if cached is not None:
         log(f"transits: cached evaluation of {run_label} ({out_dir / (STEM + '.npz')})")
         return cached
@@ -129,7 +153,7 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
     meta = {"key": key, "run_label": run_label, "run_dir": str(run_dir), "checkpoint": str(checkpoint),
             "checkpoint_env_steps": _checkpoint_env_steps(run_dir, checkpoint), "channel": resolved.run.channel,
             "dt": float(dt), "summaries": [s.to_dict() for s in result.summaries]}
-    (out_dir / f"{STEM}.json").write_text(json.dumps(meta, indent=1))
+    atomic_write_text(out_dir / f"{STEM}.json", json.dumps(meta, indent=1))
     loaded = load_cached(out_dir, key)  # the figures always read the saved files (float32 series)
     if loaded is None:  # pragma: no cover - the files were just written
         raise TransitError(f"could not read back the evaluation written to {out_dir}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import queue as queue_module
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -75,6 +76,16 @@ class NStepAccumulator:
         self.open = np.zeros((self.n, n_vessels), dtype=bool)
         self.t = 0
 
+    _STATE = ("obs", "action", "ret", "length", "open")
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**{key: getattr(self, key).copy() for key in self._STATE}, "t": int(self.t)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for key in self._STATE:
+            getattr(self, key)[...] = np.asarray(state[key])
+        self.t = int(state["t"])
+
     def push(self, obs, action, reward, next_obs, terminated, truncated, final_obs) -> dict[str, np.ndarray]:
         """Add one step of every vessel; return the transitions completed by it (possibly none)."""
         slot = self.t % self.n
@@ -125,6 +136,30 @@ class ActorWorker:
         self._returns: list[float] = []
         self._lengths: list[float] = []
         self._eps_trace: list[float] = []
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything that evolves while the worker collects: environment, n-step window, unflushed local
+        buffer, per-actor parameters and sync counters, RNG (for an exact resume in deterministic mode)."""
+        return {"env": self.env.get_state(), "obs": np.array(self.obs, dtype=np.float32),
+                "nstep": self.nstep.state_dict(), "nets": [net.get_weights() for net in self.nets],
+                "since_sync": self.since_sync.copy(), "rng": self.rng.bit_generator.state,
+                "pending": list(self._pending), "pending_prio": list(self._pending_prio),
+                "pending_size": int(self._pending_size), "pending_steps": int(self._pending_steps),
+                "returns": list(self._returns), "lengths": list(self._lengths), "eps_trace": list(self._eps_trace)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.env.set_state(state["env"])
+        self.obs = np.array(state["obs"], dtype=np.float32)
+        self.nstep.load_state_dict(state["nstep"])
+        for net, weights in zip(self.nets, state["nets"], strict=True):
+            net.set_weights(weights)
+        self.since_sync[...] = np.asarray(state["since_sync"])
+        self.rng.bit_generator.state = state["rng"]
+        self._pending = [dict(b) for b in state["pending"]]
+        self._pending_prio = [np.asarray(p) for p in state["pending_prio"]]
+        self._pending_size, self._pending_steps = int(state["pending_size"]), int(state["pending_steps"])
+        self._returns, self._lengths = list(state["returns"]), list(state["lengths"])
+        self._eps_trace = list(state["eps_trace"])
 
     def epsilon(self, global_steps: int) -> np.ndarray:
         """eps per vessel: the shared linear schedule (paper Fig. 12) or the fixed per-actor values."""

@@ -64,6 +64,7 @@ class ApexDQN(Learner):
         self._backend = None
         self._pending_replay_state: dict | None = None  # Ray backend: replay contents to push into the shards
         self._restarts_before = 0  # actor restarts counted before a resume
+        self._saved_actors: dict | None = None  # deterministic mode: a checkpoint's actor worker, for setup
 
     # ------------------------------------------------------------------ acting
     def epsilon(self) -> float:
@@ -91,6 +92,9 @@ class ApexDQN(Learner):
             self._pending_replay_state = None
         elif self.config.mode == "sync":
             self._backend = _InProcessActors(make_env, self.config, self.run, weights)
+            if self._saved_actors is not None:  # deterministic mode resumes exactly where it was saved
+                self._backend.load_state_dict(self._saved_actors)
+                self._saved_actors = None
         else:
             self._backend = _ProcessActors(make_env, self.config, self.run, weights, self.env_steps)
 
@@ -200,6 +204,9 @@ class ApexDQN(Learner):
                          "last_target_at": self.last_target_at, "target_updates": self.target_updates,
                          "owed_updates": self.owed_updates, "actor_restarts": self.actor_restarts},
             "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
+            # deterministic mode only: the actor worker's environment and buffers (async actors run ahead
+            # of the learner in other processes, so their state is not that of the checkpoint's moment)
+            "actors": self._backend.state_dict() if isinstance(self._backend, _InProcessActors) else None,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -220,6 +227,7 @@ class ApexDQN(Learner):
         self.rng.bit_generator.state = state["rng"]
         self.torch.set_rng_state(state["torch_rng"])
         self._restarts_before = self.actor_restarts
+        self._saved_actors = state.get("actors") if self.config.mode == "sync" else None
 
 
 def _validate(c: ApexConfig) -> None:
@@ -266,6 +274,13 @@ class _InProcessActors:
 
     def publish(self, weights, global_steps: int) -> None:
         self.latest = weights
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"worker": self.worker.state_dict(), "latest": [(w.copy(), b.copy()) for w, b in self.latest]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.worker.load_state_dict(state["worker"])
+        self.latest = [(np.asarray(w), np.asarray(b)) for w, b in state["latest"]]
 
     def close(self) -> None:
         pass

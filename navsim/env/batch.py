@@ -226,6 +226,36 @@ class BatchChannelEnv:
         info = {"_final": done, "final_obs": final_obs, "episode": episode, "progress": out[:, K.O_PROGRESS].copy()}
         return obs, reward, terminated, truncated, info
 
+    def get_state(self) -> dict[str, Any]:
+        """Everything that evolves while the batch runs (ship states, commands, episodes, last outputs, seed),
+        as numpy copies: with :meth:`set_state` a training run resumes exactly where its checkpoint was."""
+        return {"sim_state": self.sim.device_arrays["state"].to_numpy(),
+                "sim_command": self.sim.device_arrays["command"].to_numpy(),
+                "episode_int": self._ep_i.copy(), "episode_float": self._ep_f.copy(), "out": self._out.copy(),
+                "env_int": self._env_i.copy(), "actions": self._actions.copy(), "step_count": int(self.step_count),
+                "reset_done": bool(self._reset_done)}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`get_state` of a batch built with the same settings (shapes are checked)."""
+        targets = {"sim_state": self.sim.device_arrays["state"], "sim_command": self.sim.device_arrays["command"]}
+        own = {"episode_int": self._ep_i, "episode_float": self._ep_f, "out": self._out, "env_int": self._env_i,
+               "actions": self._actions}
+        try:
+            arrays = {key: np.asarray(state[key]) for key in (*targets, *own)}
+            step_count, reset_done = int(state["step_count"]), bool(state["reset_done"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SimulationInputError(f"environment state: missing or malformed entry ({exc})") from None
+        for key, value in arrays.items():
+            expected = targets[key].shape if key in targets else own[key].shape
+            if tuple(value.shape) != tuple(expected):
+                raise SimulationInputError(f"environment state {key!r}: shape {value.shape}, this batch has "
+                                           f"{tuple(expected)} (another number of vessels or another version?)")
+        for key, field_ in targets.items():
+            field_.from_numpy(np.ascontiguousarray(arrays[key], dtype=self.dtype))
+        for key, array in own.items():
+            array[...] = arrays[key]
+        self.step_count, self._reset_done = step_count, reset_done
+
     def set_start_offsets(self, lateral_m: Any = 0.0, heading_rad: Any = 0.0, speed_mps: Any = 0.0) -> None:
         """Per-vessel perturbation of every start (teleporting reset): lateral offset from the path (m, + to
         starboard), heading offset (rad) and speed offset (m/s) relative to the approach speed. Scalars or (N,)."""

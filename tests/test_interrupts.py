@@ -1,0 +1,311 @@
+"""Interruptions: resume with nothing but the run directory, exact resume, one writer per directory,
+Ctrl-C/SIGTERM in real subprocesses (exit 130, what finished is kept), kill -9 at random moments."""
+
+from __future__ import annotations
+
+import csv
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from algorithms.runner import load_run_config, resolve_config, train
+from cli.main import cli
+from navsim.files import DirectoryLock, DirectoryLockedError, atomic_path
+
+#: metrics columns that measure time, not learning: the only ones allowed to differ between two runs
+TIMING_COLUMNS = {"wall_s", "env_steps_per_s", "learner_updates_per_s", "experiences_per_s", "regression_s"}
+TINY_SETTINGS = {
+    "q-learning": {},
+    "ppo": {},
+    "apex-dqn": {"mode": "sync", "learning_starts": "1000", "n_actors": "2"},
+    "fqi": {"round_steps": "2000", "n_regression_iterations": "3", "n_estimators": "5", "n_jobs": "1"},
+    "autopilot": {"population": "2", "search_max_steps": "200"},
+}
+ENV = {**os.environ, "CI": "true", "PYTHONUNBUFFERED": "1"}
+
+
+def _metrics(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as fh:
+        return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in csv.DictReader(fh)]
+
+
+def _navsim(*args: str, cwd: Path | None = None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=cwd, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _wait_for(predicate, timeout_s: float, proc: subprocess.Popen | None = None) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"process ended early ({proc.returncode}): {proc.communicate()[1][-2000:]}")
+        if time.monotonic() > deadline:
+            raise AssertionError("timed out waiting")
+        time.sleep(0.1)
+
+
+def _rows(path: Path) -> int:
+    if not path.is_file():
+        return 0
+    return max(0, len(path.read_text().splitlines()) - 1)
+
+
+# ------------------------------------------------------------------ resume
+@pytest.mark.parametrize("algo", sorted(TINY_SETTINGS))
+def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, algo):
+    settings = {"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "3",
+                **TINY_SETTINGS[algo]}
+    resolved = resolve_config(algo, settings=settings, overrides={"steps": 9000, "seed": 3})
+    train(resolved, tmp_path / "through", quiet=True)
+    train(resolved, tmp_path / "cut", quiet=True, stop_after_iterations=4)
+    assert _rows(tmp_path / "cut" / "metrics.csv") == 4
+    train(load_run_config(tmp_path / "cut"), tmp_path / "cut", resume=True, quiet=True)
+    through, cut = _metrics(tmp_path / "through" / "metrics.csv"), _metrics(tmp_path / "cut" / "metrics.csv")
+    assert len(through) == len(cut) >= 9
+    assert cut == through
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("interrupts") / "ql"
+    resolved = resolve_config("q-learning", settings={"n_vessels": "8", "eval_every_iterations": "1000"},
+                              overrides={"steps": 2000, "seed": 0})
+    train(resolved, out, quiet=True)
+    return out
+
+
+def test_resume_needs_only_the_run_directory(small_run, tmp_path):
+    result = CliRunner().invoke(cli, ["train", "--resume", str(small_run), "--steps", "4000"])
+    assert result.exit_code == 0, result.output
+    assert "finished" in result.output and "4,0" in result.output
+    rows = _metrics(small_run / "metrics.csv")
+    assert [int(r["iteration"]) for r in rows] == list(range(1, len(rows) + 1))  # the metrics continue
+    assert int(rows[-1]["env_steps"]) >= 4000
+
+
+def test_resume_with_a_different_algo_is_a_named_error(small_run):
+    before = (small_run / "metrics.csv").read_bytes()
+    result = CliRunner().invoke(cli, ["train", "--resume", str(small_run), "--algo", "ppo"])
+    assert result.exit_code == 2
+    assert "does not match the run" in result.output and "q-learning" in result.output
+    assert (small_run / "metrics.csv").read_bytes() == before
+    same = CliRunner().invoke(cli, ["train", "--resume", str(small_run), "--algo", "q-learning"])
+    assert same.exit_code == 0, same.output
+
+
+def test_a_new_run_without_algo_is_a_named_error(tmp_path):
+    result = CliRunner().invoke(cli, ["train", "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2 and "--algo is required" in result.output
+
+
+# ------------------------------------------------------------------ one writer
+def test_a_live_holder_blocks_a_second_writer(small_run):
+    before = (small_run / "metrics.csv").read_bytes()
+    with DirectoryLock(small_run, what="run directory"):
+        result = CliRunner().invoke(cli, ["train", "--resume", str(small_run), "--steps", "8000"])
+        forced = CliRunner().invoke(cli, ["train", "--algo", "q-learning", "--out", str(small_run), "--force"])
+    for r in (result, forced):
+        assert r.exit_code == 2, r.output
+        assert f"in use by process {os.getpid()}" in r.output
+    assert (small_run / "metrics.csv").read_bytes() == before
+
+
+def test_a_lock_left_by_a_killed_process_does_not_block(tmp_path):
+    code = ("import sys, time; from navsim.files import DirectoryLock; "
+            "lock = DirectoryLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(DirectoryLockedError, match=f"process {holder.pid}"):
+        DirectoryLock(tmp_path).acquire()
+    holder.kill()
+    holder.wait()
+    with DirectoryLock(tmp_path):  # the OS released the dead holder's lock
+        pass
+
+
+def test_atomic_path_leaves_the_old_file_on_failure(tmp_path):
+    target = tmp_path / "data.csv"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("killed")
+    assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["data.csv"]
+
+
+# ------------------------------------------------------------------ signals in real subprocesses
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_train_stops_on_a_signal_keeps_a_checkpoint_and_says_how_to_resume(tmp_path, sig):
+    out = tmp_path / "run"
+    proc = _navsim("train", "--algo", "q-learning", "--steps", "100000000", "--seed", "1", "--out", str(out),
+                   "--set", "n_vessels=8", "--set", "eval_every_iterations=1000", "--set",
+                   "checkpoint_every_iterations=1000")
+    _wait_for(lambda: _rows(out / "metrics.csv") >= 2, 120, proc)
+    sent = time.monotonic()
+    os.kill(proc.pid, sig)
+    _, stderr = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 10
+    assert proc.returncode == 130, stderr
+    assert f"navsim train --resume {out}" in stderr and "Traceback" not in stderr
+    assert (out / "checkpoints" / "latest.pt").is_file()
+    rows = _rows(out / "metrics.csv")
+    resumed = CliRunner().invoke(cli, ["train", "--resume", str(out), "--steps", str(8 * 1000 * (rows + 1))])
+    assert resumed.exit_code == 0, resumed.output
+
+
+TINY_GRID = """
+[campaign]
+name = "kill"
+vessels_per_case = 2
+chunk_conditions = 1
+
+[[grid]]
+tide = ["ebb"]
+current_speed_kn = [0.4, 0.8]
+wind_speed_kn = [20.0]
+wind_from_deg = [0.0]
+
+[[grid]]
+tide = ["flood"]
+current_speed_kn = [0.5]
+wind_speed_kn = [20.0]
+wind_from_deg = [270.0]
+
+[randomisation]
+seed = 11
+lateral_offset_m = 20.0
+heading_deg = 3.0
+speed_kn = 0.3
+max_reaction_delay_s = 10.0
+"""
+
+
+@pytest.fixture(scope="module")
+def autopilot_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("interrupts") / "autopilot"
+    resolved = resolve_config("autopilot", settings={"steps": "1000", "population": "2", "elite": "1",
+                                                     "scenarios": "calm", "eval_scenario": "calm",
+                                                     "eval_every_iterations": "1000",
+                                                     "checkpoint_every_iterations": "1"})
+    train(resolved, out, quiet=True)
+    return out
+
+
+def _campaign_args(run: Path, grid: Path, out: Path) -> list[str]:
+    return ["campaign", str(run), "--channel", "porto-sudeste", "--grid", str(grid), "--out", str(out)]
+
+
+def test_campaign_stops_on_sigint_and_keeps_finished_chunks(tmp_path, autopilot_run):
+    grid = tmp_path / "grid.toml"
+    grid.write_text(TINY_GRID)
+    out = tmp_path / "campaign"
+    proc = _navsim(*_campaign_args(autopilot_run, grid, out), "--no-report")
+    _wait_for(lambda: (out / "chunks" / "chunk-0000.npz").is_file(), 180, proc)
+    os.kill(proc.pid, signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr
+    assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
+    assert (out / "chunks" / "chunk-0000.json").is_file()
+
+
+def _kill_at_random_moments(args: list[str], moments: list[float], cwd: Path | None = None) -> int:
+    """Start the command, SIGKILL it (its whole process group) after each delay; return how many kills hit."""
+    hits = 0
+    for delay in moments:
+        proc = _navsim(*args, cwd=cwd)
+        try:
+            proc.wait(timeout=delay)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            hits += 1
+        proc.communicate()
+    return hits
+
+
+def _data_files(root: Path) -> dict[str, Path]:
+    return {str(p.relative_to(root)): p for p in sorted(root.rglob("*")) if p.is_file()
+            and p.suffix in (".csv", ".npz", ".json") and ".tmp-" not in p.name}
+
+
+def _same_table(a: Path, b: Path) -> bool:
+    def rows(path):
+        lines = [ln for ln in path.read_text().splitlines() if not ln.startswith("#")]
+        table = list(csv.reader(lines))
+        if not table:
+            return []
+        keep = [i for i, name in enumerate(table[0]) if name not in TIMING_COLUMNS and "wall" not in name]
+        return [[row[i] for i in keep if i < len(row)] for row in table]
+
+    return rows(a) == rows(b)
+
+
+def _same_npz(a: Path, b: Path) -> bool:
+    with np.load(a, allow_pickle=False) as x, np.load(b, allow_pickle=False) as y:
+        if set(x.files) != set(y.files):
+            return False
+        return all(np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind == "f") for k in x.files
+                   if "wall" not in k and k != "meta_json")
+
+
+def test_campaign_killed_at_random_moments_completes_with_the_same_outputs(tmp_path, autopilot_run):
+    grid = tmp_path / "grid.toml"
+    grid.write_text(TINY_GRID)
+    reference, killed = tmp_path / "reference", tmp_path / "killed"
+    t0 = time.monotonic()
+    ok = _navsim(*_campaign_args(autopilot_run, grid, reference))
+    _, err = ok.communicate(timeout=600)
+    assert ok.returncode == 0, err
+    duration = time.monotonic() - t0
+    rng = random.Random(20261215)
+    hits = _kill_at_random_moments(_campaign_args(autopilot_run, grid, killed),
+                                   [rng.uniform(0.2, 1.0) * duration for _ in range(3)])
+    assert hits >= 2
+    final = _navsim(*_campaign_args(autopilot_run, grid, killed))
+    _, err = final.communicate(timeout=600)
+    assert final.returncode == 0, err
+    for name in ("runs.csv", "conditions.csv"):
+        assert _same_table(reference / name, killed / name), name
+    for name in ("tracks.npz", "envelope.npz"):
+        assert _same_npz(reference / name, killed / name), name
+    assert (killed / "report.md").is_file()
+    assert not list(killed.rglob("*.tmp-*"))
+
+
+def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_path):
+    args = lambda name: ["figures", "--profile", "quick", "--runs", str(tmp_path / name / "runs"),  # noqa: E731
+                         "--out", str(tmp_path / name / "figures")]
+    t0 = time.monotonic()
+    ok = _navsim(*args("reference"))
+    _, err = ok.communicate(timeout=900)
+    assert ok.returncode == 0, err
+    duration = time.monotonic() - t0
+    rng = random.Random(15122026)
+    hits = _kill_at_random_moments(args("killed"), [rng.uniform(0.15, 1.0) * duration for _ in range(3)])
+    assert hits >= 2
+    final = _navsim(*args("killed"))
+    _, err = final.communicate(timeout=900)
+    assert final.returncode == 0, err
+    ref_files = _data_files(tmp_path / "reference" / "figures")
+    got_files = _data_files(tmp_path / "killed" / "figures")
+    assert set(ref_files) == set(got_files)
+    def same(path: Path, other: Path) -> bool:
+        if "wall_time" in path.name:  # fig27 plots training wall time
+            return True
+        if path.suffix == ".csv":
+            return _same_table(path, other)
+        return path.suffix != ".npz" or _same_npz(path, other)
+
+    differ = [name for name, path in ref_files.items() if not same(path, got_files[name])]
+    assert not differ
+    for name in ("metrics.csv",):
+        for run in sorted((tmp_path / "reference" / "runs").iterdir()):
+            other = tmp_path / "killed" / "runs" / run.name / name
+            assert _metrics(run / name) == _metrics(other), run.name
