@@ -37,7 +37,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from algorithms.apex.config import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
 from algorithms.base import (
     ConfigError,
     IterationResult,
@@ -48,6 +47,7 @@ from algorithms.base import (
     start_environment,
 )
 from algorithms.common.networks import mlp, set_torch_threads
+from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
 
 # PPO-specific defaults and their sources (Schulman et al. 2017 unless stated).
 PPO_CLIP = 0.2  # epsilon of L^CLIP, Table 3 (MuJoCo); Table 5's Atari 0.1 is annealed with the learning rate

@@ -35,6 +35,7 @@ def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint,
     from algorithms.runner import load_policy
     from channels.campaign import load_campaign
     from navsim.campaign import run_campaign
+    from paper_figures.campaign_report import write_report
 
     spec = load_campaign(grid_file)
     if vessels_per_case is not None:
@@ -51,7 +52,7 @@ def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint,
             result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
                                   channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
                                   policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
-                                  report=not no_report)
+                                  report=None if no_report else write_report)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)

@@ -187,11 +187,14 @@ def _parse_sizes(sizes: str) -> list[int]:
 def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_from, as_json):
     """Demo: a few Suezmax tankers with fixed rudder programs in uniform current and wind; plots the tracks."""
     from navsim.demo import run_demo
+    from paper_figures.demo_plot import plot_demo_tracks
 
     result = run_demo(duration_s=duration, current_kn=current_kn, current_towards_deg=current_towards,
-                      wind_kn=wind_kn, wind_from_deg=wind_from, plot_path=out_path)
+                      wind_kn=wind_kn, wind_from_deg=wind_from)
+    if out_path:
+        plot_demo_tracks(result["track"], result["names"], out_path, title=result["title"])
     if as_json:
-        click.echo(json.dumps(result, indent=2))
+        click.echo(json.dumps({"duration_s": result["duration_s"], "final": result["final"]}, indent=2))
     else:
         for name, final in result["final"].items():
             click.echo(f"{name:>28}: x={final['x_m']:9.1f} m  y={final['y_m']:9.1f} m  "

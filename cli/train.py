@@ -58,7 +58,7 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
         if value is not None:
             settings[key] = str(value)
     if actors is not None and "n_actors" not in settings:
-        from algorithms.apex.config import SHARED_N_ACTORS
+        from algorithms.shared_settings import SHARED_N_ACTORS
 
         settings["n_actors"] = str(max(SHARED_N_ACTORS, actors))  # at least one logical actor per process
     if resume_dir:

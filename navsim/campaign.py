@@ -298,6 +298,11 @@ def hull_corner_offsets(frame: StationFrame, x: np.ndarray, y: np.ndarray, headi
 
 
 # ------------------------------------------------------------------ results
+#: Draws the report of a finished campaign: ``(out_dir, *, spec, channel, vessel, rows, conditions, envelope,
+#: acceptance_m, policy_label, timing) -> (report.md path, PNG paths)``; navsim returns data, paper_figures draws.
+ReportWriter = Callable[..., tuple[Path, list[Path]]]
+
+
 @dataclass
 class CampaignResult:
     """What :func:`run_campaign` wrote and how long it took (s)."""
@@ -358,17 +363,18 @@ def run_campaign(
     force: bool = False,
     show_progress: bool | None = None,
     max_chunks: int | None = None,
-    report: bool = True,
+    report: ReportWriter | None = None,
 ) -> CampaignResult:
     """Sail every condition x ``spec.vessels_per_case`` randomised runs and write the outputs to ``out_dir``.
 
     ``policy``: (N, 7) observations -> N actions (greedy). ``policy_id`` identifies it for the resume key
-    (e.g. run directory and checkpoint hash); ``policy_label`` names it in the report. ``reset_policy`` is
-    called before each chunk (forget per-vessel state). Chunks already recorded in ``out_dir``'s manifest
-    under the same key are skipped; a manifest with another key is an error unless ``force`` (which
-    removes the previous campaign's outputs). ``max_chunks`` stops after that many chunks in this call
-    (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None = only on a TTY
-    outside CI.
+    (e.g. run directory and checkpoint hash); ``policy_label`` names it in the report, which ``report``
+    (e.g. :func:`paper_figures.campaign_report.write_report`, passed in by the caller) draws when given.
+    ``reset_policy`` is called before each chunk (forget per-vessel state). Chunks already recorded in
+    ``out_dir``'s manifest under the same key are skipped; a manifest with another key is an error unless
+    ``force`` (which removes the previous campaign's outputs). ``max_chunks`` stops after that many chunks
+    in this call (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None =
+    only on a TTY outside CI.
     """
     t_start = time.perf_counter()
     channel = channel if isinstance(channel, Channel) else load_channel(channel)
@@ -382,7 +388,7 @@ def run_campaign(
 
 def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
                          policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
-                         show_progress: bool | None, max_chunks: int | None, report: bool,
+                         show_progress: bool | None, max_chunks: int | None, report: ReportWriter | None,
                          t_start: float) -> CampaignResult:
     key = campaign_key(spec, channel, policy_id)
     manifest = _open_manifest(out, key, spec, channel, policy_id, force)
@@ -429,12 +435,10 @@ def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, v
         rows, extents, tracks = _load_chunks(out, len(chunks))
         condition_rows = condition_summaries(spec, rows)
         files.update(_write_outputs(out, spec, frame, bins, rows, extents, tracks, condition_rows))
-        if report:
+        if report is not None:
             t_report = time.perf_counter()
-            from paper_figures.campaign_report import write_report
-
             envelope = dict(np.load(files["envelope"]))
-            md, figures = write_report(out, spec=spec, channel=channel, vessel=vessel, rows=rows,
+            md, figures = report(out, spec=spec, channel=channel, vessel=vessel, rows=rows,
                                        conditions=condition_rows, envelope=envelope, acceptance_m=acceptance_m,
                                        policy_label=policy_label or policy_id,
                                        timing={"sim_wall_s_total": sum(m["sim_wall_s"]

@@ -20,8 +20,13 @@ RUDDER_PROGRAMS = (
 
 
 def run_demo(*, duration_s: float = 1800.0, current_kn: float = 1.0, current_towards_deg: float = 90.0,
-             wind_kn: float = 20.0, wind_from_deg: float = 0.0, plot_path: str | None = None) -> dict:
-    """Simulate the rudder programs side by side (one batch, dt = 2 s, 10 s control interval); plot tracks."""
+             wind_kn: float = 20.0, wind_from_deg: float = 0.0) -> dict:
+    """Simulate the rudder programs side by side (one batch, dt = 2 s, 10 s control interval).
+
+    Returns ``duration_s``, ``final`` (per program: x_m, y_m, heading_deg, speed_mps), and for drawing
+    (:func:`paper_figures.demo_plot.plot_demo_tracks`) ``track`` ((T, N, 7) states every 10 s), ``names``
+    and ``title``.
+    """
     fields = FieldSet([
         FieldGrid.uniform(*current_vector_towards(current_kn, current_towards_deg), name="current"),
         FieldGrid.uniform(*wind_vector_from(wind_kn, wind_from_deg), name="wind"),
@@ -43,15 +48,12 @@ def run_demo(*, duration_s: float = 1800.0, current_kn: float = 1.0, current_tow
         sim.set_rudder_levels(np.where(t >= starts, levels, 0.0))
         sim.step()
         track[k + 1] = sim.state_numpy()
-    if plot_path:
-        from paper_figures.demo_plot import plot_demo_tracks
-
-        plot_demo_tracks(track, [p[0] for p in RUDDER_PROGRAMS], plot_path,
-                         title=f"{duration_s:.0f} s, current {current_kn} kn towards {current_towards_deg:.0f} deg, "
-                               f"wind {wind_kn} kn from {wind_from_deg:.0f} deg, 19 m depth")
     final = {}
     for i, (name, _, _) in enumerate(RUDDER_PROGRAMS):
         s = track[-1, i]
         final[name] = {"x_m": float(s[0]), "y_m": float(s[1]),
                        "heading_deg": float(math.degrees(s[2]) % 360.0), "speed_mps": float(math.hypot(s[3], s[4]))}
-    return {"duration_s": intervals * sim.control_interval_s, "final": final}
+    title = (f"{duration_s:.0f} s, current {current_kn} kn towards {current_towards_deg:.0f} deg, "
+             f"wind {wind_kn} kn from {wind_from_deg:.0f} deg, 19 m depth")
+    return {"duration_s": intervals * sim.control_interval_s, "final": final, "track": track,
+            "names": [p[0] for p in RUDDER_PROGRAMS], "title": title}

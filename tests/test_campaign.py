@@ -27,6 +27,7 @@ from navsim.campaign import (
 )
 from navsim.evaluation import evaluate_policy
 from navsim.fields.grid import KNOT_MPS
+from paper_figures.campaign_report import write_report
 
 TINY = """
 [campaign]
@@ -195,11 +196,11 @@ def test_tiny_campaign_resumes_writes_everything_and_agrees_with_evaluate_policy
     assert partial.chunks_run == 1 and not (out / "runs.csv").exists()
     first_chunk = (out / "chunks" / "chunk-0000.json").read_text()
     resumed = run_campaign(spec, lambda o: learner.act(o), channel="porto-sudeste", out_dir=out,
-                           reset_policy=learner.reset_state)
+                           reset_policy=learner.reset_state, report=write_report)
     assert (resumed.chunks_run, resumed.chunks_skipped) == (1, 1)
     assert (out / "chunks" / "chunk-0000.json").read_text() == first_chunk
     again = run_campaign(spec, lambda o: learner.act(o), channel="porto-sudeste", out_dir=out,
-                         reset_policy=learner.reset_state, report=False)
+                         reset_policy=learner.reset_state)
     assert (again.chunks_run, again.chunks_skipped) == (0, 2) and json.dumps(again.rows) == json.dumps(resumed.rows)
     other = load_campaign(_write(tmp_path, TINY.replace("seed = 7", "seed = 8"), "other.toml"))
     with pytest.raises(CampaignFileError, match="holds the results of another campaign"):

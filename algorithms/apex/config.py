@@ -33,11 +33,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-# Settings the paper shares between Ape-X and PPO (IV-D: "same hyperparameters that are common to both").
-SHARED_LEARNING_RATE = 1e-3  # paper IV-C: l_r = 0.001
-SHARED_BATCH_SIZE = 128  # paper IV-C: B = 128
-SHARED_HIDDEN = (64, 32)  # paper IV-C: 7-64-32-5 MLP, ReLU
-SHARED_N_ACTORS = 4  # logical actors (paper: one per core of 48); slices of the batched environment
+import numpy as np
+
+from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE, SHARED_N_ACTORS
+
+#: gamma^k of an n-step transition (0 if it ended terminal): the replay's column beyond (s, a, r, s')
+REPLAY_EXTRA_COLUMNS = {"discount": ((), np.float32)}
 
 
 @dataclass

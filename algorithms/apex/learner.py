@@ -23,13 +23,11 @@ from typing import Any
 import numpy as np
 
 from algorithms.apex.actor import ActorMessage, ActorWorker, actor_process_main, flatten_weights
-from algorithms.apex.config import ApexConfig
+from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
 from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
 from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
-
-REPLAY_EXTRA_COLUMNS = {"discount": ((), np.float32)}  # gamma^k of an n-step transition, 0 if it ended terminal
 
 
 class ApexDQN(Learner):

@@ -25,7 +25,7 @@ from collections import deque
 import numpy as np
 
 from algorithms.apex.actor import ActorMessage
-from algorithms.apex.config import ApexConfig
+from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
 from algorithms.base import RunConfig
 from channels.errors import NavsimError
 
@@ -65,7 +65,6 @@ def _remote_classes(ray):
         """One shard of the prioritized replay memory."""
 
         def __init__(self, capacity: int, obs_dim: int, alpha: float, eps: float, seed: int):
-            from algorithms.apex.learner import REPLAY_EXTRA_COLUMNS
 
             self.replay = PrioritizedReplay(capacity, obs_dim, alpha=alpha, eps=eps, extra_columns=REPLAY_EXTRA_COLUMNS)
             self.rng = np.random.default_rng(seed)
