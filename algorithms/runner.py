@@ -37,7 +37,7 @@ from algorithms.base import ConfigError, Learner, RunConfig, apply_settings, to_
 from algorithms.registry import get_learner_class
 from channels.errors import NavsimError
 from channels.files import describe, kind_hint, read_text, read_toml
-from navsim.files import LOCK_NAME, DirectoryLock, atomic_write_text
+from navsim.files import LOCK_NAME, DirectoryLock, atomic_path, atomic_write_text
 
 ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
 BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
@@ -345,7 +345,7 @@ def _truncate_metrics(path: Path, last_iteration: int) -> None:
         raise RunDirectoryError(f"{path}: line 1: the header does not start with 'iteration'; {damaged}")
     keep = []
     for line, r in enumerate(body, start=2):
-        if not r:
+        if not r or (line == len(body) + 1 and len(r) != len(header)):  # empty, or a row a kill cut short
             continue
         try:
             iteration = int(r[0])
@@ -354,12 +354,10 @@ def _truncate_metrics(path: Path, last_iteration: int) -> None:
                                     f"{damaged}") from None
         if iteration <= last_iteration:
             keep.append(r)
-    tmp = path.with_suffix(".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(keep)
-    os.replace(tmp, path)
 
 
 def _tensorboard(out: Path):
