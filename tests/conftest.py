@@ -14,3 +14,17 @@ def taichi_cpu():
     from navsim.runtime import ensure_init
 
     return ensure_init("cpu")
+
+
+@pytest.fixture(scope="session")
+def autopilot_run(tmp_path_factory):
+    """A tiny autopilot run directory (initial gains: completes E04 and F07 of Porto Sudeste)."""
+    from algorithms.runner import resolve_config, train
+
+    out = tmp_path_factory.mktemp("campaign") / "autopilot"
+    resolved = resolve_config("autopilot", settings={"steps": "1000", "population": "2", "elite": "1",
+                                                     "scenarios": "calm", "eval_scenario": "calm",
+                                                     "eval_every_iterations": "1000",
+                                                     "checkpoint_every_iterations": "1"})
+    train(resolved, out, quiet=True)
+    return out

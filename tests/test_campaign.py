@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from algorithms.runner import load_policy, resolve_config, train
+from algorithms.runner import load_policy
 from channels.campaign import CampaignFileError, load_campaign, parse_campaign
 from channels.loader import load_channel
 from cli.campaign import campaign as campaign_cmd
@@ -54,18 +54,6 @@ heading_deg = 3.0
 speed_kn = 0.3
 wind_direction_deg = 15.0
 """
-
-
-@pytest.fixture(scope="module")
-def autopilot_run(tmp_path_factory):
-    """A tiny autopilot run directory (initial gains: completes E04 and F07 of Porto Sudeste)."""
-    out = tmp_path_factory.mktemp("campaign") / "autopilot"
-    resolved = resolve_config("autopilot", settings={"steps": "1000", "population": "2", "elite": "1",
-                                                     "scenarios": "calm", "eval_scenario": "calm",
-                                                     "eval_every_iterations": "1000",
-                                                     "checkpoint_every_iterations": "1"})
-    train(resolved, out, quiet=True)
-    return out
 
 
 def _write(tmp_path, text, name="campaign.toml"):

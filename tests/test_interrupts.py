@@ -187,17 +187,6 @@ max_reaction_delay_s = 10.0
 """
 
 
-@pytest.fixture(scope="module")
-def autopilot_run(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("interrupts") / "autopilot"
-    resolved = resolve_config("autopilot", settings={"steps": "1000", "population": "2", "elite": "1",
-                                                     "scenarios": "calm", "eval_scenario": "calm",
-                                                     "eval_every_iterations": "1000",
-                                                     "checkpoint_every_iterations": "1"})
-    train(resolved, out, quiet=True)
-    return out
-
-
 def _campaign_args(run: Path, grid: Path, out: Path) -> list[str]:
     return ["campaign", str(run), "--channel", "porto-sudeste", "--grid", str(grid), "--out", str(out)]
 
