@@ -1,0 +1,119 @@
+"""A run's settings: resolved from defaults, a config file and the command line, or read back from a run directory."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from algorithms.base import ConfigError, RunConfig, apply_settings, to_plain
+from algorithms.registry import get_learner_class
+from channels.errors import NavsimError
+from channels.files import describe, kind_hint, read_toml
+
+
+class RunDirectoryError(NavsimError):
+    pass
+
+
+@dataclass
+class ResolvedConfig:
+    algo: str
+    run: RunConfig
+    algo_config: Any
+
+    def to_toml_dict(self) -> dict:
+        return {"algo": self.algo, "run": to_plain(self.run), "algo_config": to_plain(self.algo_config)}
+
+
+def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[str, str] | None = None,
+                   overrides: dict[str, Any] | None = None) -> ResolvedConfig:
+    """Defaults <- config file ([run], [algo_config]) <- CLI overrides <- --set key=value.
+
+    A ``--set`` key is looked up in the learner's config first, then in the run settings.
+    """
+    cls = get_learner_class(algo)
+    run = RunConfig()
+    default_steps = getattr(cls, "default_steps", None)
+    if default_steps is not None:
+        run = apply_settings(run, {"steps": default_steps})
+    algo_cfg = cls.Config()
+    if config_file:
+        doc = read_toml(config_file, ConfigError, "run configuration file")
+        unknown = set(doc) - {"run", "algo_config", "algo"}
+        if unknown:
+            raise ConfigError(f"{config_file}: unknown table(s) {sorted(unknown)}; use [run] and [algo_config]"
+                              f"{kind_hint(doc, 'run configuration')}")
+        if "algo" in doc and doc["algo"] != algo:
+            raise ConfigError(f"{config_file}: algo = {describe(doc['algo'])} but --algo {algo!r} was given")
+        run = _config_table(run, doc, "run", config_file, ConfigError)
+        algo_cfg = _config_table(algo_cfg, doc, "algo_config", config_file, ConfigError)
+    if overrides:
+        run = apply_settings(run, {k: v for k, v in overrides.items() if v is not None})
+    run_keys = set(RunConfig.__dataclass_fields__)
+    algo_keys = set(type(algo_cfg).__dataclass_fields__)
+    for key, value in (settings or {}).items():
+        if key in algo_keys:
+            algo_cfg = apply_settings(algo_cfg, {key: value})
+        elif key in run_keys:
+            run = apply_settings(run, {key: value})
+        else:
+            raise ConfigError(f"unknown setting {key!r} for {algo}; valid: {', '.join(sorted(algo_keys | run_keys))}")
+    try:
+        _validate_run(run)
+    except NavsimError as exc:
+        if not config_file:
+            raise
+        raise type(exc)(f"{exc} (settings from {config_file} and the command line)") from None
+    return ResolvedConfig(algo, run, algo_cfg)
+
+
+def _validate_run(run: RunConfig) -> None:
+    from channels.scenarios import get_scenario
+
+    for name in (*run.scenarios, run.eval_scenario):
+        get_scenario(name)  # raises ScenarioError listing the known ones
+    checks = {"steps": run.steps, "n_vessels": run.n_vessels, "steps_per_iteration": run.steps_per_iteration,
+              "eval_every_iterations": run.eval_every_iterations,
+              "checkpoint_every_iterations": run.checkpoint_every_iterations}
+    for key, value in checks.items():
+        if value < 1:
+            raise ConfigError(f"setting {key!r} must be >= 1, got {value}")
+    if not (0.0 < run.gamma <= 1.0):
+        raise ConfigError(f"setting 'gamma' must be in (0, 1], got {run.gamma}")
+    if not (run.dt > 0 and run.eval_dt > 0):
+        raise ConfigError("settings 'dt' and 'eval_dt' must be positive")
+
+
+def load_run_config(run_dir: Path) -> ResolvedConfig:
+    path = run_dir / "config.toml"
+    if not path.is_file():
+        raise RunDirectoryError(f"{run_dir} is not a navsim run directory (no config.toml)")
+    doc = read_toml(path, RunDirectoryError, "run configuration file")
+    unknown = set(doc) - {"run", "algo_config", "algo"}
+    if unknown:
+        raise RunDirectoryError(f"{path}: unknown table(s) {sorted(unknown)}; a run's config.toml has algo, [run] "
+                                f"and [algo_config]{kind_hint(doc, 'run configuration')}")
+    algo = doc.get("algo")
+    if not isinstance(algo, str):
+        problem = "missing" if algo is None else f"must be a learner name, got {describe(algo)}"
+        raise RunDirectoryError(f"{path}: algo: {problem}")
+    try:
+        cls = get_learner_class(algo)
+    except NavsimError as exc:
+        raise RunDirectoryError(f"{path}: algo: {exc}") from None
+    run = _config_table(RunConfig(), doc, "run", path, RunDirectoryError)
+    algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
+    return ResolvedConfig(algo, run, algo_cfg)
+
+
+def _config_table(obj: Any, doc: dict, table: str, path: str | Path, error_cls: type[NavsimError]) -> Any:
+    """``obj`` with the settings of ``doc[table]`` applied; a bad table or value raises ``error_cls`` naming the
+    file, the table and the key."""
+    values = doc.get(table, {})
+    if not isinstance(values, dict):
+        raise error_cls(f"{path}: {table}: must be a table [{table}], got {describe(values)}")
+    try:
+        return apply_settings(obj, values)
+    except ConfigError as exc:
+        raise error_cls(f"{path}: [{table}] {exc}") from None

@@ -1,0 +1,317 @@
+"""The training loop shared by every learner: iterations, metrics rows, periodic evaluation, checkpoints, resume.
+
+:class:`TrainerState` is the driver's progress, saved as a checkpoint's ``driver`` entry; :class:`Trainer`
+runs one call of :func:`algorithms.runner.train` on a run directory that the caller has locked.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import json
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from algorithms.base import Learner, RunConfig
+from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner, save_checkpoint
+from algorithms.registry import get_learner_class
+from algorithms.run_config import ResolvedConfig
+from algorithms.run_dir import prepare_run_dir, truncate_metrics, write_config, write_meta
+from channels.errors import NavsimError
+from navsim.files import atomic_write_text
+
+ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
+BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
+                "epsilon", "env_steps_per_s")
+#: Episodes in the running means reward_mean_100 and episode_len_mean_100.
+WINDOW_EPISODES = 100
+#: TrainerState fields a checkpoint's driver entry holds only once they are set.
+_SET_LATER = ("best_eval", "adopted_at_env_steps", "adopted_at_wall_s")
+
+
+def _window() -> collections.deque:
+    return collections.deque(maxlen=WINDOW_EPISODES)
+
+
+@dataclass
+class TrainerState:
+    """Progress of a run since its start, kept across resumes.
+
+    ``wall_s``: training time, s. ``returns`` / ``lengths``: the last 100 episodes' returns and lengths
+    (steps). ``last_eval`` / ``best_eval``: fraction of the channel reached by the greedy policy (0-1; NaN /
+    None before the first evaluation). ``adopted_at_*``: when an evaluation first reached ADOPTION_FRACTION.
+    ``extra``: keys of a checkpoint's driver entry that this version does not know, written back unchanged.
+    """
+
+    iteration: int = 0
+    env_steps: int = 0
+    wall_s: float = 0.0
+    episodes: int = 0
+    returns: collections.deque = field(default_factory=_window)
+    lengths: collections.deque = field(default_factory=_window)
+    last_eval: float = math.nan
+    best_eval: float | None = None
+    adopted_at_env_steps: int | None = None
+    adopted_at_wall_s: float | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The checkpoint's ``driver`` entry (plain data; the ``_SET_LATER`` keys only once set)."""
+        entry: dict[str, Any] = {"iteration": self.iteration, "env_steps": self.env_steps, "wall_s": self.wall_s,
+                                 "episodes": self.episodes, "returns": list(self.returns),
+                                 "lengths": list(self.lengths), "last_eval": self.last_eval}
+        entry.update({key: getattr(self, key) for key in _SET_LATER if getattr(self, key) is not None})
+        return {**entry, **self.extra}
+
+    @classmethod
+    def from_dict(cls, entry: dict[str, Any]) -> TrainerState:
+        """The state of a checkpoint's ``driver`` entry (missing keys take the values of a new run)."""
+        known = {f.name for f in fields(cls)} - {"extra", "returns", "lengths"}
+        state = cls(**{k: v for k, v in entry.items() if k in known},
+                    extra={k: v for k, v in entry.items() if k not in known | {"returns", "lengths"}})
+        state.returns.extend(entry.get("returns", ()))
+        state.lengths.extend(entry.get("lengths", ()))
+        return state
+
+
+@dataclass
+class TrainResult:
+    run_dir: Path
+    iterations: int
+    env_steps: int
+    wall_s: float
+    interrupted: bool = False
+    last_eval_fraction: float = math.nan
+    metrics_path: Path = field(default=Path())
+
+
+def metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
+    """metrics.csv's header: the base columns, the evaluation column, then the learner's diagnostics."""
+    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}"]
+    for key in learner_cls.diagnostic_keys:
+        if key not in cols:
+            cols.append(key)
+    return cols
+
+
+_EVAL_ENVS: dict[tuple, Any] = {}  # one full-channel evaluation batch per (channel, scenario, dt), reused
+
+
+def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
+    """Greedy policy, full channel, the run's eval scenario (E10), dt = 0.1 s: the fraction reached (Fig. 15)."""
+    from navsim.evaluation import evaluate_policy, evaluation_env
+
+    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed)
+    if key not in _EVAL_ENVS:
+        _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed)
+    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
+                             dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
+    return float(result.summaries[0].fraction_reached)
+
+
+def _tensorboard(out: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except Exception:  # noqa: BLE001 - tensorboard is optional
+        return None
+    return SummaryWriter(str(out / "tb"))
+
+
+def _progress(total: int, initial: int):
+    if os.environ.get("CI") or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM stops a run the way Ctrl-C does: with a checkpoint
+
+
+class Trainer:
+    """One call of training on a locked run directory: start or resume, iterate, evaluate, checkpoint, finish.
+
+    ``factory`` builds the training environment (:class:`algorithms.runner.EnvFactory`);
+    ``stop_after_iterations`` stops (with a checkpoint) after that many iterations in this call.
+    """
+
+    def __init__(self, resolved: ResolvedConfig, out: Path, learner: Learner, factory: Callable, *,
+                 quiet: bool = False, stop_after_iterations: int | None = None) -> None:
+        self.resolved = resolved
+        self.run_cfg = resolved.run
+        self.out = out
+        self.learner = learner
+        self.factory = factory
+        self.quiet = quiet
+        self.stop_after_iterations = stop_after_iterations
+        self.state = TrainerState()
+        self.metrics_path = out / "metrics.csv"
+        self.eval_column = f"eval_fraction_{self.run_cfg.eval_scenario}"
+        self.columns = metric_columns(get_learner_class(resolved.algo), self.run_cfg)
+        self._metrics_file = None
+        self._writer: csv.DictWriter | None = None
+        self._tb = None
+        self._bar = None
+
+    # ------------------------------------------------------------------ the call
+    def run(self, *, force: bool = False, resume: bool = False) -> TrainResult:
+        """Start (or with ``resume``, continue) the run and train until its step budget or an interruption."""
+        if resume:
+            self.resume()
+        else:
+            self.start(force=force)
+        self._open_outputs()
+        interrupted = False
+        previous_sigterm = signal.getsignal(signal.SIGTERM)
+        signal.signal(signal.SIGTERM, _interrupt)
+        start = time.perf_counter() - float(self.state.wall_s)
+        try:
+            self.learner.setup(self.factory)
+            interrupted = self._loop(start)
+        except KeyboardInterrupt:
+            interrupted = True
+        except NavsimError:
+            # a learner failure (e.g. a lost Ray replay shard): leave a checkpoint to resume from, then report it
+            self._metrics_file.close()
+            self.save_checkpoint("latest")
+            self.learner.close()
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous_sigterm)
+            self._close_outputs()
+        self.save_checkpoint("latest")
+        if not interrupted:
+            self.finish()
+        self.learner.close()
+        s = self.state
+        return TrainResult(self.out, int(s.iteration), int(s.env_steps), float(s.wall_s), interrupted,
+                           float(s.last_eval), self.metrics_path)
+
+    def _loop(self, start: float) -> bool:
+        """Iterate until the step budget; True when stopped early by ``stop_after_iterations``."""
+        run = self.run_cfg
+        iterations_this_call = 0
+        while self.state.env_steps < run.steps:
+            row = self.iterate(start)
+            if self.state.iteration % run.eval_every_iterations == 0:
+                self.evaluate(row)
+            self.record(row)
+            iterations_this_call += 1
+            if self.state.iteration % run.checkpoint_every_iterations == 0:
+                self.save_checkpoint("latest")
+            if self.stop_after_iterations is not None and iterations_this_call >= self.stop_after_iterations:
+                return True
+        return False
+
+    # ------------------------------------------------------------------ setup
+    def start(self, *, force: bool) -> None:
+        """A new run: prepare the directory, write config.toml and meta.json."""
+        prepare_run_dir(self.out, force=force)
+        write_config(self.out, self.resolved)
+        write_meta(self.out)
+
+    def resume(self) -> None:
+        """Restore the learner and the state from checkpoints/latest.pt; drop the metrics rows after it."""
+        path = self.checkpoint_path("latest")
+        data = load_checkpoint(path)
+        if data["algo"] != self.resolved.algo:
+            raise CheckpointError(f"{path} is for {data['algo']!r}, not {self.resolved.algo!r}")
+        restore_learner(self.learner, data, path)
+        self.state = TrainerState.from_dict(data["driver"])
+        truncate_metrics(self.metrics_path, int(self.state.iteration))
+
+    def _open_outputs(self) -> None:
+        new_file = not self.metrics_path.exists()
+        self._metrics_file = self.metrics_path.open("a", newline="")
+        self._writer = csv.DictWriter(self._metrics_file, fieldnames=self.columns, extrasaction="ignore", restval="")
+        if new_file:
+            self._writer.writeheader()
+            self._metrics_file.flush()
+        self._tb = _tensorboard(self.out)
+        self._bar = None if self.quiet else _progress(self.run_cfg.steps, int(self.state.env_steps))
+
+    def _close_outputs(self) -> None:
+        self._metrics_file.close()
+        if self._bar is not None:
+            self._bar.close()
+        if self._tb is not None:
+            self._tb.close()
+
+    # ------------------------------------------------------------------ one iteration
+    def iterate(self, start: float) -> dict[str, Any]:
+        """One learner iteration; its metrics row (``start``: perf_counter time the run's wall clock counts from)."""
+        s = self.state
+        steps_before = s.env_steps
+        t_iter = time.perf_counter()
+        result = self.learner.run_iteration()
+        s.iteration += 1
+        s.env_steps = int(result.env_steps)
+        s.episodes += len(result.episode_returns)
+        s.returns.extend(result.episode_returns)
+        s.lengths.extend(result.episode_lengths)
+        s.wall_s = time.perf_counter() - start
+        row = {"iteration": s.iteration, "env_steps": s.env_steps, "wall_s": round(s.wall_s, 3),
+               "episodes": s.episodes,
+               "reward_mean_100": float(np.mean(s.returns)) if s.returns else math.nan,
+               "episode_len_mean_100": float(np.mean(s.lengths)) if s.lengths else math.nan,
+               "epsilon": result.diagnostics.get("epsilon", math.nan),
+               "env_steps_per_s": (s.env_steps - steps_before) / max(time.perf_counter() - t_iter, 1e-9)}
+        row.update(result.diagnostics)
+        return row
+
+    def evaluate(self, row: dict[str, Any]) -> None:
+        """Evaluate the greedy policy into ``row``; save best.pt and, the first time it reaches the adoption
+        criterion (paper IV-D), adopted.pt."""
+        s = self.state
+        s.last_eval = evaluate_fraction(self.learner, self.run_cfg)
+        row[self.eval_column] = s.last_eval
+        if s.last_eval > (-1.0 if s.best_eval is None else s.best_eval):
+            s.best_eval = s.last_eval
+            self.save_checkpoint("best")
+        if s.last_eval >= ADOPTION_FRACTION and s.adopted_at_env_steps is None:
+            s.adopted_at_env_steps = s.env_steps
+            s.adopted_at_wall_s = s.wall_s
+            self.save_checkpoint("adopted")
+
+    def record(self, row: dict[str, Any]) -> None:
+        """Append ``row`` to metrics.csv (flushed), TensorBoard and the progress bar."""
+        s = self.state
+        self._writer.writerow(row)
+        self._metrics_file.flush()
+        if self._tb is not None:
+            for key, value in row.items():
+                if isinstance(value, (int, float)) and key != "iteration" and not math.isnan(float(value)):
+                    self._tb.add_scalar(key, value, s.env_steps)
+        if self._bar is not None:
+            self._bar.update(s.env_steps - self._bar.n)
+            self._bar.set_postfix(**{"sps": f"{row['env_steps_per_s']:.0f}", "R100": f"{row['reward_mean_100']:.2f}",
+                                     f"eval{self.run_cfg.eval_scenario}": f"{s.last_eval:.2f}"})
+
+    # ------------------------------------------------------------------ checkpoints and the end
+    def checkpoint_path(self, name: str) -> Path:
+        return self.out / "checkpoints" / f"{name}.pt"
+
+    def save_checkpoint(self, name: str) -> None:
+        """checkpoints/NAME.pt (latest, best or adopted), written atomically."""
+        save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved)
+
+    def finish(self) -> None:
+        """final_eval.json: the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's
+        last point), with the best evaluation and when the policy was first adopted."""
+        s = self.state
+        final = {"iteration": s.iteration, "env_steps": s.env_steps, "wall_s": s.wall_s,
+                 self.eval_column: evaluate_fraction(self.learner, self.run_cfg),
+                 "best_eval_fraction": s.best_eval, "adopted_at_env_steps": s.adopted_at_env_steps,
+                 "adopted_at_wall_s": s.adopted_at_wall_s}
+        s.last_eval = final[self.eval_column]
+        atomic_write_text(self.out / "final_eval.json", json.dumps(final, indent=2))
