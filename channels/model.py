@@ -1,8 +1,8 @@
-"""The :class:`Channel` dataclass and its derived host-side geometry (numpy + shapely).
+"""The :class:`Channel` dataclass: its inputs, their validation, and the derived geometry it holds.
 
-Frame: local metric, x east, y north, metres. Headings are nautical: radians clockwise from north,
-in [0, 2 pi), so a heading ``h`` points along ``(sin h, cos h)``. Turn angles are signed with
-**positive = turn to starboard** (clockwise seen from above), wrapped to (-pi, pi].
+Frame: local metric, x east, y north, metres; headings and turn angles as in :mod:`channels.geometry`,
+which computes every derived field (way-points, headings, legs and bends, margin index, partitions).
+The names of that module that other packages use are re-exported here.
 
 A channel is a centerline and two margin polylines (buoy lines), all ordered from the entrance to the
 channel end; "left" is the port side looking towards the end. Way-points are laid along the centerline
@@ -24,23 +24,32 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
+from channels import geometry
 from channels.errors import ChannelFileError
+from channels.geometry import (
+    LEG_HEADING_TOLERANCE_DEG,
+    LEG_MIN_LENGTH_M,
+    LEG_TRIM_TOLERANCE_DEG,
+    Bend,
+    Leg,
+    MarginIndex,
+    fit_circle,
+    nautical_heading,
+    readonly,
+    segment_distances,
+    wrap_angle,
+)
+
+__all__ = ["GEOMETRY_TOLERANCE_M", "LEG_HEADING_TOLERANCE_DEG", "LEG_MIN_LENGTH_M", "LEG_TRIM_TOLERANCE_DEG",
+           "MAX_COORDINATE_M", "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "DirectionSpec", "FailFn", "Frame",
+           "Leg", "MarginIndex", "TidalCurrentParams", "fit_circle", "nautical_heading", "segment_distances",
+           "wrap_angle"]
 
 #: Accepted values of :attr:`Channel.provenance`.
 PROVENANCES = ("approximate", "chart", "synthetic")
 
 #: Slack allowed by the "inside the channel polygon" checks, m (absorbs rounding of file coordinates).
 GEOMETRY_TOLERANCE_M = 0.01
-
-#: Leg detection: a run of centerline segments whose headings stay within this of the run's first heading.
-LEG_HEADING_TOLERANCE_DEG = 0.5
-#: Leg detection: shortest run reported as a straight leg, m; shorter runs belong to bends.
-LEG_MIN_LENGTH_M = 100.0
-#: Leg detection: end segments of a run deviating more than this from its longest segment go to the bends.
-LEG_TRIM_TOLERANCE_DEG = 0.02
-
-#: A way-point remainder shorter than this is not a separate last segment (the end replaces it), m.
-_WAYPOINT_REMAINDER_M = 1e-6
 
 #: Largest coordinate magnitude accepted, m (local frame; far beyond any channel, small enough that squared
 #: distances cannot overflow).
@@ -50,17 +59,6 @@ MAX_WAYPOINTS = 10_000
 
 #: Builds the error for (field name, problem); the channel's label is bound in.
 FailFn = Callable[[str, str], ChannelFileError]
-
-
-def wrap_angle(angle_rad: np.ndarray | float) -> np.ndarray:
-    """Angle(s) wrapped to (-pi, pi], rad."""
-    return np.pi - np.mod(np.pi - np.asarray(angle_rad, dtype=np.float64), 2.0 * np.pi)
-
-
-def nautical_heading(dx: np.ndarray | float, dy: np.ndarray | float) -> np.ndarray:
-    """Nautical heading of the vector (dx east, dy north), rad clockwise from north in [0, 2 pi)."""
-    heading = np.mod(np.arctan2(dx, dy), 2.0 * np.pi)
-    return np.where(heading >= 2.0 * np.pi, 0.0, heading)  # mod of a tiny negative angle rounds to 2 pi
 
 
 @dataclass(frozen=True)
@@ -102,117 +100,6 @@ class TidalCurrentParams:
     min_speed_ratio: float
     grid_resolution_m: float = 50.0
     grid_margin_m: float = 1000.0
-
-
-@dataclass(frozen=True)
-class Leg:
-    """A straight stretch of the centerline (for reporting). Stations and lengths in m, heading in deg."""
-
-    index: int
-    start_station_m: float
-    end_station_m: float
-    heading_deg: float
-    start_xy: tuple[float, float]
-    end_xy: tuple[float, float]
-
-    @property
-    def length_m(self) -> float:
-        return self.end_station_m - self.start_station_m
-
-
-@dataclass(frozen=True)
-class Bend:
-    """A curved stretch between legs (for reporting).
-
-    ``deflection_deg`` is signed, positive = turn to starboard. ``radius_m`` is a least-squares circle fit
-    over the stretch's vertices (0 for a sharp corner at a single vertex); ``centre_xy`` is None there.
-    """
-
-    index: int
-    start_station_m: float
-    end_station_m: float
-    deflection_deg: float
-    radius_m: float
-    centre_xy: tuple[float, float] | None
-
-    @property
-    def arc_length_m(self) -> float:
-        return self.end_station_m - self.start_station_m
-
-    @property
-    def apex_station_m(self) -> float:
-        """Mid-station of the bend, m (the apex of a circular arc)."""
-        return 0.5 * (self.start_station_m + self.end_station_m)
-
-
-@dataclass(frozen=True, eq=False)
-class MarginIndex:
-    """Margin segments within ``reach_m`` of each path segment, in CSR layout.
-
-    Margin segment ``j`` of the left margin runs from ``left_margin[j]`` to ``left_margin[j + 1]``. The
-    left-margin segments near path segment ``i`` are ``left_indices[left_offsets[i]:left_offsets[i + 1]]``
-    (int32, ascending); the same for the right margin. A point within ``reach_m - w`` of path segment ``i``,
-    where ``w`` is the largest distance from it to the nearest point of a margin, finds that nearest point
-    among the listed segments.
-    """
-
-    reach_m: float
-    left_offsets: np.ndarray
-    left_indices: np.ndarray
-    right_offsets: np.ndarray
-    right_indices: np.ndarray
-
-    def left_for(self, segment: int) -> np.ndarray:
-        """Indices of the left-margin segments near path segment ``segment``."""
-        return self.left_indices[self.left_offsets[segment] : self.left_offsets[segment + 1]]
-
-    def right_for(self, segment: int) -> np.ndarray:
-        """Indices of the right-margin segments near path segment ``segment``."""
-        return self.right_indices[self.right_offsets[segment] : self.right_offsets[segment + 1]]
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.setflags(write=False)
-    return array
-
-
-def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """Distances (A, B) between segments p0[a]-p1[a] (A, 2) and q0[b]-q1[b] (B, 2), m."""
-    p0, p1 = p0[:, None, :], p1[:, None, :]
-    q0, q1 = q0[None, :, :], q1[None, :, :]
-
-    def point_to_segment(pt: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        ab = b - a
-        denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-300)
-        t = np.clip(np.sum((pt - a) * ab, axis=-1) / denom, 0.0, 1.0)
-        return np.linalg.norm(pt - (a + t[..., None] * ab), axis=-1)
-
-    def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-    d = np.minimum.reduce(
-        [
-            point_to_segment(p0, q0, q1),
-            point_to_segment(p1, q0, q1),
-            point_to_segment(q0, p0, p1),
-            point_to_segment(q1, p0, p1),
-        ]
-    )
-    r, s = p1 - p0, q1 - q0
-    d1, d2 = cross(r, q0 - p0), cross(r, q1 - p0)
-    d3, d4 = cross(s, p0 - q0), cross(s, p1 - q0)
-    proper = (d1 * d2 < 0) & (d3 * d4 < 0)
-    return np.where(proper, 0.0, d)
-
-
-def fit_circle(points: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares (Kasa) circle through ``points`` (N >= 3, 2): ``(centre_x, centre_y, radius)`` in m."""
-    mean = points.mean(axis=0)
-    local = points - mean
-    a = np.column_stack([2.0 * local, np.ones(len(local))])
-    b = np.sum(local * local, axis=1)
-    (cx, cy, c), *_ = np.linalg.lstsq(a, b, rcond=None)
-    return float(cx + mean[0]), float(cy + mean[1]), float(math.sqrt(max(c + cx * cx + cy * cy, 0.0)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -281,7 +168,7 @@ class Channel:
         polylines = {}
         for key in ("centerline", "left_margin", "right_margin"):
             polylines[key] = _checked_polyline(getattr(self, key), f"geometry.{key}", fail)
-            object.__setattr__(self, key, _readonly(polylines[key]))
+            object.__setattr__(self, key, readonly(polylines[key]))
         center, left, right = polylines["centerline"], polylines["left_margin"], polylines["right_margin"]
 
         left_line, right_line, center_line = LineString(left), LineString(right), LineString(center)
@@ -315,8 +202,7 @@ class Channel:
                 f"leaves the channel polygon near ({outside[0]:.1f}, {outside[1]:.1f}), station {station:.1f} m",
             )
 
-        steps = np.linalg.norm(np.diff(center, axis=0), axis=1)
-        stations = np.concatenate([[0.0], np.cumsum(steps)])
+        stations = geometry.vertex_stations(center)
         length = float(stations[-1])
         spacing = float(self.waypoint_spacing_m)
         if spacing > length:
@@ -329,10 +215,8 @@ class Channel:
                 "geometry.waypoint_spacing_m",
                 f"{spacing:g} m gives more than {MAX_WAYPOINTS} way-points on the {length:.1f} m channel",
             )
-        wp_stations = _waypoint_stations(length, spacing)
-        waypoints = np.column_stack(
-            [np.interp(wp_stations, stations, center[:, 0]), np.interp(wp_stations, stations, center[:, 1])]
-        )
+        wp_stations = geometry.waypoint_stations(length, spacing)
+        waypoints = geometry.points_at(center, stations, wp_stations)
         for i in range(len(waypoints) - 1):
             chord = LineString(waypoints[i : i + 2])
             if not tolerant_polygon.covers(chord):
@@ -341,21 +225,18 @@ class Channel:
                     f"path segment {i} (way-points {i}->{i + 1}, stations {wp_stations[i]:.1f}-"
                     f"{wp_stations[i + 1]:.1f} m) leaves the channel polygon; use a shorter spacing",
                 )
-        deltas = np.diff(waypoints, axis=0)
-        headings = nautical_heading(deltas[:, 0], deltas[:, 1])
-        next_diff = np.zeros_like(headings)
-        next_diff[:-1] = wrap_angle(headings[1:] - headings[:-1])
+        segment_lengths, headings, next_diff = geometry.path_segments(waypoints)
 
-        object.__setattr__(self, "stations_m", _readonly(stations))
+        object.__setattr__(self, "stations_m", readonly(stations))
         object.__setattr__(self, "length_m", length)
-        object.__setattr__(self, "waypoint_stations_m", _readonly(wp_stations))
-        object.__setattr__(self, "waypoints", _readonly(waypoints))
-        object.__setattr__(self, "segment_lengths_m", _readonly(np.linalg.norm(deltas, axis=1)))
-        object.__setattr__(self, "segment_headings_rad", _readonly(headings))
-        object.__setattr__(self, "next_segment_diff_rad", _readonly(next_diff))
+        object.__setattr__(self, "waypoint_stations_m", readonly(wp_stations))
+        object.__setattr__(self, "waypoints", readonly(waypoints))
+        object.__setattr__(self, "segment_lengths_m", readonly(segment_lengths))
+        object.__setattr__(self, "segment_headings_rad", readonly(headings))
+        object.__setattr__(self, "next_segment_diff_rad", readonly(next_diff))
         object.__setattr__(self, "polygon", polygon)
         object.__setattr__(self, "min_width_m", float(left_line.distance(right_line)))
-        legs, bends = _legs_and_bends(center, stations)
+        legs, bends = geometry.legs_and_bends(center, stations)
         object.__setattr__(self, "legs", legs)
         object.__setattr__(self, "bends", bends)
         object.__setattr__(self, "margin_index", self.build_margin_index())
@@ -378,9 +259,7 @@ class Channel:
     @property
     def max_margin_offset_m(self) -> float:
         """Largest distance from a margin vertex to the centerline, m (about half the widest width)."""
-        center_line = LineString(self.centerline)
-        vertices = shapely.points(np.vstack([self.left_margin, self.right_margin]))
-        return float(np.max(shapely.distance(center_line, vertices)))
+        return geometry.max_margin_offset(self.centerline, self.left_margin, self.right_margin)
 
     def build_margin_index(self, reach_m: float | None = None) -> MarginIndex:
         """Margin segments within ``reach_m`` (m) of each path segment chord.
@@ -391,43 +270,20 @@ class Channel:
         reach = 4.0 * self.max_margin_offset_m if reach_m is None else float(reach_m)
         if not (math.isfinite(reach) and reach > 0):
             raise ValueError(f"reach_m must be a finite number > 0, got {reach_m!r}")
-        wp = self.waypoints
-
-        def csr(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            near = segment_distances(wp[:-1], wp[1:], margin[:-1], margin[1:]) <= reach
-            offsets = np.concatenate([[0], np.cumsum(near.sum(axis=1))]).astype(np.int64)
-            indices = np.nonzero(near)[1].astype(np.int32)
-            return _readonly(offsets), _readonly(indices)
-
-        left_offsets, left_indices = csr(self.left_margin)
-        right_offsets, right_indices = csr(self.right_margin)
-        return MarginIndex(reach, left_offsets, left_indices, right_offsets, right_indices)
+        return geometry.margin_index(self.waypoints, self.left_margin, self.right_margin, reach)
 
     def centerline_tangent_at(self, station_m: float) -> np.ndarray:
         """Unit tangent (east, north) of the centerline at ``station_m`` (m); at a vertex, the mean direction."""
-        directions = np.diff(self.centerline, axis=0)
-        directions /= np.linalg.norm(directions, axis=1)[:, None]
-        k = int(np.clip(np.searchsorted(self.stations_m, station_m, side="right") - 1, 0, len(directions) - 1))
-        tangent = directions[k]
-        if k > 0 and abs(station_m - self.stations_m[k]) < 1e-9:
-            tangent = directions[k - 1] + directions[k]
-        return tangent / np.linalg.norm(tangent)
+        return geometry.centerline_tangent(self.centerline, self.stations_m, station_m)
 
     def partition_polygons(self) -> list[Polygon]:
         """The channel split at every way-point, across the centerline: one polygon per path segment (Fig. 5)."""
-        half = 3.0 * self.max_margin_offset_m
         normals = []
         for station in self.waypoint_stations_m:
             tx, ty = self.centerline_tangent_at(float(station))
             normals.append((-ty, tx))
-        normals_arr = np.asarray(normals)
-        parts = []
-        for i in range(self.n_segments):
-            a, b = self.waypoints[i], self.waypoints[i + 1]
-            na, nb = normals_arr[i], normals_arr[i + 1]
-            quad = shapely.make_valid(Polygon([a + half * na, b + half * nb, b - half * nb, a - half * na]))
-            parts.append(self.polygon.intersection(quad))
-        return parts
+        return geometry.partition_polygons(self.polygon, self.waypoints, np.asarray(normals),
+                                           3.0 * self.max_margin_offset_m)
 
 
 def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarray:
@@ -452,88 +308,6 @@ def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarra
         k = int(repeated[0])
         raise fail(field_name, f"points {k} and {k + 1} coincide (zero-length segment)")
     return array
-
-
-def _waypoint_stations(length_m: float, spacing_m: float) -> np.ndarray:
-    """Stations 0, s, 2s, ... below the end, then the end itself (m)."""
-    count = int(math.floor(length_m / spacing_m + 1e-12))
-    stations = np.arange(count + 1, dtype=np.float64) * spacing_m
-    if length_m - stations[-1] > _WAYPOINT_REMAINDER_M:
-        stations = np.append(stations, length_m)
-    else:
-        stations[-1] = length_m
-    return stations
-
-
-def _legs_and_bends(center: np.ndarray, stations: np.ndarray) -> tuple[tuple[Leg, ...], tuple[Bend, ...]]:
-    """Straight legs (runs of near-equal heading, at least LEG_MIN_LENGTH_M long) and the bends between them."""
-    deltas = np.diff(center, axis=0)
-    headings = nautical_heading(deltas[:, 0], deltas[:, 1])
-    lengths = np.diff(stations)
-    tol = math.radians(LEG_HEADING_TOLERANCE_DEG)
-
-    runs: list[tuple[int, int]] = []  # [first, last] segment index, inclusive
-    start = 0
-    for k in range(1, len(headings) + 1):
-        if k == len(headings) or abs(wrap_angle(headings[k] - headings[start])) > tol:
-            runs.append((start, k - 1))
-            start = k
-    trim = math.radians(LEG_TRIM_TOLERANCE_DEG)
-    straight_runs = []
-    for a, b in runs:
-        reference = headings[a + int(np.argmax(lengths[a : b + 1]))]
-        while a < b and abs(wrap_angle(headings[a] - reference)) > trim:
-            a += 1
-        while b > a and abs(wrap_angle(headings[b] - reference)) > trim:
-            b -= 1
-        if lengths[a : b + 1].sum() >= LEG_MIN_LENGTH_M:
-            straight_runs.append((a, b))
-
-    legs = []
-    for index, (a, b) in enumerate(straight_runs):
-        chord = center[b + 1] - center[a]
-        legs.append(
-            Leg(
-                index=index,
-                start_station_m=float(stations[a]),
-                end_station_m=float(stations[b + 1]),
-                heading_deg=float(math.degrees(nautical_heading(chord[0], chord[1]))),
-                start_xy=(float(center[a, 0]), float(center[a, 1])),
-                end_xy=(float(center[b + 1, 0]), float(center[b + 1, 1])),
-            )
-        )
-
-    # Curved stretches: the segments between consecutive legs (and before the first / after the last).
-    boundaries = [-1] + [x for run in straight_runs for x in run] + [len(headings)]
-    turns = wrap_angle(headings[1:] - headings[:-1])  # turn at interior vertex k + 1
-    bends = []
-    for gap in range(0, len(boundaries), 2):
-        first_seg, last_seg = boundaries[gap] + 1, boundaries[gap + 1] - 1  # curved segments, inclusive
-        v_first, v_last = first_seg, last_seg + 1  # vertices bounding the stretch
-        inner = list(range(max(v_first, 1), min(v_last, len(center) - 2) + 1))
-        deflection = float(np.sum(turns[[v - 1 for v in inner]])) if inner else 0.0
-        if abs(deflection) <= tol:
-            continue
-        pts = center[v_first : v_last + 1]
-        if len(pts) >= 3:
-            cx, cy, radius = fit_circle(pts)
-            centre: tuple[float, float] | None = (cx, cy)
-        elif len(pts) == 2:
-            radius = float(np.linalg.norm(pts[1] - pts[0]) / (2.0 * math.sin(abs(deflection) / 2.0)))
-            centre = None
-        else:
-            radius, centre = 0.0, None
-        bends.append(
-            Bend(
-                index=len(bends),
-                start_station_m=float(stations[v_first]),
-                end_station_m=float(stations[v_last]),
-                deflection_deg=math.degrees(deflection),
-                radius_m=radius,
-                centre_xy=centre,
-            )
-        )
-    return tuple(legs), tuple(bends)
 
 
 def _check_direction(spec: DirectionSpec, field_name: str, fail: FailFn) -> None:
