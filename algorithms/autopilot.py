@@ -45,38 +45,22 @@ candidate is the mean over scenarios of ``fraction reached - w_m * shortfall of 
 w_r * rudder changes per minute``. Episodes are deterministic (full channel, fixed start), so a fixed seed
 gives the same search.
 
-Continuous mode cannot run through the environment, which takes discrete actions only; it is evaluated
-by :func:`simulate_continuous`, a separate, documented loop over :class:`~navsim.physics.BatchSimulator`
-and :class:`~navsim.geometry.ChannelGeometry` with the same start, geometry and end rules as the
-environment's full-channel mode (``python -m algorithms.autopilot RUN_DIR --continuous``).
+Continuous mode runs through the environment's continuous action mode (the commanded angle as a fraction
+of the vessel's maximum, one order every ``continuous_interval_s``), with the environment's start, geometry,
+collision and end rules: :meth:`Autopilot.continuous_policy` for
+``evaluate_policy(..., action_mode="continuous")`` and ``navsim evaluate RUN --continuous``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
-from navsim.env.spec import (
-    APPROACH_SPEED_MPS,
-    DEFAULT_FULL_MAX_STEPS,
-    DIVIDING_FACTORS,
-    OBS_DIM,
-    REASON_CHANNEL_END,
-    REASON_COLLISION,
-    REASON_INVALID,
-    REASON_NAMES,
-    REASON_NONE,
-    REASON_TIME_LIMIT,
-    RUDDER_LEVELS,
-    T_TRANSITION_S,
-)
+from algorithms.base import ConfigError, ContinuousPolicy, IterationResult, Learner, MakeEnv, RunConfig
+from navsim.env.spec import DIVIDING_FACTORS, OBS_DIM, RUDDER_LEVELS, T_TRANSITION_S
 
 MAX_RUDDER_RAD = math.radians(35.0)  # paper III-C: levels are fractions of the 35 deg maximum
 LEVELS = np.asarray(RUDDER_LEVELS, dtype=np.float64)
@@ -102,7 +86,7 @@ class AutopilotConfig:
     #                          (fraction of 35 deg; 0.05 = 1.75 deg)
     reset_jump_m: float = 50.0  # dist_to_waypoint rising by more than this = new segment (a ship at
     #                             4-4.5 m/s moves 45 m in 10 s, so it cannot happen within a segment)
-    # --- continuous mode (simulate_continuous)
+    # --- continuous mode (the environment's continuous action mode, Autopilot.continuous_policy)
     continuous_interval_s: float = 1.0  # a new rudder order every second (the evaluation's check interval)
     continuous_change_deg: float = 1.0  # an order changing the command by >= 1 deg counts as a rudder change
     # --- the gains search (cross-entropy method, Rubinstein & Kroese 2004)
@@ -381,6 +365,21 @@ class Autopilot(Learner):
             controller.reset(episode_starts)
         return controller.rudder_command(observations, interval_s)
 
+    def continuous_policy(self) -> ContinuousPolicy:
+        """Continuous mode with the best gains: a fresh controller (its state starts with the first call)
+        commanding ``rudder_command / 35 deg`` (a fraction of the maximum angle, + = starboard) every
+        ``continuous_interval_s``; an order moving the command by ``continuous_change_deg`` is a change."""
+        interval = float(self.config.continuous_interval_s)
+        controllers: list[TrackKeepingController] = []
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            n = len(np.asarray(observations).reshape(-1, OBS_DIM))
+            if not controllers or controllers[0].n != n:
+                controllers[:] = [TrackKeepingController(self.config, self.gains, n)]
+            return np.clip(controllers[0].rudder_command(observations, interval) / MAX_RUDDER_RAD, -1.0, 1.0)
+
+        return ContinuousPolicy(act, interval, float(self.config.continuous_change_deg))
+
     def reset_state(self) -> None:
         """Forget the per-vessel state of :meth:`act` (the next call starts fresh episodes)."""
         self._act_controller = None
@@ -517,180 +516,3 @@ def _validate(config: AutopilotConfig) -> None:
             raise ConfigError(f"setting {name!r} must be >= 0, got {getattr(config, name)}")
     if not 0 < config.smoothing <= 1:
         raise ConfigError(f"setting 'smoothing' must be in (0, 1], got {config.smoothing}")
-
-
-# ------------------------------------------------------------------ continuous-rudder evaluation
-def observe_numpy(geometry: Any, fields: Any, field_ids: np.ndarray, state: np.ndarray,
-                  segment: np.ndarray) -> np.ndarray:
-    """The environment's (N, 7) scaled observation (env kernels' ``observe``), computed on the host."""
-    x, y, psi, u, v, r = (state[:, j].astype(np.float64) for j in range(6))
-    k = np.minimum(segment, geometry.n_segments - 1)
-    cross, _, dist_end = geometry.segment_frame_numpy(k, x, y)
-    sn, cs = np.sin(psi), np.cos(psi)
-    vx, vy = u * sn + v * cs, u * cs - v * sn
-    cog = np.where(vx * vx + vy * vy > 1e-8, np.arctan2(vx, vy), psi)
-    current, _ = fields.sample_numpy(field_ids[:, 0], x, y)
-    wind, _ = fields.sample_numpy(field_ids[:, 1], x, y)
-    si = np.stack([cross, _wrap(geometry.headings[k] - cog), r, wind[:, 0] * cs - wind[:, 1] * sn,
-                   current[:, 0] * cs - current[:, 1] * sn, dist_end, geometry.next_diff[k]], axis=1)
-    return (si / _SCALE).astype(np.float32)
-
-
-def simulate_continuous(autopilot: Autopilot, channel: Any, scenarios: Sequence[Any], *, dt: float = 0.1,
-                        vessel: str = "suezmax", max_time_s: float = DEFAULT_FULL_MAX_STEPS * T_TRANSITION_S,
-                        lateral_offset_m: float | np.ndarray = 0.0, heading_offset_rad: float | np.ndarray = 0.0,
-                        record: bool = False):
-    """Sail the autopilot in **continuous** mode through the full channel, one vessel per scenario.
-
-    The environment takes discrete actions only, so this loop drives the physics and the geometry itself,
-    with the environment's full-channel rules: start at the first way-point on the path at the segment
-    heading and 4 m/s, propeller at 60 % power; a new rudder order (rad, +-35 deg, rate-limited by the
-    model's steering gear) every ``continuous_interval_s``; every second a geometry check (way-point
-    passing when the along-track position passes the segment end, hull-to-margin clearance and collision
-    on the current segment, progress). Ends: collision, channel end, non-finite state, ``max_time_s``.
-    ``lateral_offset_m`` (+ = starboard of the path) and ``heading_offset_rad`` perturb the start, as
-    ``BatchChannelEnv.set_start_offsets`` does (scalars or one per scenario).
-
-    Returns ``(summaries, series)``: one :class:`navsim.evaluation.TransitSummary` per vessel (a "rudder
-    change" is an order that moves the command by at least ``continuous_change_deg``; mean |rudder| is of
-    the actual angle at the checks) and, with ``record``, per vessel an array of rows (t, x, y, heading,
-    commanded and actual rudder (rad), cross-track (m), fraction).
-    """
-    from channels.loader import load_channel
-    from channels.model import Channel
-    from channels.scenarios import Scenario, get_scenario
-    from navsim.evaluation import TransitSummary
-    from navsim.fields.scenario import build_scenario_fields
-    from navsim.geometry import ChannelGeometry, probe_geometry
-    from navsim.physics.simulator import BatchSimulator
-    from navsim.vessels import load_vessel
-
-    config = autopilot.config
-    channel = channel if isinstance(channel, Channel) else load_channel(channel)
-    scen = [s if isinstance(s, Scenario) else get_scenario(s) for s in scenarios]
-    ship = load_vessel(vessel)
-    n = len(scen)
-    check_s = min(1.0, config.continuous_interval_s)
-    checks = max(1, int(round(config.continuous_interval_s / check_s)))
-    scenario_fields = build_scenario_fields(channel, scen)
-    sim = BatchSimulator(n, ship, depth_m=channel.min_depth_m, fields=scenario_fields.fields, dt=dt,
-                         control_interval_s=config.continuous_interval_s)
-    cur_ids, wind_ids = scenario_fields.ids_for([s.name for s in scen])
-    sim.set_field_ids(cur_ids, wind_ids)
-    field_ids = np.stack([cur_ids, wind_ids], axis=1)
-    geometry = ChannelGeometry(channel)
-    n_seg = geometry.n_segments
-    h0 = geometry.headings[0]
-    lateral = np.broadcast_to(np.asarray(lateral_offset_m, dtype=np.float64), (n,))
-    start = np.zeros((n, 7))
-    start[:, 0] = geometry.waypoints[0, 0] + lateral * math.cos(h0)
-    start[:, 1] = geometry.waypoints[0, 1] - lateral * math.sin(h0)
-    start[:, 2] = h0 + np.broadcast_to(np.asarray(heading_offset_rad, dtype=np.float64), (n,))
-    start[:, 3] = APPROACH_SPEED_MPS
-    sim.set_state(start)
-
-    controller = TrackKeepingController(config, autopilot.gains, n)
-    segment = np.zeros(n, dtype=np.int64)
-    active = np.ones(n, dtype=bool)
-    reason = np.full(n, REASON_NONE)
-    min_margin = np.full(n, np.inf)
-    min_at = np.zeros((n, 3))
-    progress = np.zeros(n)
-    max_drift = np.zeros(n)
-    abs_rudder_sum = np.zeros(n)
-    samples = np.zeros(n)
-    changes = np.zeros(n, dtype=np.int64)
-    duration = np.zeros(n)
-    previous_cmd = np.zeros(n)
-    rows: list[list[np.ndarray]] = [[] for _ in range(n)]
-    t = 0.0
-    state = sim.state_numpy().astype(np.float64)
-    while active.any() and t < max_time_s - 1e-9:
-        command = controller.rudder_command(observe_numpy(geometry, scenario_fields.fields, field_ids, state,
-                                                          segment), config.continuous_interval_s)
-        command = np.where(active, command, 0.0)
-        changes += active & (np.abs(command - previous_cmd) >= math.radians(config.continuous_change_deg) - 1e-12)
-        previous_cmd = command
-        sim.set_rudder_angles(command)
-        for _ in range(checks):
-            if not active.any():
-                break
-            sim.advance(check_s)
-            t += check_s
-            state = sim.state_numpy().astype(np.float64)
-            for _ in range(4):  # way-point passing, as the environment kernel does
-                k = np.minimum(segment, n_seg - 1)
-                _, along, _ = geometry.segment_frame_numpy(k, state[:, 0], state[:, 1])
-                segment = segment + ((segment < n_seg) & (along >= geometry.lengths[k]))
-            k = np.minimum(segment, n_seg - 1)
-            probe = probe_geometry(geometry, k, state[:, :3], ship.loa_m, ship.beam_m).astype(np.float64)
-            prog = np.where(segment >= n_seg, 1.0, probe[:, 6])
-            dmin = np.minimum(probe[:, 3], probe[:, 4])
-            drift = np.arctan2(state[:, 4], np.maximum(state[:, 3], 1e-6))
-            closer = active & (dmin < min_margin)
-            min_margin = np.where(closer, dmin, min_margin)
-            min_at[closer] = np.stack([np.full(n, t), state[:, 0], state[:, 1]], axis=1)[closer]
-            progress = np.where(active, np.maximum(progress, prog), progress)
-            max_drift = np.where(active, np.maximum(max_drift, np.abs(drift)), max_drift)
-            abs_rudder_sum += np.where(active, np.abs(state[:, 6]), 0.0)
-            samples += active
-            duration = np.where(active, t, duration)
-            if record:
-                for i in np.flatnonzero(active):
-                    rows[i].append(np.array([t, state[i, 0], state[i, 1], state[i, 2], command[i], state[i, 6],
-                                             probe[i, 0], prog[i]]))
-            ended = np.full(n, REASON_NONE)
-            ended = np.where(segment >= n_seg, REASON_CHANNEL_END, ended)
-            ended = np.where(probe[:, 5] > 0.5, REASON_COLLISION, ended)
-            stop = active & (ended != REASON_NONE)
-            reason = np.where(stop, ended, reason)
-            active &= ~stop
-        invalid = active & ~sim.valid  # the model froze a vessel whose state or command became non-finite
-        reason = np.where(invalid, REASON_INVALID, reason)
-        active &= ~invalid
-    reason = np.where(active, REASON_TIME_LIMIT, reason)
-    summaries = []
-    for i, s in enumerate(scen):
-        margin = float(min_margin[i]) if math.isfinite(min_margin[i]) else math.nan
-        summaries.append(TransitSummary(
-            scenario=s.name, fraction_reached=float(progress[i]), collided=bool(reason[i] == REASON_COLLISION),
-            reason=REASON_NAMES[int(reason[i])], min_margin_distance_m=margin, min_margin_at_t_s=float(min_at[i, 0]),
-            min_margin_at_x_m=float(min_at[i, 1]), min_margin_at_y_m=float(min_at[i, 2]),
-            max_drift_deg=math.degrees(float(max_drift[i])), rudder_changes=int(changes[i]),
-            duration_s=float(duration[i]), rudder_changes_per_min=float(changes[i]) / max(duration[i] / 60.0, 1e-9),
-            mean_abs_rudder_deg=math.degrees(float(abs_rudder_sum[i] / max(samples[i], 1.0)))))
-    series = [np.array(r) if r else np.zeros((0, 8)) for r in rows]
-    return summaries, series
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m algorithms.autopilot RUN_DIR [--scenarios E08,E10] [--continuous]``: evaluate a tuned
-    autopilot run in discrete mode (as ``navsim evaluate``) or in continuous mode, printing JSON."""
-    parser = argparse.ArgumentParser(prog="python -m algorithms.autopilot", description=main.__doc__)
-    parser.add_argument("run_dir")
-    parser.add_argument("--scenarios", default=None, help="comma-separated scenarios [the run's eval scenario]")
-    parser.add_argument("--dt", type=float, default=0.1)
-    parser.add_argument("--continuous", action="store_true", help="continuous rudder (simulate_continuous)")
-    args = parser.parse_args(argv)
-    from algorithms.runner import load_policy
-    from navsim.evaluation import evaluate_policy
-
-    learner, resolved = load_policy(args.run_dir)
-    if not isinstance(learner, Autopilot):
-        raise SystemExit(f"{args.run_dir} is a {resolved.algo!r} run, not an autopilot run")
-    names = args.scenarios.split(",") if args.scenarios else [resolved.run.eval_scenario]
-    if args.continuous:
-        summaries, _ = simulate_continuous(learner, resolved.run.channel, names, dt=args.dt)
-    else:
-        summaries = evaluate_policy(lambda obs: learner.act(obs), resolved.run.channel, names, dt=args.dt,
-                                    record=True, seed=resolved.run.seed).summaries
-    report = {"mode": "continuous" if args.continuous else "discrete", "gains": asdict(learner.gains),
-              "scenarios": {s.scenario: s.to_dict() for s in summaries}}
-    print(json.dumps(report, indent=2))
-
-
-if __name__ == "__main__":
-    # run the imported module's main, so the classes are the ones load_policy builds (not __main__'s copies)
-    from algorithms.autopilot import main as _main
-
-    _main()

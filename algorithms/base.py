@@ -29,6 +29,24 @@ class ConfigError(NavsimError):
     """A bad configuration key or value (``--set``, ``--config``)."""
 
 
+class NoContinuousPolicyError(NavsimError):
+    """The learner has no continuous-rudder policy (only its discrete actions of paper III-C)."""
+
+
+@dataclass(frozen=True)
+class ContinuousPolicy:
+    """A continuous-rudder policy for the environment's ``action_mode="continuous"``.
+
+    ``act`` maps an (N, 7) observation batch to (N,) commanded rudder angles as fractions in [-1, 1] of the
+    vessel's maximum angle (+ = starboard), called every ``interval_s`` seconds of simulated time;
+    ``rudder_change_deg`` is the smallest change of the command counted as a rudder change.
+    """
+
+    act: Callable[[np.ndarray], np.ndarray]
+    interval_s: float
+    rudder_change_deg: float
+
+
 @dataclass
 class RunConfig:
     """Run-level settings shared by every learner; the defaults reproduce the paper's IV-D training."""
@@ -129,6 +147,13 @@ class Learner(ABC):
     @abstractmethod
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from :meth:`state_dict`."""
+
+    def continuous_policy(self) -> ContinuousPolicy:
+        """The learner's continuous-rudder policy; learners with discrete actions only raise
+        :class:`NoContinuousPolicyError`."""
+        raise NoContinuousPolicyError(f"the {self.name!r} learner has discrete rudder actions only (paper III-C); "
+                                      f"continuous-rudder evaluation needs a learner with a continuous policy "
+                                      f"(the autopilot)")
 
     def close(self) -> None:  # noqa: B027 - a no-op by default; learners with worker processes override it
         """Release environments and worker processes."""

@@ -51,6 +51,7 @@ from algorithms.base import (
     start_environment,
 )
 from algorithms.common.array_forest import ArrayForest
+from algorithms.common.collect import step_batch
 
 log = logging.getLogger(__name__)
 
@@ -300,15 +301,12 @@ class FittedQIteration(Learner):
         lengths: list[float] = []
         epsilon = self.epsilon()
         for _ in range(math.ceil(self.run.steps_per_iteration / n_vessels)):
-            actions = self.act(self.obs, explore=True)
-            next_obs, rewards, terminated, truncated, info = self.env.step(actions)
-            final = info["_final"]
             # CRUCIAL: a truncated episode bootstraps from the state reached (final_obs), not the next start
-            reached = np.where(final[:, None], info["final_obs"], next_obs)
-            self.data.add(self.obs, actions, rewards, reached, terminated)
-            returns.extend(info["episode"]["return"][final].tolist())
-            lengths.extend(info["episode"]["length"][final].tolist())
-            self.obs = next_obs
+            step = step_batch(self.env, self.obs, self.act(self.obs, explore=True))
+            self.data.add(step.obs, step.action, step.reward, step.reached_obs, step.terminated)
+            returns.extend(step.episode_returns)
+            lengths.extend(step.episode_lengths)
+            self.obs = step.next_obs
             self.env_steps += n_vessels
         diagnostics = {"epsilon": epsilon, "dataset_size": float(self.data.size), "fqi_round": float(self.round),
                        "q_delta_max": math.nan, "q_delta_mean": math.nan, "q_mean": math.nan,

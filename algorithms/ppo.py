@@ -46,6 +46,7 @@ from algorithms.base import (
     environment_state,
     start_environment,
 )
+from algorithms.common.collect import step_batch
 from algorithms.common.networks import mlp, set_torch_threads
 from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
 
@@ -264,16 +265,15 @@ class PPO(Learner):
             log_probs = torch.log_softmax(logits, dim=-1).numpy()
             actions_buf[t] = action
             logprobs_buf[t] = log_probs[np.arange(N), action]
-            obs, reward, terminated, truncated, info = self.env.step(action)
-            obs = np.asarray(obs, dtype=np.float32)
-            rewards_buf[t] = reward
-            terminated_buf[t] = terminated
-            truncated_buf[t] = truncated
-            final = np.asarray(info["_final"], dtype=bool)
-            if final.any():
-                final_obs_buf[t, final] = info["final_obs"][final]
-                episode_returns.extend(np.asarray(info["episode"]["return"])[final].astype(float).tolist())
-                episode_lengths.extend(np.asarray(info["episode"]["length"])[final].astype(float).tolist())
+            step = step_batch(self.env, obs, action)
+            obs = np.asarray(step.next_obs, dtype=np.float32)
+            rewards_buf[t] = step.reward
+            terminated_buf[t] = step.terminated
+            truncated_buf[t] = step.truncated
+            if step.ended.any():
+                final_obs_buf[t, step.ended] = step.reached_obs[step.ended]
+                episode_returns.extend(step.episode_returns)
+                episode_lengths.extend(step.episode_lengths)
         self.obs = obs
         self.env_steps += T * N
 

@@ -39,6 +39,7 @@ from algorithms.base import (
     episode_seed,
     start_environment,
 )
+from algorithms.common.collect import step_batch
 from algorithms.common.schedules import (
     PAPER_EPSILON_DECAY_STEPS,
     PAPER_EPSILON_END,
@@ -288,17 +289,14 @@ class TabularQLearning(Learner):
         td_sum = alpha_sum = 0.0
         n_steps = math.ceil(self.run.steps_per_iteration / n_vessels)
         for _ in range(n_steps):
-            actions = self.act(self.obs, explore=True)
-            next_obs, rewards, terminated, truncated, info = self.env.step(actions)
-            final = info["_final"]
             # CRUCIAL: a truncated episode bootstraps from the state reached (final_obs), not the next start
-            reached = np.where(final[:, None], info["final_obs"], next_obs)
-            td, alpha = self.update(self.obs, actions, rewards, reached, terminated)
+            step = step_batch(self.env, self.obs, self.act(self.obs, explore=True))
+            td, alpha = self.update(step.obs, step.action, step.reward, step.reached_obs, step.terminated)
             td_sum += td
             alpha_sum += alpha
-            returns.extend(info["episode"]["return"][final].tolist())
-            lengths.extend(info["episode"]["length"][final].tolist())
-            self.obs = next_obs
+            returns.extend(step.episode_returns)
+            lengths.extend(step.episode_lengths)
+            self.obs = step.next_obs
             self.env_steps += n_vessels
         diagnostics = {"epsilon": self.epsilon(), "td_abs_mean": td_sum / n_steps, "alpha_mean": alpha_sum / n_steps,
                        "states_visited": float(self.table.states_visited), "table_rows": float(self.table.n_rows)}

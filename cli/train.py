@@ -101,16 +101,23 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
 @click.option("--json", "as_json", is_flag=True)
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="draw the tracks")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="series dir [RUN/eval]")
+@click.option("--continuous", is_flag=True, help="continuous rudder (the autopilot only) instead of the 5 levels")
 @reports_errors
-def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir) -> None:
+def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous) -> None:
     """Run a trained policy through the full channel and report per-scenario results."""
     from algorithms.runner import load_policy
     from navsim.evaluation import evaluate_policy
 
     learner, resolved = load_policy(run_dir, checkpoint)
     names = [s.strip() for s in scenarios.split(",")] if scenarios else [resolved.run.eval_scenario]
-    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, names, dt=dt,
-                             seed=resolved.run.seed)
+    if continuous:
+        policy = learner.continuous_policy()  # NoContinuousPolicyError for the learners with levels only
+        result = evaluate_policy(policy.act, resolved.run.channel, names, dt=dt, seed=resolved.run.seed,
+                                 action_mode="continuous", action_interval_s=policy.interval_s,
+                                 rudder_change_deg=policy.rudder_change_deg)
+    else:
+        result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, names, dt=dt,
+                                 seed=resolved.run.seed)
     result.save(Path(out_dir) if out_dir else Path(run_dir) / "eval")
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")
     report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,

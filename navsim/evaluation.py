@@ -1,6 +1,8 @@
 """Evaluation runner: any policy through the full channel, for a list of scenarios, at dt = 0.1 s.
 
-A policy is a callable from an (N, 7) float32 observation batch to N action indices. Every vessel sails
+A policy is a callable from an (N, 7) float32 observation batch to N action indices (the discrete action
+mode, paper III-C) or, with ``action_mode="continuous"``, to N commanded rudder angles as fractions in
+[-1, 1] of the vessel's maximum angle (see :class:`~navsim.env.batch.BatchChannelEnv`). Every vessel sails
 from the entrance to the end of the channel (full-channel mode), tracking the path segment by segment;
 time series are recorded every second (and flagged at every 10 s control step): t, x, y, heading, course
 over ground, speed over ground, drift angle, rudder commanded and effective, action, distance from the hull
@@ -22,7 +24,7 @@ from numpy.typing import ArrayLike
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
-from navsim.env.batch import BatchChannelEnv
+from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, BatchChannelEnv
 from navsim.env.spec import REASON_NAMES, T_TRANSITION_S
 from navsim.files import atomic_path
 from navsim.physics.simulator import EVAL_DT_S
@@ -97,6 +99,9 @@ def evaluate_policy(
     seed: int = 0,
     start_offsets: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     env: BatchChannelEnv | None = None,
+    action_mode: str = "discrete",
+    action_interval_s: float = T_TRANSITION_S,
+    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
 ) -> EvaluationResult:
     """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
 
@@ -104,17 +109,22 @@ def evaluate_policy(
     value per scenario (see :meth:`BatchChannelEnv.set_start_offsets`: m, + to starboard; rad; m/s).
     ``env``: a batch from :func:`evaluation_env` to reuse (periodic evaluations during training build it once);
     it must have been made for the same channel, scenarios, dt and recording.
+    ``action_mode``, ``action_interval_s`` (s per policy call) and ``rudder_change_deg``: the environment's
+    action settings (:class:`BatchChannelEnv`); e.g. ``action_mode="continuous", action_interval_s=1.0``
+    for a continuous-rudder controller commanding every second.
     """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
     if env is None:
         env = evaluation_env(channel, scenarios, dt=dt, vessel=vessel, record_every_s=record_every_s,
-                             max_steps=max_steps, record=record, seed=seed)
+                             max_steps=max_steps, record=record, seed=seed, action_mode=action_mode,
+                             action_interval_s=action_interval_s, rudder_change_deg=rudder_change_deg)
     if start_offsets is not None:
         env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
     final, series = sail_full_channel(env, policy, record=record, seed=seed)
-    summaries = [summarize_transit(names[v], final[v], series[v]) for v in range(env.num_envs)]
+    summaries = [summarize_transit(names[v], final[v], series[v], env.action_interval_s)
+                 for v in range(env.num_envs)]
     return EvaluationResult(summaries, series, dt)
 
 
@@ -128,7 +138,8 @@ def sail_full_channel(
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """Reset ``env`` (full-channel mode, no auto-reset) and step ``policy`` until every vessel's run ended.
 
-    Vessels that already ended are given amidships (their actions are ignored by the kernel). Returns the
+    Vessels that already ended are given amidships (their actions are ignored by the kernel): index 2 in the
+    discrete action mode, 0.0 in the continuous one. Returns the
     episode row of each vessel at its end (N, ``kernels.OUT_WIDTH``) and, with ``record``, each vessel's
     time series (T_v, len(SERIES_COLUMNS)): the start pose first, then one row per check (every second in
     evaluation), the last row of each control step flagged in ``control_step``; without ``record``, empty
@@ -136,14 +147,18 @@ def sail_full_channel(
     """
     obs = env.reset(seed=seed)
     n = env.num_envs
+    continuous = env.action_mode == "continuous"
     state0 = env.sim.state_numpy()
     steps: list[np.ndarray] = []
     end_step = np.full(n, -1, dtype=np.int64)
     final = np.zeros((n, K.OUT_WIDTH))
     done = np.zeros(n, dtype=bool)
     while not done.all():
-        actions = np.asarray(policy(obs)).astype(np.int64).reshape(n)
-        actions = np.where(done, 2, actions)
+        if continuous:
+            actions = np.where(done, 0.0, np.asarray(policy(obs), dtype=np.float64).reshape(n))
+        else:
+            actions = np.asarray(policy(obs)).astype(np.int64).reshape(n)
+            actions = np.where(done, 2, actions)
         obs, _, terminated, truncated, _ = env.step(actions)
         if record:
             steps.append(env.last_records)
@@ -171,9 +186,11 @@ def sail_full_channel(
     return final, series
 
 
-def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray) -> TransitSummary:
-    """The :class:`TransitSummary` of one vessel from its final episode row and its time series."""
-    duration = float(out[K.O_LENGTH]) * T_TRANSITION_S
+def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray,
+                      action_interval_s: float = T_TRANSITION_S) -> TransitSummary:
+    """The :class:`TransitSummary` of one vessel from its final episode row and its time series
+    (``action_interval_s``: simulated seconds per environment step)."""
+    duration = float(out[K.O_LENGTH]) * action_interval_s
     changes = int(out[K.O_CHANGES])
     at = _min_margin_location(series)
     return TransitSummary(
@@ -187,12 +204,16 @@ def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray) -> Tra
 
 def evaluation_env(channel: Channel | str, scenarios: Sequence[str | Scenario], *, dt: float = EVAL_DT_S,
                    vessel: str = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
-                   record: bool = True, seed: int = 0) -> BatchChannelEnv:
-    """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs."""
-    checks = max(1, int(round(T_TRANSITION_S / record_every_s)))
+                   record: bool = True, seed: int = 0, action_mode: str = "discrete",
+                   action_interval_s: float = T_TRANSITION_S,
+                   rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG) -> BatchChannelEnv:
+    """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs:
+    a geometry check (and a recorded row) every ``record_every_s`` within each ``action_interval_s``."""
+    checks = max(1, int(round(action_interval_s / record_every_s)))
     return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
                            checks_per_action=checks, autoreset=False, record=record, max_episode_steps=max_steps,
-                           seed=seed)
+                           seed=seed, action_mode=action_mode, action_interval_s=action_interval_s,
+                           rudder_change_deg=rudder_change_deg)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:

@@ -14,14 +14,14 @@ from algorithms.apex.config import ApexConfig
 from algorithms.apex.learner import ApexDQN
 from algorithms.base import RunConfig
 from algorithms.common.networks import NumpyMLP, numpy_weights
-from navsim.env.batch import EnvSpec
+from navsim.env.batch import LearnerEnvInfo
 
 
 def _learner(**overrides) -> ApexDQN:
     config = dataclasses.replace(ApexConfig(), mode="sync", learning_starts=256, replay_capacity=4096,
                                  target_update_every=2048, **overrides)
     run = RunConfig(n_vessels=32, steps_per_iteration=256, gamma=0.9, seed=3)
-    learner = ApexDQN(EnvSpec(), config, seed=3, run=run)
+    learner = ApexDQN(LearnerEnvInfo(), config, seed=3, run=run)
     learner.setup(lambda n_vessels, seed, **_: ContextBandit(n_vessels, seed))
     return learner
 

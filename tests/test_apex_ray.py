@@ -19,7 +19,7 @@ from algorithms.apex.config import ApexConfig  # noqa: E402
 from algorithms.apex.learner import ApexDQN  # noqa: E402
 from algorithms.base import RunConfig  # noqa: E402
 from algorithms.runner import resolve_config, train  # noqa: E402
-from navsim.env.batch import EnvSpec  # noqa: E402
+from navsim.env.batch import LearnerEnvInfo  # noqa: E402
 
 pytestmark = pytest.mark.ray
 
@@ -40,7 +40,7 @@ def _bandit_learner(**overrides) -> ApexDQN:
                                  replay_capacity=8192, target_update_every=2048, actor_sync_every=64,
                                  epsilon_decay_steps=6000, replay_ratio=4.0, **overrides)
     run = RunConfig(n_vessels=32, steps_per_iteration=256, gamma=0.9, seed=3)
-    learner = ApexDQN(EnvSpec(), config, seed=3, run=run)
+    learner = ApexDQN(LearnerEnvInfo(), config, seed=3, run=run)
     learner.setup(fake_envs.context_bandit_factory)
     return learner
 

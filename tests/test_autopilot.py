@@ -1,5 +1,5 @@
 """The track-keeping autopilot: control law pieces, straight and S-curve channels in both output modes,
-the observation twin of the continuous path, the reproducible gains search, checkpoints and the driver."""
+the environment's continuous action mode, the reproducible gains search, checkpoints and the driver."""
 
 from __future__ import annotations
 
@@ -22,13 +22,13 @@ from algorithms.autopilot import (
     TrackKeepingController,
     nearest_level,
     next_line_cross_track,
-    observe_numpy,
-    simulate_continuous,
 )
-from algorithms.base import ConfigError, RunConfig
+from algorithms.base import ConfigError, NoContinuousPolicyError, RunConfig
 from algorithms.runner import EnvFactory, load_policy, resolve_config, train
-from navsim.env.batch import BatchChannelEnv, EnvSpec
-from navsim.env.spec import DIVIDING_FACTORS
+from navsim.env import kernels as K  # noqa: N812 (column constants)
+from navsim.env.batch import BatchChannelEnv, LearnerEnvInfo
+from navsim.env.spec import DIVIDING_FACTORS, RUDDER_LEVELS
+from navsim.errors import SimulationInputError
 from navsim.evaluation import evaluate_policy
 
 MAX_RUDDER_DEG = 35.0
@@ -40,10 +40,20 @@ def make_obs(cross_m=0.0, cog_error=0.0, rot=0.0, dwp_m=600.0, next_diff=0.0) ->
     return (si / np.asarray(DIVIDING_FACTORS)).astype(np.float32)
 
 
+def sail_continuous(ap: Autopilot, channel: str, *, dt: float, lateral_offset_m: float = 0.0, record: bool = True):
+    """The autopilot's continuous mode through the environment (evaluate_policy); series rows after the start
+    pose (columns: SERIES_COLUMNS; t 0, rudder commanded 7 / actual 8 in deg, cross-track 12 in m)."""
+    policy = ap.continuous_policy()
+    result = evaluate_policy(policy.act, channel, ["calm"], dt=dt, record=record, action_mode="continuous",
+                             action_interval_s=policy.interval_s, rudder_change_deg=policy.rudder_change_deg,
+                             start_offsets=(lateral_offset_m, 0.0, 0.0))
+    return result.summaries, [rows[1:] for rows in result.series]
+
+
 def small_search_run(seed: int = 0, **overrides) -> tuple[Autopilot, RunConfig]:
     run = RunConfig(channel="s-curve", scenarios=("calm",), seed=seed, steps_per_iteration=1000)
     config = replace(AutopilotConfig(), population=3, elite=1, **overrides)
-    learner = Autopilot(EnvSpec(), config, seed, run)
+    learner = Autopilot(LearnerEnvInfo(), config, seed, run)
     learner.setup(EnvFactory(run.channel, run.scenarios, run.dt, run.n_vessels, run.seed))
     return learner, run
 
@@ -99,39 +109,67 @@ def test_gain_space_round_trip_and_validation():
     assert np.allclose(space.to_gains(space.to_unit(g))[0], g.as_array())
     assert space.names == ("look_ahead_m", "kp", "kd_s", "ki_per_s", "anticipation_m")
     with pytest.raises(ConfigError):
-        Autopilot(EnvSpec(), replace(config, anticipation_mode="sideways"), 0)
+        Autopilot(LearnerEnvInfo(), replace(config, anticipation_mode="sideways"), 0)
     with pytest.raises(ConfigError):
-        Autopilot(EnvSpec(), replace(config, kp_bounds=(0.0, 3.0)), 0)
+        Autopilot(LearnerEnvInfo(), replace(config, kp_bounds=(0.0, 3.0)), 0)
 
 
-def test_observe_numpy_matches_the_environment():
-    env = BatchChannelEnv("porto-sudeste", ["E08", "F08"], 2, mode="full", dt=2.0, autoreset=False)
-    obs = env.reset()
-    ids = np.stack(env.scenario_fields.ids_for(list(env.vessel_scenarios)), axis=1)
-    for action in (4, 4, 3, 1, 0, 2) * 3:
-        obs, *_ = env.step(np.full(2, action))
-    mine = observe_numpy(env.geometry, env.scenario_fields.fields, ids, env.sim.state_numpy(), env.segment_index)
-    np.testing.assert_allclose(mine, obs, atol=2e-3)
+def test_continuous_levels_reproduce_the_discrete_actions():
+    """A continuous action equal to a RUDDER_LEVELS fraction commands the same angle (fraction x the vessel's
+    maximum) as the discrete index, so both modes sail the same trajectory."""
+    seq = (4, 4, 3, 1, 0, 2) * 3
+    discrete = BatchChannelEnv("porto-sudeste", ["E08", "F08"], 2, mode="full", dt=2.0, autoreset=False,
+                               record=True)
+    continuous = BatchChannelEnv("porto-sudeste", ["E08", "F08"], 2, mode="full", dt=2.0, autoreset=False,
+                                 record=True, action_mode="continuous")
+    discrete.reset(), continuous.reset()
+    for action in seq:
+        a, *_ = discrete.step(np.full(2, action))
+        b, *_ = continuous.step(np.full(2, RUDDER_LEVELS[action]))
+        np.testing.assert_allclose(b, a, atol=1e-5)
+        cmd = continuous.last_records[:, -1, K.R_DELTA_CMD]
+        np.testing.assert_allclose(cmd, RUDDER_LEVELS[action] * continuous.vessel.max_angle_rad, rtol=1e-6)
+    np.testing.assert_array_equal(discrete.get_state()["episode_int"][:, K.EI_CHANGES],
+                                  continuous.get_state()["episode_int"][:, K.EI_CHANGES])
+
+
+@pytest.mark.parametrize(("actions", "problem"), [
+    (np.array([0.5, 1.2]), "outside"), (np.array([0.5, np.nan]), "not finite"), (np.zeros(3), "shape"),
+    (np.array(["a", "b"]), "real")])
+def test_continuous_actions_are_validated(actions, problem):
+    env = BatchChannelEnv("straight", ["calm"], 2, mode="full", dt=2.0, autoreset=False, action_mode="continuous")
+    env.reset()
+    with pytest.raises(SimulationInputError, match=problem):
+        env.step(actions)
+
+
+def test_only_the_autopilot_has_a_continuous_policy():
+    from algorithms.qlearning import Config as QLearningConfig
+    from algorithms.qlearning import TabularQLearning
+
+    with pytest.raises(NoContinuousPolicyError, match="q-learning"):
+        TabularQLearning(LearnerEnvInfo(), QLearningConfig(), 0).continuous_policy()
+    assert Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0).continuous_policy().interval_s == 1.0
 
 
 # ------------------------------------------------------------------ the test channels
 def test_straight_calm_holds_the_centerline_in_both_modes():
-    ap = Autopilot(EnvSpec(), AutopilotConfig(), 0)
+    ap = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
     result = evaluate_policy(lambda o: ap.act(o), "straight", ["calm"], dt=0.5)
     s = result.summaries[0]
     assert s.fraction_reached == 1.0 and not s.collided
     assert np.nanmax(np.abs(result.series[0][:, 12])) < 3.0
-    summaries, series = simulate_continuous(ap, "straight", ["calm"], dt=0.5, record=True)
+    summaries, series = sail_continuous(ap, "straight", dt=0.5)
     assert summaries[0].reason == "channel_end"
-    assert np.abs(series[0][:, 6]).max() < 3.0
+    assert np.abs(series[0][:, 12]).max() < 3.0
 
 
 def test_straight_calm_recovers_from_a_start_offset():
     """From 40 m off the path: continuous rudder converges; the discrete levels (smallest 7 deg, held 10 s)
     settle into a bounded limit cycle instead."""
-    ap = Autopilot(EnvSpec(), AutopilotConfig(), 0)
-    summaries, series = simulate_continuous(ap, "straight", ["calm"], dt=0.5, lateral_offset_m=40.0, record=True)
-    e = series[0][:, 6]
+    ap = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
+    summaries, series = sail_continuous(ap, "straight", dt=0.5, lateral_offset_m=40.0)
+    e = series[0][:, 12]
     assert summaries[0].reason == "channel_end"
     assert np.abs(e[-len(e) // 4:]).max() < 10.0
     env = BatchChannelEnv("straight", ["calm"], 1, mode="full", dt=0.5, autoreset=False)
@@ -146,14 +184,14 @@ def test_straight_calm_recovers_from_a_start_offset():
 
 
 def test_s_curve_calm_completes_in_both_modes():
-    ap = Autopilot(EnvSpec(), AutopilotConfig(), 0)
+    ap = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
     s = evaluate_policy(lambda o: ap.act(o), "s-curve", ["calm"], dt=0.5, record=False).summaries[0]
     assert s.fraction_reached == 1.0 and not s.collided and s.reason == "channel_end"
-    summaries, series = simulate_continuous(ap, "s-curve", ["calm"], dt=0.5, record=True)
+    summaries, series = sail_continuous(ap, "s-curve", dt=0.5)
     c = summaries[0]
     assert c.fraction_reached == 1.0 and not c.collided and c.reason == "channel_end"
     assert c.min_margin_distance_m > 0
-    commanded, actual, t = np.degrees(series[0][:, 4]), np.degrees(series[0][:, 5]), series[0][:, 0]
+    commanded, actual, t = series[0][:, 7], series[0][:, 8], series[0][:, 0]
     assert np.abs(commanded).max() <= MAX_RUDDER_DEG + 1e-6
     assert np.abs(np.diff(actual) / np.diff(t)).max() <= GEAR_RATE_DEG_S * 1.01  # the steering gear limits it
 
@@ -190,7 +228,7 @@ def test_save_load_gives_identical_actions():
     for _ in range(2):
         learner.run_iteration()
     state = pickle.loads(pickle.dumps(learner.state_dict()))
-    other = Autopilot(EnvSpec(), learner.config, 99, learner.run)
+    other = Autopilot(LearnerEnvInfo(), learner.config, 99, learner.run)
     other.load_state_dict(state)
     assert other.gains == learner.gains
     assert other.search.state_dict() == learner.search.state_dict()

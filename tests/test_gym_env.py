@@ -222,3 +222,26 @@ def test_registration_is_idempotent_and_make_works():
     assert "episode" in info and "episode_stats" in info
     assert info["episode"]["r"] == pytest.approx(info["episode_stats"]["return"], rel=1e-5)
     env.close()
+
+
+def test_one_settings_object_builds_every_face():
+    """ChannelEnvSettings is the one set of constructor settings of ChannelEnv, ChannelVectorEnv and (with the
+    sb3 extra) NavsimVecEnv; keyword overrides apply on top of it, unknown keys are named."""
+    from navsim.env.settings import ChannelEnvSettings
+    from navsim.env.vector_env import ChannelVectorEnv
+
+    settings = ChannelEnvSettings(**STRAIGHT, max_episode_steps=7, reward_k=5.0)
+    single = ChannelEnv(settings, mode="full")
+    vector = ChannelVectorEnv(2, settings)
+    assert single.mode == "full" and single.channel.name == vector.batch.channel.name
+    assert single._batch.max_episode_steps == vector.batch.max_episode_steps == 7
+    assert single.spec is None or single.spec.kwargs["reward_k"] == 5.0
+    try:
+        from navsim.env.sb3 import NavsimVecEnv
+    except ImportError:
+        NavsimVecEnv = None  # noqa: N806
+    if NavsimVecEnv is not None:
+        assert NavsimVecEnv(2, settings, seed=0).get_attr("max_episode_steps")[0] == 7
+    with pytest.raises(SimulationInputError, match="reward_kk"):
+        ChannelEnv(settings, reward_kk=1.0)
+    single.close(), vector.close()

@@ -14,7 +14,7 @@ import torch
 import algorithms.ppo as ppo_module
 from algorithms.base import RunConfig
 from algorithms.ppo import PPO, PPOConfig, clipped_surrogate, compute_gae, explained_variance, value_loss
-from navsim.env.batch import EnvSpec
+from navsim.env.batch import LearnerEnvInfo
 
 N_ACTIONS = 5
 
@@ -80,7 +80,7 @@ class RandomEnds:
 def make_learner(env_cls: type = ContextBandit, seed: int = 0, n_vessels: int = 64, steps_per_iteration: int = 1024,
                  **config: Any) -> PPO:
     run = RunConfig(seed=seed, n_vessels=n_vessels, steps_per_iteration=steps_per_iteration)
-    learner = PPO(EnvSpec(), replace(PPOConfig(), **config), seed, run)
+    learner = PPO(LearnerEnvInfo(), replace(PPOConfig(), **config), seed, run)
     learner.setup(lambda n_vessels, seed, **kw: env_cls(n_vessels, seed))
     return learner
 
@@ -264,7 +264,7 @@ def test_save_load_gives_identical_greedy_actions_and_state():
     buffer = io.BytesIO()
     torch.save(learner.state_dict(), buffer)
     buffer.seek(0)
-    restored = PPO(EnvSpec(), PPOConfig(), seed=99, run=learner.run)
+    restored = PPO(LearnerEnvInfo(), PPOConfig(), seed=99, run=learner.run)
     restored.load_state_dict(torch.load(buffer, weights_only=False))
     obs = ContextBandit(512, 7).obs
     actions = restored.act(obs)

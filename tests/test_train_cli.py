@@ -167,6 +167,19 @@ def test_evaluate_json_has_the_per_scenario_keys(trained):
     assert 0.0 <= report["calm"]["fraction_reached"] <= 1.0
 
 
+def test_evaluate_continuous_only_for_the_autopilot(trained):
+    """``--continuous`` sails the autopilot's continuous policy through the environment; every other learner
+    has discrete actions only and gets a one-line NoContinuousPolicyError."""
+    algo, run_dir, _ = trained
+    result = invoke("evaluate", run_dir, "--scenarios", "calm", "--json", "--continuous")
+    if algo != "autopilot":
+        assert_one_line_error(result, "discrete rudder actions only")
+        return
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert set(EVAL_KEYS) <= set(report["calm"]) and 0.0 <= report["calm"]["fraction_reached"] <= 1.0
+
+
 # ---------------------------------------------------------------------------------------------- the driver
 @pytest.fixture(scope="module")
 def qrun(tmp_path_factory) -> Path:

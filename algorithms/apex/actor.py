@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from algorithms.apex.config import ApexConfig
+from algorithms.common.collect import step_batch
 from algorithms.common.networks import NumpyMLP
 from algorithms.common.schedules import linear_schedule, per_actor_epsilons
 
@@ -196,10 +197,10 @@ class ActorWorker:
         greedy = q.argmax(axis=1)
         explore = self.rng.random(self.n) < eps
         actions = np.where(explore, self.rng.integers(0, q.shape[1], self.n), greedy).astype(np.int64)
-        next_obs, reward, terminated, truncated, info = self.env.step(actions)
-        done = terminated | truncated
-        batch = self.nstep.push(obs.astype(np.float32), actions, reward, next_obs, terminated.astype(bool),
-                                truncated.astype(bool), info["final_obs"])
+        step = step_batch(self.env, obs, actions)
+        # the state reached is the bootstrap observation where an episode ended (final_obs), next_obs elsewhere
+        batch = self.nstep.push(obs.astype(np.float32), actions, step.reward, step.next_obs, step.terminated,
+                                step.truncated, step.reached_obs)
         vessels = batch.pop("vessel")
         if len(batch["action"]):
             # initial priorities with the actor's own parameters (Eq. 11)
@@ -208,12 +209,11 @@ class ActorWorker:
             self._pending.append(batch)
             self._pending_prio.append(np.abs(td).astype(np.float32))
             self._pending_size += len(batch["action"])
-        if done.any():
-            self._returns.extend(info["episode"]["return"][done].tolist())
-            self._lengths.extend(info["episode"]["length"][done].tolist())
+        self._returns.extend(step.episode_returns)
+        self._lengths.extend(step.episode_lengths)
         self._eps_trace.append(float(eps.mean()))
         self._pending_steps += self.n
-        self.obs = next_obs
+        self.obs = step.next_obs
         self.since_sync += np.bincount(self.actor_of, minlength=self.n_local)
         if self._pending_size < self.config.local_buffer:
             return None

@@ -74,9 +74,9 @@ def bench_end_to_end(steps: int = 200_000) -> dict[str, float]:
 
 
 def _spec():
-    from navsim.env.batch import EnvSpec
+    from navsim.env.batch import LearnerEnvInfo
 
-    return EnvSpec()
+    return LearnerEnvInfo()
 
 
 def bench_apex(seconds: float = 3.0, end_to_end_steps: int = 200_000) -> dict[str, float]:

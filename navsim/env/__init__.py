@@ -7,7 +7,7 @@ does not start Taichi.
 from importlib import import_module
 
 _LAZY = {
-    "BatchChannelEnv": "navsim.env.batch", "EnvSpec": "navsim.env.batch", "EPISODE_KEYS": "navsim.env.batch",
+    "BatchChannelEnv": "navsim.env.batch", "LearnerEnvInfo": "navsim.env.batch", "EPISODE_KEYS": "navsim.env.batch",
     "N_ACTIONS": "navsim.env.spec", "OBS_DIM": "navsim.env.spec", "OBS_NAMES": "navsim.env.spec",
     "RUDDER_LEVELS": "navsim.env.spec",
 }

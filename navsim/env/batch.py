@@ -45,11 +45,16 @@ from navsim.physics.simulator import TRAIN_DT_S, BatchSimulator, substeps_for
 from navsim.vessels import Vessel, load_vessel
 
 MODES = ("segment", "full")
+ACTION_MODES = ("discrete", "continuous")
+#: continuous action mode: a command moving the commanded rudder angle by at least this much (deg) counts as
+#: one rudder change in the episode statistics (the discrete mode counts every change of level)
+DEFAULT_RUDDER_CHANGE_DEG = 1.0
 
 
 @dataclass(frozen=True)
-class EnvSpec:
-    """What a learner needs to know of the environment."""
+class LearnerEnvInfo:
+    """What a learner needs to know of the environment (observation size and names, number of discrete
+    actions, control interval in s; paper Section III). Not Gymnasium's ``EnvSpec`` (registration data)."""
 
     obs_dim: int = OBS_DIM
     n_actions: int = N_ACTIONS
@@ -87,6 +92,14 @@ class BatchChannelEnv:
         reward_k: K of Eqs. 7-9. max_episode_steps: time limit in actions.
         autoreset: SAME_STEP auto-reset (True) or stop each vessel at its episode end (False).
         record: keep per-check time series rows (``last_records``) for the evaluation runner.
+        action_mode: ``"discrete"`` (paper III-C: an index into RUDDER_LEVELS per vessel) or ``"continuous"``
+            (the commanded rudder angle as a fraction in [-1, 1] of the vessel's maximum rudder angle,
+            ``vessel.max_angle_rad``, + = starboard; the steering gear rate-limits the actual angle).
+        action_interval_s: simulated time per :meth:`step` (s): T_transition = 10 s (paper III-C) by default;
+            a continuous controller may command more often (e.g. 1 s). The default time limits (in steps)
+            scale with it so that they stay the same in seconds.
+        rudder_change_deg: continuous mode: the smallest change of the commanded angle (deg) counted as a
+            rudder change in the episode statistics.
     """
 
     metadata = {"render_modes": ["rgb_array"]}
@@ -111,9 +124,20 @@ class BatchChannelEnv:
         precision: str = "float32",
         arch: str | None = None,
         seed: int = 0,
+        action_mode: str = "discrete",
+        action_interval_s: float = T_TRANSITION_S,
+        rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
     ):
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
+        if action_mode not in ACTION_MODES:
+            raise SimulationInputError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+        if not (isinstance(action_interval_s, (int, float)) and np.isfinite(action_interval_s)
+                and action_interval_s > 0):
+            raise SimulationInputError(f"action_interval_s must be a finite number > 0 s, got {action_interval_s!r}")
+        if not (isinstance(rudder_change_deg, (int, float)) and np.isfinite(rudder_change_deg)
+                and rudder_change_deg >= 0):
+            raise SimulationInputError(f"rudder_change_deg must be a finite number >= 0, got {rudder_change_deg!r}")
         if not (isinstance(checks_per_action, int) and checks_per_action >= 1):
             raise SimulationInputError(f"checks_per_action must be a positive integer, got {checks_per_action!r}")
         self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
@@ -121,10 +145,12 @@ class BatchChannelEnv:
         self.scenarios = _resolve_scenarios(scenarios)
         self.n = int(n_vessels)
         self.mode = mode
-        self.spec = EnvSpec()
+        self.action_mode = action_mode
+        self.action_interval_s = float(action_interval_s)
+        self.spec = LearnerEnvInfo(control_interval_s=self.action_interval_s)
         self.scenario_fields = build_scenario_fields(self.channel, self.scenarios)
         self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
-                                  fields=self.scenario_fields.fields, dt=dt, control_interval_s=T_TRANSITION_S,
+                                  fields=self.scenario_fields.fields, dt=dt, control_interval_s=self.action_interval_s,
                                   precision=precision, arch=arch)
         self.geometry = ChannelGeometry(self.channel, precision=precision)
         if vessel_scenarios is None:
@@ -137,23 +163,26 @@ class BatchChannelEnv:
         cur, wind = self.scenario_fields.ids_for(names)
         self.sim.set_field_ids(cur, wind)
         self.checks_per_action = checks_per_action
-        check_s = T_TRANSITION_S / checks_per_action
+        check_s = self.action_interval_s / checks_per_action
+        per_action = T_TRANSITION_S / self.action_interval_s  # default limits are in 10 s actions
         substeps, h = substeps_for(check_s, dt)
         n_seg = self.geometry.n_segments
         if mode == "segment":
             start_lo, start_n = 0, max(1, n_seg - SEGMENTS_PER_EPISODE + 1)
-            limit = DEFAULT_SEGMENT_MAX_STEPS if max_episode_steps is None else max_episode_steps
+            limit = _scaled_limit(DEFAULT_SEGMENT_MAX_STEPS, per_action) if max_episode_steps is None \
+                else max_episode_steps
         else:
             if not 0 <= start_waypoint < n_seg:
                 raise SimulationInputError(f"start_waypoint must be in [0, {n_seg}), got {start_waypoint}")
             start_lo, start_n = int(start_waypoint), 1
-            limit = DEFAULT_FULL_MAX_STEPS if max_episode_steps is None else max_episode_steps
+            limit = _scaled_limit(DEFAULT_FULL_MAX_STEPS, per_action) if max_episode_steps is None \
+                else max_episode_steps
         if not (isinstance(limit, int) and limit >= 1):
             raise SimulationInputError(f"max_episode_steps must be a positive integer, got {limit!r}")
         self.max_episode_steps = limit
         self.dtype = self.sim.dtype
         self._env_f = np.array([reward_k, collision_penalty, APPROACH_SPEED_MPS, self.vessel.loa_m,
-                                self.vessel.beam_m, check_s, h], dtype=self.dtype)
+                                self.vessel.beam_m, check_s, h, np.radians(rudder_change_deg)], dtype=self.dtype)
         self._env_i = np.zeros(K.ENV_I_WIDTH, dtype=np.int32)
         self._env_i[[K.I_MODE, K.I_AUTORESET, K.I_MAX_STEPS, K.I_CHECKS, K.I_SUBSTEPS, K.I_SEED, K.I_RECORD,
                      K.I_START_LO, K.I_START_N]] = [
@@ -163,8 +192,8 @@ class BatchChannelEnv:
         self._ep_f = np.zeros((self.n, K.EF_WIDTH), dtype=self.dtype)
         self._out = np.zeros((self.n, K.OUT_WIDTH), dtype=self.dtype)
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
-        self._actions = np.zeros(self.n, dtype=np.int32)
-        self._k = K.env_kernels(precision)
+        self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
+        self._k = K.env_kernels(precision, action_mode == "continuous")
         self.record = record
         self.step_count = 0
         self._reset_done = False
@@ -195,7 +224,9 @@ class BatchChannelEnv:
         return self._out[:, :OBS_DIM].astype(np.float32)
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        """Apply one rudder action per vessel for 10 s; returns obs, reward, terminated, truncated, info.
+        """Apply one rudder action per vessel for ``action_interval_s`` (10 s by default); returns obs,
+        reward, terminated, truncated, info. Actions: (N,) level indices (discrete mode) or (N,) fractions
+        in [-1, 1] of the maximum rudder angle (continuous mode).
 
         ``info`` holds ``final_obs`` (N, 7) and ``episode`` (a dict of (N,) arrays) with the boolean mask
         ``_final`` of the vessels whose episode ended in this step.
@@ -205,7 +236,7 @@ class BatchChannelEnv:
         a = self._check_actions(actions)
         self._actions[:] = a
         d = self.sim.device_arrays
-        t0 = self.step_count * T_TRANSITION_S
+        t0 = self.step_count * self.action_interval_s
         self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
                      self.geometry.geo_f, self.geometry.geo_i, self._ep_i, self._ep_f, self._actions, self._env_f,
                      self._env_i, self._out, self._rec, t0)
@@ -296,6 +327,8 @@ class BatchChannelEnv:
         a = np.asarray(actions)
         if a.shape != (self.n,):
             raise SimulationInputError(f"actions: expected shape ({self.n},), got {a.shape}")
+        if self.action_mode == "continuous":
+            return self._check_rudder_fractions(a)
         if not np.issubdtype(a.dtype, np.integer):
             if np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
                 a = a.astype(np.int64)
@@ -305,3 +338,22 @@ class BatchChannelEnv:
             bad = int(np.flatnonzero((a < 0) | (a >= N_ACTIONS))[0])
             raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {N_ACTIONS})")
         return a.astype(np.int32)
+
+    def _check_rudder_fractions(self, a: np.ndarray) -> np.ndarray:
+        """Continuous mode: finite real fractions in [-1, 1] of the maximum rudder angle."""
+        if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+            raise SimulationInputError(f"continuous actions must be real rudder fractions, got dtype {a.dtype}")
+        a = a.astype(np.float64)
+        if not np.all(np.isfinite(a)):
+            bad = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise SimulationInputError(f"continuous action for vessel {bad} is not finite ({a[bad]})")
+        if a.size and np.abs(a).max() > 1.0:
+            bad = int(np.flatnonzero(np.abs(a) > 1.0)[0])
+            raise SimulationInputError(f"continuous action {a[bad]} for vessel {bad} is outside [-1, 1] (a fraction "
+                                       f"of the maximum rudder angle, {self.vessel.max_angle_deg:g} deg)")
+        return a.astype(self.dtype)
+
+
+def _scaled_limit(steps_of_10s: int, per_action: float) -> int:
+    """A default time limit given in 10 s actions, in steps of another action interval (at least 1)."""
+    return max(1, int(round(steps_of_10s * per_action)))

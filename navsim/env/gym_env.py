@@ -32,24 +32,19 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from channels.loader import load_channel
-from channels.model import Channel
 from channels.scenarios import Scenario, get_scenario
 from navsim.env import registration
 from navsim.env.batch import EPISODE_KEYS, MODES, BatchChannelEnv
 from navsim.env.render import ChannelRenderer
+from navsim.env.settings import ChannelEnvSettings
 from navsim.env.spec import (
-    COLLISION_PENALTY,
     DIVIDING_FACTORS,
     N_ACTIONS,
     OBS_DIM,
     OBS_NAMES,
     REASON_NAMES,
-    REWARD_K,
 )
 from navsim.errors import SimulationInputError
-from navsim.physics.simulator import TRAIN_DT_S
-from navsim.vessels import Vessel, load_vessel
 
 #: Table 1 ranges (physical units) in OBS_NAMES order; the context variable (rad) is a wrapped angle.
 TABLE1_RANGES = ((-100.0, 100.0), (-math.pi, math.pi), (-1.0, 1.0), (-8.0, 8.0), (-1.0, 1.0), (0.0, 1000.0),
@@ -127,19 +122,10 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
     """One vessel sailing a channel (paper Section III) as a Gymnasium environment.
 
     Args:
-        channel: a built-in channel name (``porto-sudeste``, ``s-curve``, ``straight``), a channel file path or
-            a :class:`Channel`.
-        scenario: a scenario name (``E08``, ``F04``, ``calm``, ...), a scenario file or a :class:`Scenario`.
-            The straight and S-curve channels have no tidal pattern: use a scenario without current there.
-        mode: ``"segment"`` (training episodes of two path segments from a random way-point) or ``"full"``
-            (from ``start_waypoint``, default the entrance, to the channel end).
-        dt: RK4 integration step in s (2 s in training, 0.1 s in evaluation).
-        render_mode: None or ``"rgb_array"``.
-        max_episode_steps: time limit in actions (default 100 in segment mode, 1500 in full mode).
-        vessel, reward_k, collision_penalty, checks_per_action, start_waypoint, precision: as for
-            :class:`~navsim.env.batch.BatchChannelEnv`.
-        render_size: (width, height) of rendered frames in pixels.
-        render_view_m: width (m) of the rendered window that follows the vessel; None shows the whole channel.
+        settings: a :class:`~navsim.env.settings.ChannelEnvSettings` (channel, scenario, mode, dt,
+            render_mode, max_episode_steps, vessel, reward_k, collision_penalty, checks_per_action,
+            start_waypoint, precision, render_size, render_view_m; see there); default: its defaults.
+        **overrides: any of those fields by keyword (``ChannelEnv(channel="straight", scenario="calm")``).
 
     ``reset(options=...)`` accepts ``scenario``, ``mode`` and ``start_waypoint`` (full mode) for that episode
     only; a reset without them returns to the constructor's settings.
@@ -147,37 +133,19 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(
-        self,
-        channel: str | Channel = "porto-sudeste",
-        scenario: str | Scenario = "E08",
-        mode: str = "segment",
-        dt: float = TRAIN_DT_S,
-        render_mode: str | None = None,
-        max_episode_steps: int | None = None,
-        *,
-        vessel: str | Vessel = "suezmax",
-        reward_k: float = REWARD_K,
-        collision_penalty: float = COLLISION_PENALTY,
-        checks_per_action: int = 1,
-        start_waypoint: int = 0,
-        precision: str = "float32",
-        render_size: tuple[int, int] = (480, 480),
-        render_view_m: float | None = 3000.0,
-    ):
-        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
-        self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
-        self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
-        self.scenario = resolve_scenario(scenario)
-        self.mode = check_mode(mode)
-        self.start_waypoint = int(start_waypoint)
+    def __init__(self, settings: ChannelEnvSettings | None = None, **overrides: Any):
+        given = ChannelEnvSettings.build(settings, **overrides)
+        self.render_mode = check_render_mode(given.render_mode, self.metadata["render_modes"])
+        self.settings = given.loaded()
+        self.channel = self.settings.channel
+        self.vessel = self.settings.vessel
+        self.scenario = resolve_scenario(given.scenario)
+        self.mode = check_mode(given.mode)
+        self.start_waypoint = int(given.start_waypoint)
         self.observation_space = single_observation_space()
         self.action_space = single_action_space()
-        self._batch_kwargs = {"dt": dt, "max_episode_steps": max_episode_steps, "reward_k": reward_k,
-                              "collision_penalty": collision_penalty, "checks_per_action": checks_per_action,
-                              "precision": precision}
-        self._render_size = tuple(render_size)
-        self._render_view_m = render_view_m
+        self._render_size = tuple(given.render_size)
+        self._render_view_m = given.render_view_m
         self._batches: OrderedDict[tuple, BatchChannelEnv] = OrderedDict()
         self._batch = self._batch_for(self.scenario, self.mode, self.start_waypoint)
         self._action = np.zeros(1, dtype=np.int64)
@@ -187,11 +155,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         self._closed = False
         if registration.ENV_ID in gymnasium.registry:  # lets check_env(ChannelEnv(...)) test the render modes
             spec = copy.deepcopy(gymnasium.spec(registration.ENV_ID))
-            spec.kwargs = {"channel": channel, "scenario": scenario, "mode": mode, "dt": dt,
-                           "max_episode_steps": max_episode_steps, "vessel": vessel, "reward_k": reward_k,
-                           "collision_penalty": collision_penalty, "checks_per_action": checks_per_action,
-                           "start_waypoint": start_waypoint, "precision": precision, "render_size": render_size,
-                           "render_view_m": render_view_m}
+            spec.kwargs = {k: v for k, v in given.as_kwargs().items() if k != "render_mode"}
             self.spec = spec
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -277,8 +241,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         key = (scenario, mode, start_waypoint if mode == "full" else 0)
         batch = self._batches.get(key)
         if batch is None:
-            batch = BatchChannelEnv(self.channel, [scenario], 1, vessel=self.vessel, mode=mode, autoreset=False,
-                                    start_waypoint=key[2], **self._batch_kwargs)
+            batch = self.settings.batch_env(1, [scenario], autoreset=False, mode=mode, start_waypoint=key[2])
             self._batches[key] = batch
             while len(self._batches) > _MAX_CACHED_BATCHES:
                 self._batches.popitem(last=False)

@@ -42,9 +42,11 @@ EI_WIDTH = 8
 EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS, EF_OFF_LATERAL, EF_OFF_HEADING, \
     EF_OFF_SPEED = range(8)
 EF_WIDTH = 8
-# env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s)
-F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H = range(7)
-ENV_F_WIDTH = 7
+# env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s),
+#        RK4 step (s), smallest change of the commanded rudder angle (rad) counted as a rudder change (continuous
+#        action mode only)
+F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H, F_CHANGE_RAD = range(8)
+ENV_F_WIDTH = 8
 # env_i: mode (0 segment, 1 full), autoreset, max steps, checks per action, substeps per check, seed, record,
 #        first start way-point, number of start way-points
 I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N = range(9)
@@ -67,8 +69,15 @@ REC_WIDTH = 18
 
 
 @cache
-def env_kernels(real_name: str = "float32") -> SimpleNamespace:
-    """Build (once per dtype) the environment kernels."""
+def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleNamespace:
+    """Build (once per dtype and action mode) the environment kernels.
+
+    ``continuous=False``: ``actions`` are int32 indices into RUDDER_LEVELS (paper III-C); a rudder change is
+    an action different from the previous one. ``continuous=True``: ``actions`` are real fractions in [-1, 1]
+    of the vessel's maximum rudder angle (``params[delta_max]``, rad, + = starboard); a rudder change is a
+    command moving the commanded angle by at least ``env_f[F_CHANGE_RAD]``. Either way the steering gear
+    of the physics model rate-limits the actual angle.
+    """
     phys = physics_kernels(real_name)
     geo = geometry_funcs(real_name)
     real = phys.real
@@ -173,14 +182,20 @@ def env_kernels(real_name: str = "float32") -> SimpleNamespace:
         out[i, O_REWARD] = 0.0
         if ep_i[i, EI_ACTIVE] == 1:
             a = actions[i]
-            level = ti.cast(0.0, real)
-            for m in ti.static(range(5)):
-                if a == m:
-                    level = levels[m]
-            command[i, 0] = level * params[P["delta_max"]]
-            if a != ep_i[i, EI_PREV_ACTION]:
-                ep_i[i, EI_CHANGES] += 1
-            ep_i[i, EI_PREV_ACTION] = a
+            if ti.static(continuous):
+                commanded = a * params[P["delta_max"]]
+                if ti.abs(commanded - command[i, 0]) >= env_f[F_CHANGE_RAD]:
+                    ep_i[i, EI_CHANGES] += 1
+                command[i, 0] = commanded
+            else:
+                level = ti.cast(0.0, real)
+                for m in ti.static(range(5)):
+                    if a == m:
+                        level = levels[m]
+                command[i, 0] = level * params[P["delta_max"]]
+                if a != ep_i[i, EI_PREV_ACTION]:
+                    ep_i[i, EI_CHANGES] += 1
+                ep_i[i, EI_PREV_ACTION] = a
             k = ep_i[i, EI_SEG]
             collided = 0
             invalid = 0

@@ -44,8 +44,6 @@ except ImportError as exc:  # pragma: no cover - exercised by a test that hides 
         "navsim.env.sb3 needs Stable-Baselines3, the optional extra navsim[sb3]: pip install navsim[sb3]"
     ) from exc
 
-from channels.model import Channel  # noqa: E402 (after the optional-dependency check)
-from channels.scenarios import Scenario  # noqa: E402
 from navsim.env.batch import BatchChannelEnv  # noqa: E402
 from navsim.env.gym_env import (  # noqa: E402
     check_render_mode,
@@ -54,11 +52,9 @@ from navsim.env.gym_env import (  # noqa: E402
     single_observation_space,
 )
 from navsim.env.render import ChannelRenderer  # noqa: E402
-from navsim.env.spec import COLLISION_PENALTY, REWARD_K  # noqa: E402
+from navsim.env.settings import ChannelEnvSettings  # noqa: E402
 from navsim.env.vector_env import BatchCore  # noqa: E402
 from navsim.errors import SimulationInputError  # noqa: E402
-from navsim.physics.simulator import TRAIN_DT_S  # noqa: E402
-from navsim.vessels import Vessel  # noqa: E402
 
 _OPTION_KEYS = ("scenario",)
 _RENDER_MODES = ["rgb_array"]
@@ -69,37 +65,18 @@ class NavsimVecEnv(VecEnv):
 
     Args:
         num_envs: number of vessels N.
-        channel, scenario, mode, dt, render_mode, max_episode_steps, vessel, reward_k, collision_penalty,
-            checks_per_action, start_waypoint, precision, render_size, render_view_m: as for
-            :class:`~navsim.env.vector_env.ChannelVectorEnv` (``scenario`` may be a list mixed over vessels).
+        settings: a :class:`~navsim.env.settings.ChannelEnvSettings` (``scenario`` may be a list mixed over
+            vessels, as for :class:`~navsim.env.vector_env.ChannelVectorEnv`); default: its defaults.
+        **overrides: fields of the settings by keyword (``NavsimVecEnv(4, channel="straight", seed=0)``).
         seed: seed of the first ``reset()`` (same as calling ``seed(seed)`` first); None: random.
     """
 
-    def __init__(
-        self,
-        num_envs: int = 8,
-        channel: str | Channel = "porto-sudeste",
-        scenario: str | Scenario | Sequence[str | Scenario] = "E08",
-        mode: str = "segment",
-        dt: float = TRAIN_DT_S,
-        render_mode: str | None = None,
-        max_episode_steps: int | None = None,
-        *,
-        vessel: str | Vessel = "suezmax",
-        reward_k: float = REWARD_K,
-        collision_penalty: float = COLLISION_PENALTY,
-        checks_per_action: int = 1,
-        start_waypoint: int = 0,
-        precision: str = "float32",
-        render_size: tuple[int, int] = (480, 480),
-        render_view_m: float | None = 3000.0,
-        seed: int | None = None,
-    ):
-        self._render_mode = check_render_mode(render_mode, _RENDER_MODES)
-        self._core = BatchCore(num_envs, channel=channel, scenario=scenario, mode=mode, dt=dt,
-                               max_episode_steps=max_episode_steps, vessel=vessel, reward_k=reward_k,
-                               collision_penalty=collision_penalty, checks_per_action=checks_per_action,
-                               start_waypoint=start_waypoint, precision=precision, autoreset=True)
+    def __init__(self, num_envs: int = 8, settings: ChannelEnvSettings | None = None, *, seed: int | None = None,
+                 **overrides: Any):
+        given = ChannelEnvSettings.build(settings, **overrides)
+        self._render_mode = check_render_mode(given.render_mode, _RENDER_MODES)
+        self._core = BatchCore(num_envs, given, autoreset=True)
+        mode, dt, render_size, render_view_m = given.mode, given.dt, given.render_size, given.render_view_m
         self._shared: dict[str, Any] = {"render_mode": self._render_mode, "mode": mode, "dt": dt,
                                         "channel": self._core.channel, "vessel": self._core.vessel,
                                         "max_episode_steps": self._core.batch.max_episode_steps}

@@ -43,8 +43,6 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from channels.loader import load_channel
-from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env.batch import EPISODE_KEYS, BatchChannelEnv
 from navsim.env.gym_env import (
@@ -56,10 +54,9 @@ from navsim.env.gym_env import (
     single_observation_space,
 )
 from navsim.env.render import ChannelRenderer
-from navsim.env.spec import COLLISION_PENALTY, N_ACTIONS, REASON_NAMES, REWARD_K
+from navsim.env.settings import ChannelEnvSettings
+from navsim.env.spec import N_ACTIONS, REASON_NAMES
 from navsim.errors import SimulationInputError
-from navsim.physics.simulator import TRAIN_DT_S
-from navsim.vessels import Vessel, load_vessel
 
 _REASONS = np.array(REASON_NAMES, dtype=object)
 #: dtype of each ``episode_stats`` entry in the vector infos (what ``_add_info`` makes of the single env's).
@@ -97,33 +94,16 @@ def stats_arrays(episode: dict[str, np.ndarray], done: np.ndarray) -> dict[str, 
 class BatchCore:
     """One :class:`BatchChannelEnv` with the checks and conversions the Gymnasium and SB3 faces share."""
 
-    def __init__(
-        self,
-        num_envs: int,
-        *,
-        channel: str | Channel,
-        scenario: str | Scenario | Sequence[str | Scenario],
-        mode: str,
-        dt: float,
-        max_episode_steps: int | None,
-        vessel: str | Vessel,
-        reward_k: float,
-        collision_penalty: float,
-        checks_per_action: int,
-        start_waypoint: int,
-        precision: str,
-        autoreset: bool,
-    ):
+    def __init__(self, num_envs: int, settings: ChannelEnvSettings, *, autoreset: bool):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise SimulationInputError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.n = int(num_envs)
-        self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
-        self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
-        self.scenarios = scenario_list(scenario)
-        self.batch = BatchChannelEnv(self.channel, self.scenarios, self.n, vessel=self.vessel, mode=check_mode(mode),
-                                     dt=dt, checks_per_action=checks_per_action, reward_k=reward_k,
-                                     collision_penalty=collision_penalty, max_episode_steps=max_episode_steps,
-                                     autoreset=autoreset, start_waypoint=start_waypoint, precision=precision)
+        self.settings = settings.loaded()
+        self.channel = self.settings.channel
+        self.vessel = self.settings.vessel
+        self.scenarios = scenario_list(settings.scenario)
+        self.batch = self.settings.batch_env(self.n, self.scenarios, autoreset=autoreset,
+                                             mode=check_mode(settings.mode))
         self._stations = self.batch.geometry.stations / self.batch.geometry.total_length
 
     # ---------------------------------------------------------------- checks
@@ -199,12 +179,11 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
 
     Args:
         num_envs: number of vessels N.
-        channel, mode, dt, render_mode, max_episode_steps, vessel, reward_k, collision_penalty,
-            checks_per_action, start_waypoint, precision, render_size, render_view_m: as for
-            :class:`~navsim.env.gym_env.ChannelEnv`.
-        scenario: one scenario for every vessel, or a sequence (vessel i sails ``scenario[i % len]``, e.g.
+        settings: a :class:`~navsim.env.settings.ChannelEnvSettings`; its ``scenario`` may be one scenario
+            for every vessel or a sequence (vessel i sails ``scenario[i % len]``, e.g.
             ``["E04", "E08", "F04", "F08"]`` as in the paper's training).
         autoreset_mode: an :class:`AutoresetMode` (or its value string), SAME_STEP by default.
+        **overrides: fields of the settings by keyword (``ChannelVectorEnv(4, channel="straight")``).
 
     ``reset(options=...)`` accepts ``reset_mask`` (bool (N,): reset only those vessels) and ``scenario`` (one,
     or N, of the scenarios the batch was built with; applies to the vessels being reset).
@@ -212,45 +191,24 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.SAME_STEP}
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        channel: str | Channel = "porto-sudeste",
-        scenario: str | Scenario | Sequence[str | Scenario] = "E08",
-        mode: str = "segment",
-        dt: float = TRAIN_DT_S,
-        render_mode: str | None = None,
-        max_episode_steps: int | None = None,
-        *,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
-        vessel: str | Vessel = "suezmax",
-        reward_k: float = REWARD_K,
-        collision_penalty: float = COLLISION_PENALTY,
-        checks_per_action: int = 1,
-        start_waypoint: int = 0,
-        precision: str = "float32",
-        render_size: tuple[int, int] = (480, 480),
-        render_view_m: float | None = 3000.0,
-    ):
+    def __init__(self, num_envs: int = 1, settings: ChannelEnvSettings | None = None, *,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP, **overrides: Any):
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
             raise SimulationInputError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                                        f"got {autoreset_mode!r}") from None
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
-        self._core = BatchCore(num_envs, channel=channel, scenario=scenario, mode=mode, dt=dt,
-                               max_episode_steps=max_episode_steps, vessel=vessel, reward_k=reward_k,
-                               collision_penalty=collision_penalty, checks_per_action=checks_per_action,
-                               start_waypoint=start_waypoint, precision=precision,
-                               autoreset=self.autoreset_mode == AutoresetMode.SAME_STEP)
+        given = ChannelEnvSettings.build(settings, **overrides)
+        self.render_mode = check_render_mode(given.render_mode, self.metadata["render_modes"])
+        self._core = BatchCore(num_envs, given, autoreset=self.autoreset_mode == AutoresetMode.SAME_STEP)
         self.num_envs = self._core.n
         self.single_observation_space = single_observation_space()
         self.single_action_space = single_action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._render_size = tuple(render_size)
-        self._render_view_m = render_view_m
+        self._render_size = tuple(given.render_size)
+        self._render_view_m = given.render_view_m
         self._renderer: ChannelRenderer | None = None
         self._pending_reset = np.zeros(self.num_envs, dtype=np.bool_)  # NEXT_STEP: reset at the next step
         self._ended = np.zeros(self.num_envs, dtype=np.bool_)  # DISABLED: waiting for a reset_mask reset
