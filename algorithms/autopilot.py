@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from algorithms.base import ConfigError, ContinuousPolicy, IterationResult, Learner, MakeEnv, RunConfig
+from channels.geometry import wrap_angle
 from navsim.env.spec import DIVIDING_FACTORS, OBS_DIM, RUDDER_LEVELS, T_TRANSITION_S
 
 MAX_RUDDER_RAD = math.radians(35.0)  # paper III-C: levels are fractions of the 35 deg maximum
@@ -148,10 +149,6 @@ def next_line_cross_track(cross_m: np.ndarray, dist_to_waypoint_m: np.ndarray,
     return -s * np.sin(next_diff_rad) + cross_m * np.cos(next_diff_rad)
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def guidance(obs_si: np.ndarray, look_ahead_m: np.ndarray, anticipation_m: np.ndarray,
              mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """LOS course error (rad), the LOS angle on the current segment, and the anticipation mask."""
@@ -161,7 +158,7 @@ def guidance(obs_si: np.ndarray, look_ahead_m: np.ndarray, anticipation_m: np.nd
     anticipating = (dwp < anticipation_m) & (next_diff != 0.0)
     if mode == "line":
         next_cross = next_line_cross_track(cross, dwp, next_diff)
-        next_error = _wrap(cog_error + next_diff) + np.arctan2(-next_cross, look_ahead_m)
+        next_error = wrap_angle(cog_error + next_diff) + np.arctan2(-next_cross, look_ahead_m)
     else:
         next_error = error + next_diff
     return np.where(anticipating, next_error, error), los, anticipating

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from channels.geometry import wrap_angle
+
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
 #: Maximum arc length between two centerline vertices on a bend, m.
@@ -58,11 +60,6 @@ def _heading(a: np.ndarray, b: np.ndarray) -> float:
     return math.atan2(b[0] - a[0], b[1] - a[1]) % (2.0 * math.pi)
 
 
-def _wrap(angle_rad: float) -> float:
-    """Angle wrapped to (-pi, pi]."""
-    return math.pi - (math.pi - angle_rad) % (2.0 * math.pi)
-
-
 def route_centerline(
     pis: Sequence[tuple[float, float]], radii_m: Sequence[float], arc_step_m: float = ARC_STEP_M
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +78,7 @@ def route_centerline(
     used = [0.0] * len(leg_lengths)
     for j, radius in enumerate(radii_m):
         pi, h_in, h_out = points[j + 1], leg_headings[j], leg_headings[j + 1]
-        deflection = _wrap(h_out - h_in)
+        deflection = float(wrap_angle(h_out - h_in))
         tangent = radius * math.tan(abs(deflection) / 2.0)
         used[j] += tangent
         used[j + 1] += tangent
@@ -168,8 +165,8 @@ PORTO_SUDESTE = RouteSpec(
     title="Porto Sudeste access channel, Sepetiba Bay (approximate reconstruction)",
     source=(
         "Reconstructed from the published description in the navsim reference paper, sec. IV-A (legs 058/085/030 deg, "
-        "~16 km, min width 206 m, min depth 19 m, bend R = 1600 m) and the GSHHG land-mask fit of "
-        "shared/reference/channel.md sec. 5.A; not chart data"
+        "~16 km, min width 206 m, min depth 19 m, bend R = 1600 m) and our own fit to the GSHHG land mask "
+        "(Wessel & Smith 1996, J. Geophys. Res. 101(B4):8741-8743); not chart data"
     ),
     provenance="approximate",
     notes=(
@@ -178,8 +175,8 @@ PORTO_SUDESTE = RouteSpec(
         "PI2 (11600.6, 3635.3), main curve 085->030 deg, R = 1600 m (paper); PI3 (13350.6, 6666.4) end, off the\n"
         "berth area. PI-PI legs 5750/6750/3500 m (assumed split); curvilinear length 15 856 m. Width 206 m\n"
         "centred on every straight and arc (no bend widening). Depth 19 m CD (20 m is the post-2022 variant).\n"
-        "Tidal pattern after channel.md sec. 5.B: flood sets ~075 deg, ebb ~255 deg, turning a few degrees with\n"
-        "the bay along the channel; peak speed at the main-curve apex (station 12 420 m).\n"
+        "Tidal pattern (our synthetic spec for the paper's sec. IV-B): flood sets ~075 deg, ebb ~255 deg, turning\n"
+        "a few degrees with the bay along the channel; peak speed at the main-curve apex (station 12 420 m).\n"
     ),
     header=(
         "# Porto Sudeste access channel: APPROXIMATE RECONSTRUCTION, not chart data, not for navigation.\n" + _GENERATED

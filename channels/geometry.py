@@ -3,7 +3,7 @@ bends, the margin index and the partitions of Fig. 5.
 
 Frame: local metric, x east, y north, metres. Headings are nautical: radians clockwise from north,
 in [0, 2 pi), so a heading ``h`` points along ``(sin h, cos h)``. Turn angles are signed with
-**positive = turn to starboard** (clockwise seen from above), wrapped to (-pi, pi].
+**positive = turn to starboard** (clockwise seen from above), wrapped to [-pi, pi).
 
 Way-points are laid along the centerline every ``waypoint_spacing_m`` from the entrance, the channel end
 being the last one; the chords between consecutive way-points are the *path segments* the vessel tracks
@@ -31,8 +31,9 @@ _WAYPOINT_REMAINDER_M = 1e-6
 
 
 def wrap_angle(angle_rad: np.ndarray | float) -> np.ndarray:
-    """Angle(s) wrapped to (-pi, pi], rad."""
-    return np.pi - np.mod(np.pi - np.asarray(angle_rad, dtype=np.float64), 2.0 * np.pi)
+    """Angle(s) wrapped to [-pi, pi), rad: the one wrap convention of navsim (the environment kernel's
+    ``wrap`` is the same convention in Taichi)."""
+    return (np.asarray(angle_rad, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def nautical_heading(dx: np.ndarray | float, dy: np.ndarray | float) -> np.ndarray:

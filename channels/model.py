@@ -136,7 +136,7 @@ class Channel:
     segment_lengths_m: np.ndarray = field(init=False, repr=False)
     #: Nautical heading of each path segment (M - 1,), rad in [0, 2 pi).
     segment_headings_rad: np.ndarray = field(init=False, repr=False)
-    #: Heading of the next segment minus this one's (M - 1,), rad in (-pi, pi], + = starboard; 0 for the last.
+    #: Heading of the next segment minus this one's (M - 1,), rad in [-pi, pi), + = starboard; 0 for the last.
     next_segment_diff_rad: np.ndarray = field(init=False, repr=False)
     #: Channel polygon: left margin then the reversed right margin.
     polygon: Polygon = field(init=False, repr=False)

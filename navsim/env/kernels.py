@@ -87,7 +87,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
 
     @ti.func
     def wrap(a: real) -> real:
-        """Wrap an angle to (-pi, pi]."""
+        """Wrap an angle to [-pi, pi) (the convention of channels.geometry.wrap_angle)."""
         return a - 2.0 * PI * ti.floor((a + PI) / (2.0 * PI))
 
     @ti.func

@@ -5,7 +5,7 @@ factor, then the context variable (III-B):
 
 * ``dist_to_path`` (m / 100): signed distance from midship to the path segment, negative on the left of the
   path looking towards the channel end;
-* ``cog_error`` (rad / 0.15 pi): path-segment heading minus course over ground, wrapped to (-pi, pi];
+* ``cog_error`` (rad / 0.15 pi): path-segment heading minus course over ground, wrapped to [-pi, pi);
   positive when the path lies clockwise (to starboard) of the course;
 * ``rate_of_turn`` (rad/s / 0.0015 pi): yaw rate, positive clockwise;
 * ``lat_wind_vel`` (m/s / 4): true wind velocity component across the ship, positive towards starboard;
