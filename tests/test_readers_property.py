@@ -125,7 +125,7 @@ class _Campaign:
     def __init__(self) -> None:
         from channels.campaign import load_campaign
         from channels.loader import load_channel
-        from navsim import campaign as nc
+        from navsim.campaign import storage as nc  # the chunk and manifest writers and readers
 
         self.nc = nc
         self.spec = load_campaign(CAMPAIGN_EXAMPLE).with_vessels_per_case(1)

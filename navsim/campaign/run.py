@@ -1,0 +1,169 @@
+"""The campaign loop: plan, sail and record each chunk under the directory lock, then the outputs and report."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from channels.campaign import CampaignSpec
+from channels.loader import load_channel
+from channels.model import Channel
+from navsim.campaign.frame import StationFrame
+from navsim.campaign.plan import check_runnable, chunk_conditions
+from navsim.campaign.simulate import _run_chunk
+from navsim.campaign.statistics import _bin_edges, condition_summaries
+from navsim.campaign.storage import (
+    _chunk_done,
+    _load_chunks,
+    _open_manifest,
+    _write_chunk,
+    _write_json,
+    _write_outputs,
+    campaign_key,
+)
+from navsim.evaluation import Policy
+from navsim.files import DirectoryLock
+from navsim.vessels import Vessel, load_vessel
+
+#: Draws the report of a finished campaign: ``(out_dir, *, spec, channel, vessel, rows, conditions, envelope,
+#: acceptance_m, policy_label, timing) -> (report.md path, PNG paths)``; navsim returns data, paper_figures draws.
+ReportWriter = Callable[..., tuple[Path, list[Path]]]
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` wrote and how long it took (s)."""
+
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    conditions: list[dict[str, Any]]
+    files: dict[str, Path]
+    chunks_run: int
+    chunks_skipped: int
+    chunk_sizes: list[int]
+    sim_wall_s: float
+    wall_s: float
+    report_wall_s: float = 0.0
+    key: str = ""
+    figures: list[Path] = field(default_factory=list)
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.rows)
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    policy: Policy,
+    *,
+    channel: Channel | str,
+    out_dir: str | os.PathLike[str],
+    policy_id: str = "",
+    policy_label: str = "",
+    reset_policy: Callable[[], None] | None = None,
+    force: bool = False,
+    show_progress: bool | None = None,
+    max_chunks: int | None = None,
+    report: ReportWriter | None = None,
+) -> CampaignResult:
+    """Sail every condition x ``spec.vessels_per_case`` randomised runs and write the outputs to ``out_dir``.
+
+    ``policy``: (N, 7) observations -> N actions (greedy). ``policy_id`` identifies it for the resume key
+    (e.g. run directory and checkpoint hash); ``policy_label`` names it in the report, which ``report``
+    (e.g. :func:`paper_figures.campaign_report.write_report`, passed in by the caller) draws when given.
+    ``reset_policy`` is called before each chunk (forget per-vessel state). Chunks already recorded in
+    ``out_dir``'s manifest under the same key are skipped; a manifest with another key is an error unless
+    ``force`` (which removes the previous campaign's outputs). ``max_chunks`` stops after that many chunks
+    in this call (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None =
+    only on a TTY outside CI.
+    """
+    t_start = time.perf_counter()
+    channel = channel if isinstance(channel, Channel) else load_channel(channel)
+    vessel = load_vessel(spec.vessel)
+    check_runnable(spec, channel)
+    out = Path(out_dir)
+    with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
+        return _run_campaign_locked(spec, policy, channel, vessel, out, policy_id, policy_label, reset_policy,
+                                    force, show_progress, max_chunks, report, t_start)
+
+
+def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
+                         policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
+                         show_progress: bool | None, max_chunks: int | None, report: ReportWriter | None,
+                         t_start: float) -> CampaignResult:
+    key = campaign_key(spec, channel, policy_id)
+    manifest = _open_manifest(out, key, spec, channel, policy_id, force)
+    chunks = chunk_conditions(spec)
+    frame = StationFrame(channel)
+    bins = _bin_edges(frame.length_m, spec.output.envelope_bin_m)
+    acceptance_m = spec.acceptance.min_distance_for(vessel.beam_m)
+    done_runs = sum(manifest["chunks"][str(c)]["runs"] for c in range(len(chunks)) if _chunk_done(out, manifest, c))
+    total_runs = len(spec.conditions) * spec.vessels_per_case
+    bar = _progress_bar(total_runs, done_runs, show_progress)
+    chunks_run = chunks_skipped = 0
+    sim_wall = 0.0
+    try:
+        for c, indices in enumerate(chunks):
+            if _chunk_done(out, manifest, c):
+                chunks_skipped += 1
+                continue
+            if max_chunks is not None and chunks_run >= max_chunks:
+                break
+            if bar is not None:
+                bar.set_description(f"chunk {c + 1}/{len(chunks)}")
+            if reset_policy is not None:
+                reset_policy()
+            result = _run_chunk(spec, channel, vessel, frame, bins, acceptance_m, policy, indices,
+                                None if bar is None else bar.update)
+            _write_chunk(out, c, result)
+            manifest["chunks"][str(c)] = {"conditions": [spec.conditions[i].label for i in indices],
+                                          "runs": len(result.rows), "sim_wall_s": result.sim_wall_s,
+                                          "rows": f"chunks/chunk-{c:04d}.json",
+                                          "arrays": f"chunks/chunk-{c:04d}.npz"}
+            _write_json(out / "manifest.json", manifest)
+            chunks_run += 1
+            sim_wall += result.sim_wall_s
+    finally:
+        if bar is not None:
+            bar.close()
+    complete = all(_chunk_done(out, manifest, c) for c in range(len(chunks)))
+    files: dict[str, Path] = {"manifest": out / "manifest.json"}
+    rows: list[dict[str, Any]] = []
+    condition_rows: list[dict[str, Any]] = []
+    figures: list[Path] = []
+    report_wall = 0.0
+    if complete:
+        rows, extents, tracks = _load_chunks(out, len(chunks))
+        condition_rows = condition_summaries(spec, rows)
+        files.update(_write_outputs(out, spec, frame, bins, rows, extents, tracks, condition_rows))
+        if report is not None:
+            t_report = time.perf_counter()
+            envelope = dict(np.load(files["envelope"]))
+            md, figures = report(out, spec=spec, channel=channel, vessel=vessel, rows=rows,
+                                       conditions=condition_rows, envelope=envelope, acceptance_m=acceptance_m,
+                                       policy_label=policy_label or policy_id,
+                                       timing={"sim_wall_s_total": sum(m["sim_wall_s"]
+                                                                       for m in manifest["chunks"].values()),
+                                               "chunks": len(chunks)})
+            files["report"] = md
+            report_wall = time.perf_counter() - t_report
+    return CampaignResult(out, rows, condition_rows, files, chunks_run, chunks_skipped,
+                          [len(ix) * spec.vessels_per_case for ix in chunks], sim_wall,
+                          time.perf_counter() - t_start, report_wall, key, figures)
+
+
+def _progress_bar(total: int, initial: int, show: bool | None):
+    if show is None:
+        show = sys.stderr.isatty() and not os.environ.get("CI")
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", dynamic_ncols=True)

@@ -1,0 +1,98 @@
+"""Sailing a chunk: one batched full-channel simulation of the runs of whole conditions.
+
+Each chunk is ONE batched simulation (:class:`~navsim.env.batch.BatchChannelEnv`, full channel,
+dt = 0.1 s by default, records every second), stepped by :func:`navsim.evaluation.sail_full_channel`,
+the loop of the one-vessel-per-scenario evaluation runner.
+
+Fields: every condition has one current grid (shared by its runs) and every distinct (wind speed, wind
+direction) in a chunk one uniform wind field; per-run wind directions are rounded to
+``wind_direction_resolution_deg`` so runs share wind fields. (A FieldSet pads every field to the largest
+grid, so a wind field costs as much memory as a current grid.)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from channels.campaign import CampaignSpec
+from channels.model import Channel
+from channels.scenarios import Scenario
+from navsim.campaign.frame import StationFrame
+from navsim.campaign.plan import RunPlan, condition_scenario, plan_runs
+from navsim.campaign.policy import DelayedPolicy
+from navsim.campaign.statistics import _ChunkOutput, _statistics
+from navsim.env.batch import BatchChannelEnv
+from navsim.env.spec import T_TRANSITION_S
+from navsim.evaluation import Policy, sail_full_channel, summarize_transit
+from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
+from navsim.fields.scenario import ScenarioFields
+from navsim.fields.tidal import uniform_wind
+from navsim.physics.simulator import BatchSimulator
+from navsim.vessels import Vessel
+
+#: Records per control step: every second (the evaluation runner's rate).
+CHECKS_PER_ACTION = 10
+
+
+def _run_chunk(spec: CampaignSpec, channel: Channel, vessel: Vessel, frame: StationFrame, bins: np.ndarray,
+               acceptance_m: float, policy: Policy, indices: list[int],
+               on_finished: Callable[[int], None] | None) -> _ChunkOutput:
+    """One batched simulation of the runs of the conditions ``indices``, and their statistics."""
+    t0 = time.perf_counter()
+    plans = [p for i in indices for p in plan_runs(spec, i)]
+    env = build_campaign_env(spec, channel, vessel, plans)
+    env.set_start_offsets(np.array([p.lateral_offset_m for p in plans]),
+                          np.radians([p.heading_offset_deg for p in plans]),
+                          np.array([p.speed_offset_kn for p in plans]) * KNOT_MPS)
+    delayed = DelayedPolicy(policy, [p.delay_steps for p in plans])
+    final, series = sail_full_channel(env, delayed, record=True, on_finished=on_finished)
+    sim_wall = time.perf_counter() - t0
+    summaries = [summarize_transit(str(env.vessel_scenarios[v]), final[v], series[v]) for v in range(len(plans))]
+    rows, extents, tracks = _statistics(spec, frame, bins, vessel, acceptance_m, plans, summaries, series)
+    return _ChunkOutput(rows, extents, tracks, sim_wall)
+
+
+def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
+                       plans: Sequence[RunPlan]) -> BatchChannelEnv:
+    """The batched full-channel environment of a chunk, one vessel per run.
+
+    The environment is built on the chunk's condition scenarios (one current grid each); its simulator is
+    then rebuilt on a field set holding those current grids once and one wind field per distinct (wind
+    speed, direction), so runs of a condition share its current grid.
+    """
+    conditions = sorted({p.condition_index for p in plans})
+    base = {i: condition_scenario(spec.conditions[i]) for i in conditions}
+    env = BatchChannelEnv(channel, list(base.values()), n_vessels=len(plans), vessel=vessel, mode="full",
+                          dt=spec.dt_s, checks_per_action=CHECKS_PER_ACTION, autoreset=False, record=True,
+                          vessel_scenarios=[base[p.condition_index].name for p in plans])
+    built = env.scenario_fields
+    grids: list[FieldGrid] = []
+    current_id: dict[int, int] = {}
+    for i, scenario in base.items():
+        current_id[i] = len(grids)
+        grids.append(built.fields.grids[built.ids[scenario.name][0]])
+    wind_id: dict[tuple[float, float], int] = {}
+    ids: dict[str, tuple[int, int]] = {}
+    run_scenarios: dict[str, Scenario] = {}
+    names = []
+    for p in plans:
+        scenario = condition_scenario(spec.conditions[p.condition_index], p.wind_from_deg)
+        wind_key = (scenario.wind_speed_kn, scenario.wind_from_deg if scenario.wind_speed_kn > 0 else 0.0)
+        if wind_key not in wind_id:
+            wind_id[wind_key] = len(grids)
+            grids.append(uniform_wind(*wind_key, name=f"wind {wind_key[0]:g} kn from {wind_key[1]:05.1f}"))
+        ids[scenario.name] = (current_id[p.condition_index], wind_id[wind_key])
+        run_scenarios.setdefault(scenario.name, scenario)
+        names.append(scenario.name)
+    fields = ScenarioFields(FieldSet(grids), tuple(run_scenarios.values()), ids)
+    old = env.sim
+    env.sim = BatchSimulator(env.n, env.vessel, depth_m=env.channel.min_depth_m, fields=fields.fields,
+                             dt=spec.dt_s, control_interval_s=T_TRANSITION_S, precision=old.precision)
+    del old
+    env.scenario_fields = fields
+    env.vessel_scenarios = np.array(names)
+    env.sim.set_field_ids(*fields.ids_for(names))
+    return env

@@ -1,0 +1,234 @@
+"""Campaign files: the resume manifest, the per-chunk results and the CSV/Parquet/NPZ outputs.
+
+Resume: each chunk's results are written to ``OUT/chunks/`` when it finishes and recorded in
+``OUT/manifest.json``, keyed by a hash of the campaign (its canonical form), the channel, the policy
+identity (run directory and checkpoint hash) and the chunking; a rerun skips the chunks recorded there.
+A recorded chunk whose files do not read back whole is computed again; a damaged manifest is an error that
+asks for ``--force`` (which chunks it recorded, and for which campaign, is unknown). Every file is written
+atomically (:func:`navsim.files.atomic_path`).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from channels.campaign import CampaignFileError, CampaignSpec
+from channels.files import read_npz, read_text
+from channels.model import Channel
+from navsim.campaign.frame import StationFrame
+from navsim.campaign.statistics import (
+    CONDITION_COLUMNS,
+    RUN_COLUMNS,
+    TRACK_COLUMNS,
+    _ChunkOutput,
+    envelope_percentiles,
+)
+from navsim.files import LOCK_NAME, atomic_path, atomic_write_text
+
+#: Layout version of ``manifest.json`` (part of the resume key).
+MANIFEST_VERSION = 1
+
+
+def campaign_key(spec: CampaignSpec, channel: Channel, policy_id: str) -> str:
+    """sha256 over the campaign's canonical form, the channel, the policy identity and the chunking."""
+    h = hashlib.sha256()
+    h.update(spec.digest().encode())
+    h.update(f"|chunk={spec.conditions_per_chunk()}|channel={channel.name}|".encode())
+    if channel.path is not None and Path(channel.path).is_file():
+        h.update(Path(channel.path).read_bytes())
+    h.update(f"|policy={policy_id}|manifest={MANIFEST_VERSION}".encode())
+    return h.hexdigest()
+
+
+def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, policy_id: str,
+                   force: bool) -> dict[str, Any]:
+    """The manifest of ``out`` for campaign ``key``: the one there, or a new one (``force`` removes another
+    campaign's outputs first). A damaged manifest (not UTF-8, not JSON, or not the manifest layout) is an error
+    without ``force``: which chunks it recorded, and for which campaign, is unknown, so they are neither reused
+    nor deleted; with ``force`` the outputs are removed and the campaign starts over."""
+    path = out / "manifest.json"
+    if path.is_file():
+        manifest, problem = _read_manifest(path)
+        if manifest is not None and manifest.get("key") == key and not force:
+            return manifest
+        if problem and not force:
+            raise CampaignFileError(f"{path}: damaged ({problem}); which chunks it records is unknown: use --force "
+                                    f"to discard {out}'s results and compute the campaign again, or another --out")
+        if not force:
+            raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, runs "
+                                    f"per condition, channel, policy or chunking); use --force to replace them or "
+                                    f"another --out")
+        _remove_outputs(out)
+    elif out.exists() and any(not p.name.startswith(LOCK_NAME) for p in out.iterdir()) and not force:
+        raise CampaignFileError(f"{out}: exists, is not empty and is not a campaign directory (no manifest.json); "
+                                f"choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = {"version": MANIFEST_VERSION, "key": key, "campaign": spec.to_dict(), "source": spec.source,
+                "channel": channel.name, "policy": policy_id, "chunks": {}}
+    _write_json(path, manifest)
+    return manifest
+
+
+_OUTPUT_FILES = ("manifest.json", "runs.csv", "runs.parquet", "conditions.csv", "tracks.npz", "envelope.npz",
+                 "report.md")
+
+
+def _remove_outputs(out: Path) -> None:
+    """Delete a previous campaign's files (only the ones a campaign writes)."""
+    shutil.rmtree(out / "chunks", ignore_errors=True)
+    for name in _OUTPUT_FILES:
+        (out / name).unlink(missing_ok=True)
+    for png in out.glob("campaign_*.png"):
+        png.unlink()
+
+
+def _read_manifest(path: Path) -> tuple[dict[str, Any] | None, str]:
+    """(manifest, "") or (None, what is wrong with the file)."""
+    try:
+        manifest = json.loads(read_text(path, CampaignFileError, "campaign manifest", "JSON"))
+    except CampaignFileError as exc:
+        return None, str(exc).removeprefix(f"{path}: ")
+    except (json.JSONDecodeError, RecursionError) as exc:
+        return None, f"not valid JSON: {exc}" if isinstance(exc, json.JSONDecodeError) else "nested too deeply"
+    if not (isinstance(manifest, dict) and isinstance(manifest.get("key"), str)
+            and isinstance(manifest.get("chunks"), dict)):
+        return None, "not a campaign manifest: expected a JSON object with 'key' and 'chunks'"
+    return manifest, ""
+
+
+def _chunk_done(out: Path, manifest: dict[str, Any], c: int) -> bool:
+    """Chunk ``c`` is recorded in the manifest and its files read back whole; a damaged or missing chunk file
+    (a disk problem, a copy cut short) is not done, so a rerun computes the chunk again."""
+    entry = manifest["chunks"].get(str(c))
+    if not (isinstance(entry, dict) and type(entry.get("runs")) is int
+            and isinstance(entry.get("sim_wall_s"), (int, float)) and not isinstance(entry["sim_wall_s"], bool)):
+        return False
+    try:
+        rows, _, _ = _read_chunk(out, c)
+    except CampaignFileError:
+        return False
+    return len(rows) == entry["runs"]
+
+
+def _read_chunk(out: Path, c: int) -> tuple[list[dict[str, Any]], np.ndarray, list[np.ndarray]]:
+    """Rows, extents and tracks of chunk ``c``; CampaignFileError naming the chunk file when it is damaged."""
+    rows_path = out / "chunks" / f"chunk-{c:04d}.json"
+    arrays_path = out / "chunks" / f"chunk-{c:04d}.npz"
+    try:
+        rows = json.loads(read_text(rows_path, CampaignFileError, f"campaign chunk file (chunk {c})", "JSON"))
+    except (json.JSONDecodeError, RecursionError):
+        raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, not valid JSON") from None
+    if not (isinstance(rows, list) and all(isinstance(r, dict) and set(RUN_COLUMNS) <= set(r) for r in rows)):
+        raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, expected a list of per-run rows")
+    arrays = read_npz(arrays_path, lambda problem: CampaignFileError(f"{arrays_path}: chunk {c}: {problem}"))
+    damaged = f"{arrays_path}: chunk {c}: damaged"
+    if not {"extents", "track_offsets", "track_data"} <= set(arrays):
+        raise CampaignFileError(f"{damaged}, it lacks extents, track_offsets or track_data")
+    extents, offsets, track_data = arrays["extents"], arrays["track_offsets"], arrays["track_data"]
+    n = len(rows)
+    if not (extents.ndim == 3 and extents.shape[0] == n and track_data.ndim == 2
+            and offsets.ndim == 1 and offsets.dtype.kind in "iu" and offsets.shape == (n + 1,)
+            and offsets[0] == 0 and offsets[-1] == len(track_data) and np.all(np.diff(offsets) >= 0)):
+        raise CampaignFileError(f"{damaged} (arrays do not match its {n} runs)")
+    return rows, extents, np.split(track_data, offsets[1:-1])
+
+
+def _write_json(path: Path, data: Any) -> None:
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=True))
+
+
+def _write_chunk(out: Path, c: int, result: _ChunkOutput) -> None:
+    directory = out / "chunks"
+    directory.mkdir(parents=True, exist_ok=True)
+    lengths = [len(t) for t in result.tracks]
+    with atomic_path(directory / f"chunk-{c:04d}.npz") as tmp:
+        np.savez_compressed(tmp, extents=result.extents, track_data=np.concatenate(result.tracks),
+                            track_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64))
+    _write_json(directory / f"chunk-{c:04d}.json", result.rows)
+
+
+def _load_chunks(out: Path, n_chunks: int) -> tuple[list[dict[str, Any]], np.ndarray, list[np.ndarray]]:
+    rows: list[dict[str, Any]] = []
+    extents, tracks = [], []
+    for c in range(n_chunks):
+        chunk_rows, chunk_extents, chunk_tracks = _read_chunk(out, c)
+        if extents and chunk_extents.shape[1:] != extents[0].shape[1:]:
+            raise CampaignFileError(f"{out / 'chunks' / f'chunk-{c:04d}.npz'}: chunk {c}: damaged, its extents have "
+                                    f"shape {chunk_extents.shape[1:]} per run, chunk 0's {extents[0].shape[1:]}")
+        rows.extend(chunk_rows)
+        extents.append(chunk_extents)
+        tracks.extend(chunk_tracks)
+    return rows, np.concatenate(extents), tracks
+
+
+def _write_outputs(out: Path, spec: CampaignSpec, frame: StationFrame, bins: np.ndarray,
+                   rows: list[dict[str, Any]], extents: np.ndarray, tracks: list[np.ndarray],
+                   condition_rows: list[dict[str, Any]]) -> dict[str, Path]:
+    files = {"runs_csv": out / "runs.csv", "conditions_csv": out / "conditions.csv",
+             "tracks": out / "tracks.npz", "envelope": out / "envelope.npz"}
+    write_csv(files["runs_csv"], rows, RUN_COLUMNS)
+    write_csv(files["conditions_csv"], condition_rows, CONDITION_COLUMNS)
+    parquet = write_parquet(out / "runs.parquet", rows, RUN_COLUMNS)
+    if parquet is not None:
+        files["runs_parquet"] = parquet
+    lengths = [len(t) for t in tracks]
+    with atomic_path(files["tracks"]) as tmp:
+        np.savez_compressed(tmp, columns=np.array(TRACK_COLUMNS),
+                            data=np.concatenate(tracks) if tracks else np.zeros((0, len(TRACK_COLUMNS)), np.float32),
+                            offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+                            condition=np.array([r["condition"] for r in rows]),
+                            condition_index=np.array([r["condition_index"] for r in rows], dtype=np.int64),
+                            run=np.array([r["run"] for r in rows], dtype=np.int64),
+                            every_s=spec.output.track_every_s)
+    centres = 0.5 * (bins[:-1] + bins[1:])
+    left, right = frame.margin_offsets(centres)
+    index = np.array([r["condition_index"] for r in rows], dtype=np.int64)
+    levels = np.array(spec.output.percentiles, dtype=np.float64)
+    with atomic_path(files["envelope"]) as tmp:
+        np.savez_compressed(tmp, station_m=centres, bin_edges_m=bins, left_margin_m=left,
+                            right_margin_m=right, levels_pct=levels, conditions=np.array([c.label for c in
+                                                                                           spec.conditions]),
+                            envelope_m=envelope_percentiles(extents, index, len(spec.conditions), levels),
+                            run_extents_m=extents, run_condition_index=index,
+                            bends_m=np.array(frame.bends, dtype=np.float64).reshape(-1, 2))
+    return files
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> Path:
+    """Rows as CSV with the given columns (floats in full precision, booleans as true/false)."""
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_cell(row[c]) for c in columns])
+    return path
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    return str(value)
+
+
+def write_parquet(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> Path | None:
+    """Rows as Parquet when pyarrow is installed; None otherwise."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    table = pa.table({c: [row[c] for row in rows] for c in columns})
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+    return path
