@@ -10,13 +10,15 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 
 
 @click.command("figures")
-@click.option("--profile", type=click.Choice(["quick", "paper", "session"]), default="quick", show_default=True,
-              help="quick: tiny smoke-test budgets; paper: 3 trials x 6e6 experiences (hours); session: the part "
-                   "of paper one session here could run")
+@click.option("--profile", type=click.Choice(["quick", "paper-core", "paper"]), default="quick", show_default=True,
+              help="quick: tiny smoke-test budgets (minutes); paper-core: Ape-X DQN and PPO 3 trials x 6e6 "
+                   "experiences as the paper, one seed of each baseline (about 1.5 h on 2 cores; formerly "
+                   "'session'); paper: the same with 3 seeds of each baseline (hours)")
 @click.option("--runs", "runs_dir", type=click.Path(file_okay=False), default=None,
               help="run directories, one per learner and seed [runs/figures-PROFILE]")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="figures, data files and README.md [paper: paper_figures/; quick: runs/figures-quick/figures]")
+              help="figures, data files and README.md [paper, paper-core: paper_figures/output/; quick: "
+                   "runs/figures-quick/figures]")
 @click.option("--only", default=None, help="comma-separated figures to draw, e.g. fig13,fig16 (and/or readme)")
 @click.option("--plan", "plan_only", is_flag=True, help="print the runs to train and the time estimate, then exit")
 @reports_errors

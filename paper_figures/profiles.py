@@ -1,4 +1,5 @@
-"""What ``navsim figures`` trains: the ``quick`` and ``paper`` profiles, as data, and their time estimate.
+"""What ``navsim figures`` trains: the ``quick``, ``paper-core`` and ``paper`` profiles, as data, and their time
+estimate.
 
 A :class:`Profile` lists, per learner, the seeds, the budget in experiences and the settings handed to
 :func:`algorithms.runner.resolve_config` (``settings``: learner or run keys, as ``--set`` takes them).
@@ -7,7 +8,9 @@ Run directories are ``<runs>/<algo>-s<seed>``.
 ``paper`` is the paper's IV-D experiment: Ape-X DQN and PPO, three trials each, 6e6 experiences, the
 run defaults (Porto Sudeste, E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 iterations); beyond the
 paper, FQI, tabular Q-learning and the autopilot with three seeds each at their learners' own default
-budgets. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds of
+budgets. ``paper-core`` is the paper's experiment for Ape-X DQN and PPO at the same budget with one seed of
+each baseline (FQI on a reduced budget); it made the committed outputs in ``paper_figures/output/``, under its
+earlier name ``session``. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds of
 Ape-X, PPO and Q-learning so the mean +- std path is exercised, one of FQI and the autopilot.
 """
 
@@ -117,12 +120,12 @@ QUICK = Profile(
     run_settings={"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "5"},
 )
 
-SESSION = Profile(
-    name="session",
-    description="what one 2-core session could run of the paper profile: Ape-X DQN and PPO 3 trials x 6e6 "
-                "experiences each (as the paper; PPO trained to 1e6 first, then resumed to 6e6); one seed of FQI "
-                "(6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular Q-learning (6e6) and the "
-                "autopilot (1e6)",
+#: Called ``session`` earlier (the committed outputs in paper_figures/output/ were made under that name).
+PAPER_CORE = Profile(
+    name="paper-core",
+    description="the paper's IV-D runs of Ape-X DQN and PPO, 3 trials x 6e6 experiences each, and one seed of "
+                "each baseline: FQI (6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular "
+                "Q-learning (6e6) and the autopilot (1e6)",
     algos=(
         AlgoPlan("apex-dqn", (0, 1, 2), 6_000_000),
         AlgoPlan("ppo", (0, 1, 2), 6_000_000),
@@ -132,7 +135,11 @@ SESSION = Profile(
     ),
 )
 
-PROFILES: dict[str, Profile] = {p.name: p for p in (QUICK, PAPER, SESSION)}
+PROFILES: dict[str, Profile] = {p.name: p for p in (QUICK, PAPER, PAPER_CORE)}
+#: Earlier names of profiles, for the records of runs made under them.
+FORMER_NAMES: dict[str, str] = {"paper-core": "session"}
+#: Where ``navsim figures`` writes the figures of the paper-scale profiles (the committed outputs).
+OUTPUT_DIR = Path("paper_figures") / "output"
 
 
 # ------------------------------------------------------------------ time estimate
@@ -246,6 +253,7 @@ def default_runs_dir(profile: Profile) -> Path:
 
 
 def default_out_dir(profile: Profile) -> Path:
-    """``paper_figures`` for the paper profile (the committed outputs); ``runs/figures-<profile>/figures``
-    for any other, so a smoke test never overwrites them."""
-    return Path("paper_figures") if profile.name == "paper" else default_runs_dir(profile) / "figures"
+    """:data:`OUTPUT_DIR` (``paper_figures/output``, the committed outputs) for the paper-scale profiles
+    (``paper``, ``paper-core``); ``runs/figures-<profile>/figures`` for ``quick``, so a smoke test never
+    overwrites them."""
+    return OUTPUT_DIR if profile.name in ("paper", "paper-core") else default_runs_dir(profile) / "figures"

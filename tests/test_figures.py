@@ -21,7 +21,15 @@ from paper_figures.context import FigureContext, MissingInputError
 from paper_figures.data_io import pack_ragged, read_npz, read_table, unpack_ragged, write_npz, write_table
 from paper_figures.figure_runs import RunData, RunsError, is_finished, plan_runs, read_metrics, run_listing
 from paper_figures.figures import FIGURES, FiguresError, get_profile, needed_runs, select
-from paper_figures.profiles import PAPER, PROFILES, QUICK, estimate_lines, estimate_run, format_duration
+from paper_figures.profiles import (
+    PAPER,
+    PROFILES,
+    QUICK,
+    default_out_dir,
+    estimate_lines,
+    estimate_run,
+    format_duration,
+)
 from paper_figures.results import AGREES, DIFFERS, compute_claims, write_readme
 from paper_figures.style import pixel_size
 from paper_figures.transits import TransitData
@@ -300,6 +308,25 @@ def test_figure_registry_names_and_sizes():
     sizes = {**fig_channel.SIZES, **fig_training.SIZES, **fig_transit.SIZES}
     assert all(spec.size_in == sizes[spec.key] for spec in FIGURES)
     assert "fig16_trajectory_E08" in stems and "fig23_margin_distance_unseen" in stems
+
+
+def test_paper_scale_profiles_write_to_the_output_folder():
+    """The committed outputs are data beside the package, not in it; quick never overwrites them."""
+    assert set(PROFILES) == {"quick", "paper-core", "paper"}
+    assert default_out_dir(PROFILES["paper"]) == default_out_dir(PROFILES["paper-core"]) == Path("paper_figures/output")
+    assert default_out_dir(QUICK) == Path("runs/figures-quick/figures")
+    assert PROFILES["paper-core"].plan_for("apex-dqn").budget() == PAPER.plan_for("apex-dqn").budget()
+    assert all(len(p.seeds) == 1 for p in PROFILES["paper-core"].algos if p.algo not in ("apex-dqn", "ppo"))
+
+
+def test_committed_results_readme_links_resolve():
+    """Every relative link of the committed results README (figures and data files) names a file beside it."""
+    import re
+
+    readme = Path(__file__).resolve().parents[1] / "paper_figures" / "output" / "README.md"
+    links = re.findall(r"\]\(([^)\s]+)\)", readme.read_text(encoding="utf-8"))
+    assert any(link.endswith(".png") for link in links)
+    assert [link for link in links if not (readme.parent / link).is_file()] == []
 
 
 def test_profiles_budgets_and_estimate():
