@@ -29,7 +29,7 @@ names; every key of a table is optional unless marked *required*)::
     max_reaction_delay_s = 20.0       # pilot reaction delay: a whole number of 10 s control steps drawn
                                       # uniformly in 0 .. this; the action takes effect that late
 
-    [acceptance]                      # typical pilot criteria (channel.md section 4, practice values)
+    [acceptance]                      # typical pilot criteria (practice values, our summary; unverified)
     min_distance_beam = 0.5           # minimum hull-to-margin distance as a multiple of the beam ...
     min_distance_m = 25.0             # ... or in metres (overrides min_distance_beam when given)
     max_mean_abs_rudder_deg = 15.0    # mean |rudder| over the run, deg (practice 10-15)
@@ -118,7 +118,8 @@ class Randomisation:
 
 @dataclass(frozen=True)
 class Acceptance:
-    """Pilot acceptance criteria (channel.md section 4, typical practice; all configurable)."""
+    """Pilot acceptance criteria (typical practice as we summarise it, not a published standard; the paper, sec. IV-D,
+    gives only the margin of 0.5-1 beam; all configurable)."""
 
     min_distance_beam: float = 0.5
     min_distance_m: float | None = None

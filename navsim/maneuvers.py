@@ -3,7 +3,7 @@
 Each maneuver starts from steady straight running at the requested speed through still water (the shaft
 speed is solved for it at the given depth, :func:`navsim.physics.params.equilibrium_rps`), heading north
 (x east, y north). Indices are for the midship point. The rudder follows its command through the
-steering gear (2.32 deg/s, physics.md §5.1).
+steering gear (2.32 deg/s, the SOLAS II-1/29 minimum, as used for KVLCC2 in SIMMAN 2008).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from navsim.physics.params import equilibrium_rps
 from navsim.physics.simulator import BatchSimulator
 from navsim.vessels import load_vessel
 
-DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step; TD changes < 0.1 % from 2 s to 0.25 s (physics.md §7)
+DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step; TD changes < 0.1 % from 2 s to 0.25 s (measured on this code)
 
 
 class _JsonResult:

@@ -1,7 +1,7 @@
 """The one place that calls ``ti.init`` (once per process).
 
 Taichi invalidates every field, ndarray and kernel when ``ti.init`` runs again, and a process forked after
-``ti.init`` hangs (../shared/reference/perf_ecosystem.md §1.4), so the runtime is initialised lazily, once,
+``ti.init`` hangs (both observed with Taichi 1.7.4 on this code), so the runtime is initialised lazily, once,
 and a second request with different settings is an error instead of a silent re-init.
 
 Environment overrides: ``NAVSIM_ARCH`` (cpu|cuda), ``NAVSIM_THREADS`` (CPU threads).

@@ -120,7 +120,7 @@ def test_s_curve_legs_and_bends(s_curve: Channel) -> None:
 
 # ---------------------------------------------------------------------------------------------- Porto Sudeste
 def test_porto_sudeste_paper_quantities(porto: Channel) -> None:
-    assert porto.length_m == pytest.approx(15856.0, abs=1.0)  # channel.md sec. 5.A: 15 856 m with arcs
+    assert porto.length_m == pytest.approx(15856.0, abs=1.0)  # our reconstruction: 15 856 m with arcs
     assert porto.min_width_m == pytest.approx(206.0, abs=0.1)  # paper IV-A
     assert porto.min_depth_m == 19.0
     assert porto.provenance == "approximate"
@@ -144,7 +144,7 @@ def test_porto_sudeste_waypoints(porto: Channel) -> None:
     np.testing.assert_allclose(
         porto.waypoints[1], [650 * math.sin(math.radians(58)), 650 * math.cos(math.radians(58))], atol=0.01
     )
-    # channel.md's table (rounded, and up to ~2 m off exact 650 m spacing) for a few way-points.
+    # Our earlier hand-made way-point table (rounded, and up to ~2 m off exact 650 m spacing) for a few way-points.
     table = {0: (0.0, 0.0), 9: (4995.0, 3034.9), 18: (10815.8, 3567.3), 21: (12247.7, 4756.1), 25: (13350.6, 6666.4)}
     for k, xy in table.items():
         np.testing.assert_allclose(porto.waypoints[k], xy, atol=2.5, err_msg=f"way-point {k}")

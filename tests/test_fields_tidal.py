@@ -19,7 +19,7 @@ from navsim.fields.tidal import (
     uniform_wind,
 )
 
-# Porto Sudeste PI polyline (channel.md §5.A), legs 058°, 085°, 030°.
+# Porto Sudeste PI polyline (our reconstruction, channels/data/porto_sudeste.toml), legs 058°, 085°, 030° (paper IV-A).
 PORTO_SUDESTE_PI = np.array([[0.0, 0.0], [4876.3, 3047.0], [11600.6, 3635.3], [13350.6, 6666.4]])
 STRAIGHT = np.array([[0.0, 0.0], [10000.0, 0.0]])  # due east along y = 0: nodes lie on it every 50 m
 
@@ -112,7 +112,7 @@ def test_direction_table_takes_the_shorter_turn() -> None:
 
 
 def test_cross_current_differs_between_legs() -> None:
-    """Uniform 075° flood on the 058°/085°/030° legs: channel.md §5.B incidence table."""
+    """Uniform 075° flood on the 058°/085°/030° legs: incidence from the geometry (our hand calculation)."""
     params = {**PARAMS, "reference_station_m": 12420.0, "towards_deg": 75.0}
     legs = {"flood": [(0.96, 0.29), (0.98, -0.17), (0.71, 0.71)]}
     for tide, sign in (("flood", 1.0), ("ebb", -1.0)):

@@ -1,4 +1,8 @@
-"""IMO standard maneuvers against physics.md §8.4 targets (MMG reference values, SIMMAN free running)."""
+"""IMO MSC.137(76) standard maneuvers against regression targets and SIMMAN free running.
+
+The targets (AD/TR/TD, overshoots) come from our own independent script of the Yasukawa & Yoshimura (2015)
+MMG equations, not from published data; they pin this implementation against regressions.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +24,8 @@ def test_kvlcc2_deep_turning_circle(kvlcc2_turn):
     assert r.transfer_L == pytest.approx(1.33, abs=0.05)
     assert r.tactical_diameter_L == pytest.approx(3.11, abs=0.10)
     assert r.steady_speed_ratio == pytest.approx(0.38, abs=0.03)
-    # within 10 % of the SIMMAN free-running AD 3.07 L and TD 3.28 L (secondary source)
+    # within 10 % of the SIMMAN 2008 free-running AD 3.07 L and TD 3.28 L (MARIN tests, taken from a secondary
+    # compilation and not yet checked against the SIMMAN 2008 proceedings)
     assert abs(r.advance_L - 3.07) / 3.07 < 0.10 and abs(r.tactical_diameter_L - 3.28) / 3.28 < 0.10
     assert r.imo_pass
 

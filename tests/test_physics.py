@@ -1,4 +1,8 @@
-"""The batched Taichi model against its numpy reference and against published behaviour (physics.md §8.4)."""
+"""The batched Taichi model against its numpy reference and against published behaviour.
+
+Published behaviour: the MMG standard method (Yasukawa & Yoshimura 2015), SOLAS II-1/29 steering gear and
+Blendermann (1994) loaded-tanker wind loads; the 463 kN beam-wind figure is our own hand calculation from them.
+"""
 
 from __future__ import annotations
 
@@ -75,7 +79,7 @@ def _symmetric(vessel):
 
 
 def test_port_and_starboard_rudder_mirror():
-    # MMG's gamma_R and C2 differ with the sign of the drift (physics.md §0.7), so the exact mirror is checked
+    # MMG's gamma_R and C2 differ with the sign of the drift (Yasukawa & Yoshimura 2015), so the exact mirror is checked
     # on a vessel with those made equal; the real ship's port/starboard turning circles are compared in
     # test_maneuvers (TD within 2 % in deep water).
     vessel = _symmetric(load_vessel("suezmax"))

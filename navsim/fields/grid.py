@@ -1,6 +1,6 @@
 """Regular-grid vector fields (current, wind) and their packing for the batched simulator.
 
-Conventions (shared/architecture.md): x east, y north, metres. A field value is a *velocity vector*
+Conventions (as in the paper, sec. II-C): x east, y north, metres. A field value is a *velocity vector*
 (east, north) in m/s of the medium: water velocity for current (the direction it flows *towards*), air
 velocity for wind (the direction it blows *towards*; a wind "from 000" has a negative north component).
 Convert nautical "from" directions once, at input (:func:`wind_vector_from`).

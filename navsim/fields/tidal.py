@@ -4,8 +4,8 @@
 scenarios are defined by (a speed given at the main curve, a set that reverses between flood and ebb,
 incidence that changes leg by leg because the channel bends) with a few explicit parameters; it knows
 nothing of bathymetry, continuity or tidal phase. To use a real model's output, see
-:mod:`navsim.fields.external`. Formulas and parameters: ``navsim/fields/README.md`` and
-``shared/reference/channel.md`` §5.B.
+:mod:`navsim.fields.external`. Formulas and parameters: ``navsim/fields/README.md``; the pattern is our own
+synthetic specification, fitted to the scenarios of the paper's sec. IV-B and Table 3.
 
 Frames: x east, y north, metres; values are water velocity (east, north) in m/s; directions are
 nautical degrees clockwise from north, current given as the direction it sets *towards*.

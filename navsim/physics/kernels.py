@@ -2,7 +2,7 @@
 
 The outer loop runs over vessels (parallelised by Taichi), the RK4 substep loop runs inside it, and the
 force models are ``ti.func``s inlined into the kernel, so a control interval costs one kernel launch
-(perf_ecosystem.md §1.2: launches cost tens of microseconds here). The equations are those of
+(measured on this code's 2-core development machine: a launch costs tens of microseconds). The equations are those of
 :mod:`navsim.physics.reference` (the float64 numpy check), restated for one vessel per thread.
 
 Kernels are built per floating-point type by :func:`physics_kernels` (float32 by default, float64 for

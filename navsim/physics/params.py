@@ -1,7 +1,8 @@
 """Model parameters per vessel and depth: shallow-water correction and the packed parameter vector.
 
 The kernel and the numpy reference read the same packed vector, built here once per (vessel, depth), so
-depth-dependent factors are never evaluated on the hot path (physics.md §8.3 step 3).
+depth-dependent factors (the 1/(h/T-1)^5 terms of Taimuri et al. 2020) are never evaluated on the hot path
+(our design choice).
 """
 
 from __future__ import annotations
@@ -13,15 +14,16 @@ import numpy as np
 from navsim.errors import SimulationInputError
 from navsim.vessels import Vessel
 
-# --- Shallow water: Taimuri et al. (2020), Ocean Eng. 218:108103, as tabulated for KVLCC2 hull ratios in
-# physics.md §4.1 (identical for the geometrically scaled Suezmax), with the corrections of physics.md §0.1-0.2:
+# --- Shallow water: Taimuri et al. (2020), Ocean Eng. 218:108103, evaluated by us from its regressions for
+# the KVLCC2 hull ratios (identical for the geometrically scaled Suezmax; our table, not a published one):
 # columns are multipliers on the deep-water derivative except w_P0, t_P, gammaR- and gammaR+, which are
-# absolute shallow-water values. f_nr (on X'_rr) follows from f_yv = 1.5 f_nr - 0.5. f_yr (on X'_vr) is
-# known only at h/T = 1.2 (2.56, physics.md §0.2); elsewhere f_nr stands in for it (its effect is negligible).
-# gammaR+ > 1 near h/T 1.3-1.5 is an artefact of the regression (physics.md §0.1), kept as published.
+# absolute shallow-water values. f_nr (on X'_rr) follows from Taimuri's f_yv = 1.5 f_nr - 0.5. f_yr (on X'_vr)
+# was evaluated only at h/T = 1.2 (2.56); elsewhere f_nr stands in for it (its effect is negligible).
+# Taimuri et al. give a shallow-water gammaR for beta_R < 0 only; applying the same factor to gammaR+ (0.640
+# deep) is our choice. gammaR+ > 1 near h/T 1.3-1.5 is an artefact of the regression, kept as computed.
 #
-# The published factors blow up below h/T ~ 1.15 (1/(h/T-1)^5 terms, physics.md §4.1), so the depth is clamped
-# to h_eff = max(h, 1.2 T) (physics.md §0.3, as TUD_RL asserts and mmgdynamics advises): the Porto Sudeste
+# The regressions blow up below h/T ~ 1.15 (1/(h/T-1)^5 terms), so the depth is clamped to
+# h_eff = max(h, 1.2 T) (our choice, as TUD_RL asserts and mmgdynamics advises): the Porto Sudeste
 # channel (19 m over 17.16 m, h/T = 1.107) is simulated at h/T = 1.2 exactly, the table's 1.2 row.
 # Between h/T = 2 and deep water the factors are interpolated linearly in T/h towards the deep values
 # (our approximation; the table stops at h/T = 2). Rows below 1.2 are listed for the record and never used.
@@ -90,8 +92,8 @@ PARAM_NAMES = (
     "current_yaw_gradient",  # 1: use r_r = r - r_c with the current's rotation along the hull; 0: off
 )
 P = {name: k for k, name in enumerate(PARAM_NAMES)}
-AIR_DENSITY = 1.225  # kg/m^3 (physics.md §6.1)
-LOW_SPEED_CLAMP_FRACTION = 0.05  # U_clamp = 0.05 U_design (physics.md §8.3 step 2)
+AIR_DENSITY = 1.225  # kg/m^3, ISA sea level (as in Blendermann 1994 / Fossen 2021 wind loads)
+LOW_SPEED_CLAMP_FRACTION = 0.05  # U_clamp = 0.05 U_design in the non-dimensional ratios (our choice)
 
 
 def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool = True) -> np.ndarray:

@@ -5,7 +5,9 @@ separately from them. State columns (``STATE_COLUMNS``): x (m, east), y (m, nort
 clockwise from north), u (m/s, surge), v (m/s, sway to starboard, at midship), r (rad/s, yaw rate, clockwise
 positive), delta (rad, effective rudder angle, positive = starboard turn).
 
-Equations (physics.md §3, §6.2, §8.3; the paper's Eq. 4 with Y_rdot = 0 as in MMG):
+Equations (the MMG standard method of Yasukawa & Yoshimura 2015, J. Mar. Sci. Technol. 20:37-52, with current
+entering through the relative velocity as in Fossen 2021, Handbook of Marine Craft Hydrodynamics and Motion
+Control; the paper's Eq. 4 with Y_rdot = 0 as in MMG):
     (M_RB + M_A) nu_dot = F_H(nu_r) + F_P(nu_r) + F_R(nu_r) + F_W(nu) - C_RB(nu) nu - C_A(nu_r) nu_r + M_A nu_c_dot
 with nu_r = nu - nu_c the velocity relative to the water, the rigid-body terms in ground velocity and
 nu_c_dot = (r v_c, -r u_c) + R^T (grad V_c . [x_dot, y_dot]) for a spatially varying current.
@@ -81,7 +83,7 @@ def derivatives(
     KT = p[P["k0"]] + p[P["k1"]] * J + p[P["k2"]] * J**2
     X_P = (1.0 - p[P["tP"]]) * rho * rps**2 * dp**4 * KT
 
-    # rudder (singularity-free u_R, physics.md §3.4)
+    # rudder (Yasukawa & Yoshimura 2015 u_R multiplied through by J, so it has no 1/J singularity at u -> 0)
     eta, kappa = p[P["eta"]], p[P["kappa"]]
     slip = np.sqrt(np.maximum(u_p**2 + 8.0 * np.maximum(KT, 0.0) * rps**2 * dp**2 / np.pi, 0.0))
     u_R = p[P["epsilon"]] * np.sqrt(eta * (u_p + kappa * (slip - u_p)) ** 2 + (1.0 - eta) * u_p**2)
