@@ -21,10 +21,11 @@ The control law, per vessel and per control step (angles in rad, + = clockwise /
 3. **PD(+I) law**: ``delta = Kp * course_error - Kd * rate_of_turn + Ki * I`` with
    ``I = integral of atan2(-e, D) dt`` (a drift trim on the cross-track error, clamped for anti-windup).
    The derivative of the course error is taken as ``-rate_of_turn`` (observed; no differencing).
-4. **Output**: ``continuous``: ``delta`` clipped to +-35 deg; the steering gear of the physics model
-   (2.32 deg/s, 1 s lag; physics.md §5.1) rate-limits it. ``discrete``: the level of
-   :data:`~navsim.env.spec.RUDDER_LEVELS` nearest to ``delta / 35 deg``, with a hysteresis: the previous
-   level is kept unless another one is nearer by more than ``hysteresis`` (fraction of 35 deg).
+4. **Output**: ``continuous``: ``delta`` clipped to the vessel's maximum angle (35 deg for the paper's
+   Suezmax); the steering gear of the physics model (2.32 deg/s, 1 s lag; physics.md §5.1) rate-limits it.
+   ``discrete``: the level of :data:`~navsim.env.spec.RUDDER_LEVELS` nearest to ``delta / maximum angle``,
+   with a hysteresis: the previous level is kept unless another one is nearer by more than ``hysteresis``
+   (fraction of the maximum angle).
 
 State across steps (the integral and the previous level) lives in :class:`TrackKeepingController`, one
 row per batch position. It is reset (a) for the rows of an explicit ``episode_starts`` mask (the gains
@@ -61,11 +62,11 @@ import numpy as np
 
 from algorithms.base import ConfigError, ContinuousPolicy, IterationResult, Learner, MakeEnv, RunConfig
 from channels.geometry import wrap_angle
-from navsim.env.spec import DIVIDING_FACTORS, OBS_DIM, RUDDER_LEVELS, T_TRANSITION_S
+from channels.model import WAYPOINT_SPACING_M
+from navsim.env.batch import LearnerEnvInfo
+from navsim.env.spec import AMIDSHIPS, DIVIDING_FACTORS, OBS_DIM, RUDDER_LEVELS, T_TRANSITION_S
 
-MAX_RUDDER_RAD = math.radians(35.0)  # paper III-C: levels are fractions of the 35 deg maximum
 LEVELS = np.asarray(RUDDER_LEVELS, dtype=np.float64)
-AMIDSHIPS = int(np.flatnonzero(LEVELS == 0.0)[0])
 _SCALE = np.asarray(DIVIDING_FACTORS, dtype=np.float64)
 GAIN_NAMES = ("look_ahead_m", "kp", "kd_s", "ki_per_s", "anticipation_m")
 
@@ -84,7 +85,7 @@ class AutopilotConfig:
     anticipation_mode: str = "line"  # "line": LOS on the next segment; "heading": add its heading change
     integral_limit_deg: float = 5.0  # anti-windup: |Ki * I| <= this (a trim, not a steering term)
     hysteresis: float = 0.05  # discrete mode: keep the previous level unless another is nearer by this
-    #                          (fraction of 35 deg; 0.05 = 1.75 deg)
+    #                          (fraction of the maximum angle; 0.05 = 1.75 deg of 35)
     reset_jump_m: float = 50.0  # dist_to_waypoint rising by more than this = new segment (a ship at
     #                             4-4.5 m/s moves 45 m in 10 s, so it cannot happen within a segment)
     # --- continuous mode (the environment's continuous action mode, Autopilot.continuous_policy)
@@ -101,7 +102,7 @@ class AutopilotConfig:
     kp_bounds: tuple[float, ...] = (0.3, 8.0)  # log box
     kd_bounds: tuple[float, ...] = (5.0, 300.0)  # s, log box
     ki_bounds: tuple[float, ...] = (0.0, 0.01)  # 1/s, linear box (0.01: 50 m off for 100 s -> 7 deg)
-    anticipation_bounds: tuple[float, ...] = (0.0, 650.0)  # m, linear box; 650 m = a path segment of the
+    anticipation_bounds: tuple[float, ...] = (0.0, WAYPOINT_SPACING_M)  # m, linear box; 650 m = a path segment of the
     #                                                        Porto Sudeste reconstruction (channel.md §5.A)
     # --- the search objective (per scenario, averaged)
     margin_target_m: float = 24.0  # 0.5 B of the Suezmax: PIANC/pilot acceptance criterion (channel.md §4)
@@ -166,7 +167,7 @@ def guidance(obs_si: np.ndarray, look_ahead_m: np.ndarray, anticipation_m: np.nd
 
 def nearest_level(command_fraction: np.ndarray, previous: np.ndarray, hysteresis: float) -> np.ndarray:
     """Index of the rudder level nearest to ``command_fraction``; keep ``previous`` unless the nearest
-    level is closer by more than ``hysteresis`` (all as fractions of 35 deg)."""
+    level is closer by more than ``hysteresis`` (all as fractions of the maximum angle)."""
     distance = np.abs(np.asarray(command_fraction, dtype=np.float64)[:, None] - LEVELS[None, :])
     nearest = np.argmin(distance, axis=1)
     rows = np.arange(len(nearest))
@@ -180,9 +181,12 @@ class TrackKeepingController:
     ``gains``: a :class:`Gains` (shared) or an (N, 5) array in :data:`GAIN_NAMES` order.
     """
 
-    def __init__(self, config: AutopilotConfig, gains: Gains | np.ndarray, n: int):
+    def __init__(self, config: AutopilotConfig, gains: Gains | np.ndarray, n: int,
+                 max_rudder_rad: float | None = None):
         self.config = config
         self.n = int(n)
+        # the rudder levels are fractions of the vessel's maximum angle (the default vessel's when not given)
+        self.max_rudder_rad = LearnerEnvInfo().max_rudder_angle_rad if max_rudder_rad is None else max_rudder_rad
         g = gains.as_array() if isinstance(gains, Gains) else np.asarray(gains, dtype=np.float64)
         self.gains = np.broadcast_to(g, (self.n, len(GAIN_NAMES))).copy()
         self.integral = np.zeros(self.n)  # rad*s of LOS angle on the current leg
@@ -203,7 +207,7 @@ class TrackKeepingController:
         self.last_dwp = obs_si[:, 5].copy()
 
     def rudder_command(self, observations: np.ndarray, interval_s: float) -> np.ndarray:
-        """Commanded rudder angle (rad, clipped to +-35 deg) for each vessel; advances the integral by
+        """Commanded rudder angle (rad, clipped to +- the maximum angle) for each vessel; advances the integral by
         ``interval_s`` (the time until the next call)."""
         obs_si = unscale(observations)
         if len(obs_si) != self.n:
@@ -217,12 +221,12 @@ class TrackKeepingController:
         # anti-windup: integrate only on the current leg's line and while the trim is not saturated
         grow = ~anticipating & (np.abs(ki * (self.integral + los * interval_s)) <= limit)
         self.integral = np.where(grow, self.integral + los * interval_s, self.integral)
-        return np.clip(delta, -MAX_RUDDER_RAD, MAX_RUDDER_RAD)
+        return np.clip(delta, -self.max_rudder_rad, self.max_rudder_rad)
 
     def discrete_action(self, observations: np.ndarray) -> np.ndarray:
         """Action indices into RUDDER_LEVELS (each held for the 10 s control interval)."""
         delta = self.rudder_command(observations, T_TRANSITION_S)
-        self.previous = nearest_level(delta / MAX_RUDDER_RAD, self.previous, self.config.hysteresis)
+        self.previous = nearest_level(delta / self.max_rudder_rad, self.previous, self.config.hysteresis)
         return self.previous.copy()
 
 
@@ -356,7 +360,7 @@ class Autopilot(Learner):
 
     def rudder_command(self, observations: np.ndarray, interval_s: float,
                        episode_starts: np.ndarray | None = None) -> np.ndarray:
-        """Continuous mode: commanded rudder angles (rad, +-35 deg) with the best gains."""
+        """Continuous mode: commanded rudder angles (rad, within +- the maximum angle) with the best gains."""
         controller = self._controller_for(len(np.asarray(observations).reshape(-1, OBS_DIM)))
         if episode_starts is not None:
             controller.reset(episode_starts)
@@ -364,7 +368,7 @@ class Autopilot(Learner):
 
     def continuous_policy(self) -> ContinuousPolicy:
         """Continuous mode with the best gains: a fresh controller (its state starts with the first call)
-        commanding ``rudder_command / 35 deg`` (a fraction of the maximum angle, + = starboard) every
+        commanding ``rudder_command / maximum angle`` (a fraction of the maximum angle, + = starboard) every
         ``continuous_interval_s``; an order moving the command by ``continuous_change_deg`` is a change."""
         interval = float(self.config.continuous_interval_s)
         controllers: list[TrackKeepingController] = []
@@ -372,8 +376,9 @@ class Autopilot(Learner):
         def act(observations: np.ndarray) -> np.ndarray:
             n = len(np.asarray(observations).reshape(-1, OBS_DIM))
             if not controllers or controllers[0].n != n:
-                controllers[:] = [TrackKeepingController(self.config, self.gains, n)]
-            return np.clip(controllers[0].rudder_command(observations, interval) / MAX_RUDDER_RAD, -1.0, 1.0)
+                controllers[:] = [self._new_controller(self.gains, n)]
+            return np.clip(controllers[0].rudder_command(observations, interval) / controllers[0].max_rudder_rad,
+                           -1.0, 1.0)
 
         return ContinuousPolicy(act, interval, float(self.config.continuous_change_deg))
 
@@ -381,9 +386,12 @@ class Autopilot(Learner):
         """Forget the per-vessel state of :meth:`act` (the next call starts fresh episodes)."""
         self._act_controller = None
 
+    def _new_controller(self, gains: Gains | np.ndarray, n: int) -> TrackKeepingController:
+        return TrackKeepingController(self.config, gains, n, getattr(self.spec, "max_rudder_angle_rad", None))
+
     def _controller_for(self, n: int) -> TrackKeepingController:
         if self._act_controller is None or self._act_controller.n != n:
-            self._act_controller = TrackKeepingController(self.config, self.gains, n)
+            self._act_controller = self._new_controller(self.gains, n)
         return self._act_controller
 
     # ---- the search
@@ -406,7 +414,7 @@ class Autopilot(Learner):
         if self._population is None:
             self._population = self.search.ask()
         gains = np.repeat(self.space.to_gains(self._population), len(self.run.scenarios), axis=0)
-        self._search_controller = TrackKeepingController(self.config, gains, self._env.num_envs)
+        self._search_controller = self._new_controller(gains, self._env.num_envs)
         self._obs = self._env.reset()
         nan = np.full(self._env.num_envs, np.nan)
         self._results = {key: nan.copy() for key in ("fraction", "min_margin_m", "rudder_changes", "length")}

@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
 
 #: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
@@ -53,7 +54,7 @@ class RunConfig:
 
     channel: str = "porto-sudeste"  # paper IV-A
     scenarios: tuple[str, ...] = ("E04", "E08", "F04", "F08")  # paper IV-D multi-scenario training
-    steps: int = 6_000_000  # paper IV-D: 6e6 collected experiences
+    steps: int = PAPER_BUDGET_EXPERIENCES  # paper IV-D: 6e6 collected experiences
     seed: int = 0
     n_vessels: int = 64  # vessels stepped together in the batch environment
     dt: float = 2.0  # Delta T_train, paper IV-C

@@ -46,6 +46,7 @@ from algorithms.common.schedules import (
     PAPER_EPSILON_START,
     linear_schedule,
 )
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 
 EDGE_FIELDS = ("edges_dist_to_path", "edges_cog_error", "edges_rate_of_turn", "edges_lat_wind_vel",
                "edges_lat_curr_vel", "edges_dist_to_waypoint", "edges_next_seg_diff_angle")
@@ -199,7 +200,7 @@ class TabularQLearning(Learner):
                                                   "table_rows")
     #: the paper's budget (IV-D, 6e6 experiences): a table update costs microseconds per experience, so the
     #: simulator sets the pace and the full budget takes minutes on two cores.
-    default_steps: ClassVar[int] = 6_000_000
+    default_steps: ClassVar[int] = PAPER_BUDGET_EXPERIENCES
 
     def __init__(self, spec: Any, config: Config, seed: int, run: RunConfig | None = None):
         super().__init__(spec, config, seed, run)

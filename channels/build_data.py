@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from channels.geometry import wrap_angle
+from channels.model import WAYPOINT_SPACING_M
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -44,7 +45,7 @@ class RouteSpec:
     radii_m: Sequence[float]
     width_m: float
     min_depth_m: float
-    waypoint_spacing_m: float = 650.0
+    waypoint_spacing_m: float = WAYPOINT_SPACING_M
     header: str = ""
     frame: dict[str, object] | None = None
     tidal_current: dict[str, object] | None = None

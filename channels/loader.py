@@ -16,7 +16,7 @@ from typing import Any
 
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import describe, is_number, kind_hint, read_toml
-from channels.model import Channel, Frame, TidalCurrentParams
+from channels.model import WAYPOINT_SPACING_M, Channel, Frame, TidalCurrentParams
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -119,7 +119,7 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
         left_margin=geometry["left_margin"],
         right_margin=geometry["right_margin"],
         min_depth_m=geometry["min_depth_m"],
-        waypoint_spacing_m=geometry.get("waypoint_spacing_m", 650.0),
+        waypoint_spacing_m=geometry.get("waypoint_spacing_m", WAYPOINT_SPACING_M),
         frame=frame,
         tidal_current=tidal,
         path=path,

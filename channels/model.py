@@ -54,6 +54,8 @@ GEOMETRY_TOLERANCE_M = 0.01
 #: Largest coordinate magnitude accepted, m (local frame; far beyond any channel, small enough that squared
 #: distances cannot overflow).
 MAX_COORDINATE_M = 1e9
+#: Way-point spacing along the path, m (paper III-B: way-points every 650 m)
+WAYPOINT_SPACING_M = 650.0
 #: Most way-points a channel may have (``waypoint_spacing_m`` too small for the channel length otherwise).
 MAX_WAYPOINTS = 10_000
 
@@ -118,7 +120,7 @@ class Channel:
     left_margin: np.ndarray
     right_margin: np.ndarray
     min_depth_m: float
-    waypoint_spacing_m: float = 650.0
+    waypoint_spacing_m: float = WAYPOINT_SPACING_M
     notes: str = ""
     frame: Frame | None = None
     tidal_current: TidalCurrentParams | None = None

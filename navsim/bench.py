@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navsim.env.spec import APPROACH_SPEED_MPS, RUDDER_LEVELS
 from navsim.fields.grid import FieldGrid, FieldSet
 from navsim.physics import reference
 from navsim.physics.simulator import BatchSimulator
@@ -37,7 +38,7 @@ def _start_state(n: int, rng: np.random.Generator) -> np.ndarray:
     s[:, 0] = rng.uniform(-2000, 2000, n)
     s[:, 1] = rng.uniform(-2000, 2000, n)
     s[:, 2] = rng.uniform(-np.pi, np.pi, n)
-    s[:, 3] = 4.0
+    s[:, 3] = APPROACH_SPEED_MPS
     return s
 
 
@@ -65,7 +66,7 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
         sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=2.0, arch=arch)
         s0 = _start_state(n, rng)
         sim.set_state(s0)
-        sim.set_rudder_levels(rng.choice([-0.5, -0.2, 0.0, 0.2, 0.5], n))
+        sim.set_rudder_levels(rng.choice(RUDDER_LEVELS, n))
         sim.set_field_ids(np.zeros(n, np.int32), np.ones(n, np.int32))
 
         def run_taichi(sim=sim):

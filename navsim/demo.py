@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from navsim.env.spec import APPROACH_SPEED_MPS
 from navsim.fields.grid import FieldGrid, FieldSet, current_vector_towards, wind_vector_from
 from navsim.physics.simulator import BatchSimulator
 
@@ -35,7 +36,7 @@ def run_demo(*, duration_s: float = 1800.0, current_kn: float = 1.0, current_tow
     sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields)
     state = np.zeros((n, 7))
     state[:, 0] = np.arange(n) * 400.0  # abreast, 400 m apart, heading north at the approach speed
-    state[:, 3] = 4.0
+    state[:, 3] = APPROACH_SPEED_MPS
     sim.set_state(state)
     sim.set_field_ids(np.zeros(n, np.int32), np.ones(n, np.int32))
     levels = np.array([p[1] for p in RUDDER_PROGRAMS])

@@ -14,13 +14,13 @@ import textwrap
 
 import numpy as np
 
+from algorithms.trainer import ADOPTION_FRACTION
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
 from paper_figures.data_io import Table, read_table, write_table
 from paper_figures.figure_runs import RunData
 from paper_figures.style import algo_colour, algo_label, figure_grid, save_figure
 
 #: paper IV-D: "the policy can be adopted as soon as the evaluation satisfies ... 95 % of the channel"
-ADOPTION_FRACTION = 0.95
 GRID_POINTS = 400
 PAPER_PAIR = ("apex-dqn", "ppo")
 #: learners whose episodes are segment episodes (comparable rewards and lengths); the autopilot's search
@@ -281,7 +281,7 @@ def draw_fig26(data_path, png_path) -> None:
     right.plot(rows["env_steps"], rows["mean"], color=algo_colour("autopilot"), label="best gains, greedy")
     right.fill_between(rows["env_steps"], rows["mean"] - rows["std"], rows["mean"] + rows["std"],
                        color=algo_colour("autopilot"), alpha=0.2, lw=0)
-    right.axhline(ADOPTION_FRACTION, color="k", ls="--", lw=0.9, label="95 % of the channel")
+    right.axhline(ADOPTION_FRACTION, color="k", ls="--", lw=0.9, label=f"{ADOPTION_FRACTION:.0%} of the channel")
     right.set_ylim(-0.02, 1.05)
     right.set_ylabel(f"fraction of the channel reached in {table.meta['eval_scenario']} (-)")
     right.legend(loc="lower right")

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from algorithms.registry import get_learner_class
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 
 #: The Table 4 wind variants of E08 (paper Fig. 21) and the other unseen scenarios (Fig. 22).
 WIND_VARIANTS = ("E08WM20-", "E08WM20+", "E08WD250", "E08WD290")
@@ -97,8 +98,8 @@ PAPER = Profile(
     description="paper IV-D: Ape-X DQN and PPO, 3 trials x 6e6 experiences on E04/E08/F04/F08; baselines beyond "
                 "the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds each",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), 6_000_000),
-        AlgoPlan("ppo", (0, 1, 2), 6_000_000),
+        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
         AlgoPlan("fqi", (0, 1, 2)),
         AlgoPlan("q-learning", (0, 1, 2)),
         AlgoPlan("autopilot", (0, 1, 2)),
@@ -127,10 +128,10 @@ PAPER_CORE = Profile(
                 "each baseline: FQI (6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular "
                 "Q-learning (6e6) and the autopilot (1e6)",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), 6_000_000),
-        AlgoPlan("ppo", (0, 1, 2), 6_000_000),
+        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
         AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
-        AlgoPlan("q-learning", (0,), 6_000_000, {"eval_every_iterations": "200"}),
+        AlgoPlan("q-learning", (0,), PAPER_BUDGET_EXPERIENCES, {"eval_every_iterations": "200"}),
         AlgoPlan("autopilot", (0,)),
     ),
 )

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
 from paper_figures.fig_training import ADOPTION_FRACTION, adoption_steps, aggregate
@@ -27,7 +28,7 @@ from paper_figures.style import algo_label
 
 AGREES, DIFFERS, MISSING = "agrees", "DIFFERS", "not available"
 #: paper IV-D: 6e6 experiences in less than 1 h 30 min on 48 cores
-PAPER_BUDGET, PAPER_HOURS, PAPER_CORES = 6_000_000, 1.5, 48
+PAPER_BUDGET, PAPER_HOURS, PAPER_CORES = PAPER_BUDGET_EXPERIENCES, 1.5, 48
 #: SOG agreement rule: both ends of our range within this of the paper's
 SOG_TOLERANCE_MPS = 0.3
 #: human-like rudder: channel.md sec. 4 acceptance criteria, "fewer than ~2-4 commands per minute"

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from algorithms.common.replay import DEFAULT_CAPACITY, DEFAULT_IS_BETA, DEFAULT_PRIORITY_ALPHA
+from algorithms.common.schedules import PAPER_EPSILON_DECAY_STEPS, PAPER_EPSILON_END, PAPER_EPSILON_START
 from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE, SHARED_N_ACTORS
 
 #: gamma^k of an n-step transition (0 if it ended terminal): the replay's column beyond (s, a, r, s')
@@ -49,9 +51,9 @@ class ApexConfig:
     learning_rate: float = SHARED_LEARNING_RATE
     adam_eps: float = 1e-8  # torch / RLlib DQN default
     batch_size: int = SHARED_BATCH_SIZE
-    replay_capacity: int = 480_000  # N_buf = 4.8e5, FIFO removal of the oldest
-    priority_alpha: float = 0.6  # Ape-X paper / RLlib prioritized_replay_alpha
-    priority_beta: float = 0.4  # Ape-X paper / RLlib prioritized_replay_beta (fixed, no annealing)
+    replay_capacity: int = DEFAULT_CAPACITY  # N_buf = 4.8e5 (paper IV-C), FIFO removal of the oldest
+    priority_alpha: float = DEFAULT_PRIORITY_ALPHA  # Ape-X paper / RLlib prioritized_replay_alpha
+    priority_beta: float = DEFAULT_IS_BETA  # Ape-X paper / RLlib prioritized_replay_beta (fixed, no annealing)
     priority_eps: float = 1e-6  # RLlib prioritized_replay_eps
     replay_ratio: float = 4.0  # trained samples per collected experience (our choice, see the module docstring)
     learning_starts: int = 50_000  # RLlib Ape-X num_steps_sampled_before_learning_starts
@@ -61,9 +63,9 @@ class ApexConfig:
     double_q: bool = True  # RLlib APEX-DQN default (the paper's implementation); Eq. 13 as printed: False
     n_step: int = 3  # RLlib APEX-DQN / Ape-X paper; Eqs. 11 and 13 as printed: 1
     exploration: str = "linear"  # "linear" (paper Fig. 12) or "per-actor" (Ape-X eps_i)
-    epsilon_start: float = 1.0  # paper IV-C
-    epsilon_end: float = 0.1  # paper IV-C
-    epsilon_decay_steps: int = 2_000_000  # paper IV-C
+    epsilon_start: float = PAPER_EPSILON_START  # paper IV-C
+    epsilon_end: float = PAPER_EPSILON_END  # paper IV-C
+    epsilon_decay_steps: int = PAPER_EPSILON_DECAY_STEPS  # paper IV-C
     per_actor_base: float = 0.4  # Ape-X eps (Horgan et al. 2018)
     per_actor_alpha: float = 7.0  # Ape-X alpha
     n_actors: int = SHARED_N_ACTORS  # logical actors, each a slice of the vessels with its own parameters

@@ -28,13 +28,14 @@ from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunC
 from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 
 
 class ApexDQN(Learner):
     name = "apex-dqn"
     description = "Ape-X DQN: async actors, prioritized replay (the paper's method)"
     Config = ApexConfig
-    default_steps = 6_000_000  # paper IV-D
+    default_steps = PAPER_BUDGET_EXPERIENCES  # paper IV-D
     diagnostic_keys = ("loss", "td_error", "learner_updates_per_s", "experiences_per_s", "replay_size",
                        "mean_priority", "target_updates", "trained_samples", "actor_restarts")
 

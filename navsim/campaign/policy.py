@@ -11,11 +11,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from channels.campaign import CampaignFileError
-from navsim.env.spec import N_ACTIONS
+from navsim.env.spec import AMIDSHIPS
 from navsim.evaluation import Policy
 
-#: The amidships rudder action (0 deg), the middle of the N_ACTIONS rudder levels.
-AMIDSHIPS = N_ACTIONS // 2
+__all__ = ["AMIDSHIPS", "DelayedPolicy"]
 
 
 class DelayedPolicy:

@@ -16,7 +16,7 @@ In full-channel mode (evaluation) an episode runs from the entrance to the end o
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -60,6 +60,8 @@ class LearnerEnvInfo:
     n_actions: int = N_ACTIONS
     obs_names: tuple[str, ...] = OBS_NAMES
     control_interval_s: float = T_TRANSITION_S
+    #: the vessel's maximum rudder angle, rad (the rudder levels are fractions of it; paper III-C: 35 deg)
+    max_rudder_angle_rad: float = field(default_factory=lambda: load_vessel().max_angle_rad)
 
 
 EPISODE_KEYS = ("return", "length", "fraction", "min_margin_m", "min_margin_at_fraction", "collided", "reason",

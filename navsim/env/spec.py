@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import math
 
+from navsim.physics.simulator import CONTROL_INTERVAL_S
+
 OBS_NAMES = (
     "dist_to_path", "cog_error", "rate_of_turn", "lat_wind_vel", "lat_curr_vel", "dist_to_waypoint",
     "next_seg_diff_angle",
@@ -37,7 +39,10 @@ OBS_DIM = len(OBS_NAMES)
 #: Rudder levels of paper III-C as a fraction of the maximum angle (35 deg): -50, -20, 0, +20, +50 %.
 RUDDER_LEVELS = (-0.5, -0.2, 0.0, 0.2, 0.5)
 N_ACTIONS = len(RUDDER_LEVELS)
-T_TRANSITION_S = 10.0  # paper III-C
+#: T_transition = 10 s (paper III-C): defined once, as the simulator's control interval
+T_TRANSITION_S = CONTROL_INTERVAL_S
+#: Index of the amidships (0 %) rudder level
+AMIDSHIPS = RUDDER_LEVELS.index(0.0)
 
 REWARD_K = 10.0  # paper III-D (Fig. 6: K = 10 adopted)
 COLLISION_PENALTY = -10.0  # Eq. 10
