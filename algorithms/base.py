@@ -20,6 +20,7 @@ import numpy as np
 
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
+from navsim.timing import EVAL_DT_S, TRAIN_DT_S
 
 #: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
 #: RLlib-based training most likely used (learners.md §6.2: an effective horizon of ~100 actions, 17 min).
@@ -57,11 +58,11 @@ class RunConfig:
     steps: int = PAPER_BUDGET_EXPERIENCES  # paper IV-D: 6e6 collected experiences
     seed: int = 0
     n_vessels: int = 64  # vessels stepped together in the batch environment
-    dt: float = 2.0  # Delta T_train, paper IV-C
+    dt: float = TRAIN_DT_S  # Delta T_train, paper IV-C
     steps_per_iteration: int = 1000  # N_step-per-iter, paper IV-C
     eval_every_iterations: int = 10  # paper IV-D: evaluation every 10 training iterations
     eval_scenario: str = "E10"  # paper IV-D: unseen, among the most critical
-    eval_dt: float = 0.1  # Delta T_eval, paper IV-C
+    eval_dt: float = EVAL_DT_S  # Delta T_eval, paper IV-C
     checkpoint_every_iterations: int = 50
     gamma: float = DEFAULT_GAMMA
 

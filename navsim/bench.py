@@ -15,6 +15,7 @@ from navsim.env.spec import APPROACH_SPEED_MPS, RUDDER_LEVELS
 from navsim.fields.grid import FieldGrid, FieldSet
 from navsim.physics import reference
 from navsim.physics.simulator import BatchSimulator
+from navsim.timing import TRAIN_DT_S
 
 DEFAULT_SIZES = (1, 64, 1024, 16384, 65536)
 
@@ -63,7 +64,7 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
     rng = np.random.default_rng(1)
     rows = []
     for n in sizes:
-        sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=2.0, arch=arch)
+        sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch)
         s0 = _start_state(n, rng)
         sim.set_state(s0)
         sim.set_rudder_levels(rng.choice(RUDDER_LEVELS, n))

@@ -27,7 +27,7 @@ from navsim.env import kernels as K  # noqa: N812 (column constants)
 from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, BatchChannelEnv
 from navsim.env.spec import REASON_NAMES, T_TRANSITION_S
 from navsim.files import atomic_path
-from navsim.physics.simulator import EVAL_DT_S
+from navsim.timing import EVAL_DT_S
 
 Policy = Callable[[np.ndarray], np.ndarray]
 

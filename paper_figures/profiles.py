@@ -24,6 +24,7 @@ from pathlib import Path
 
 from algorithms.registry import get_learner_class
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from navsim.timing import EVAL_DT_S
 
 #: The Table 4 wind variants of E08 (paper Fig. 21) and the other unseen scenarios (Fig. 22).
 WIND_VARIANTS = ("E08WM20-", "E08WM20+", "E08WD250", "E08WD290")
@@ -68,7 +69,7 @@ class Profile:
     #: Fig. 11 panels: the flood and the ebb scenario whose current is drawn
     flood_scenario: str = "F08"
     ebb_scenario: str = "E08"
-    eval_dt: float = 0.1  # paper IV-C: Delta T_eval
+    eval_dt: float = EVAL_DT_S  # paper IV-C: Delta T_eval
 
     def plan_for(self, algo: str) -> AlgoPlan:
         for plan in self.algos:

@@ -21,6 +21,7 @@ import numpy as np
 from channels.errors import NavsimError
 from channels.files import read_text
 from navsim.files import atomic_write_text
+from navsim.timing import EVAL_DT_S
 
 STEM = "evaluation"
 _COLUMNS_KEY = "columns"
@@ -122,7 +123,7 @@ def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
                            f"{str(exc)[:80]})") from None
 
 
-def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out_dir: Path, *, dt: float = 0.1,
+def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out_dir: Path, *, dt: float = EVAL_DT_S,
                     log=print) -> TransitData:
     """Evaluate the run's best available policy in ``scenarios`` at ``dt`` (or read the cached result)."""
     from algorithms.runner import load_policy

@@ -41,7 +41,8 @@ from navsim.env.spec import (
 from navsim.errors import SimulationInputError
 from navsim.fields.scenario import build_scenario_fields
 from navsim.geometry import ChannelGeometry
-from navsim.physics.simulator import TRAIN_DT_S, BatchSimulator, substeps_for
+from navsim.physics.simulator import BatchSimulator, substeps_for
+from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
 MODES = ("segment", "full")

@@ -19,7 +19,7 @@ from channels.scenarios import Scenario
 from navsim.env.batch import BatchChannelEnv
 from navsim.env.spec import COLLISION_PENALTY, REWARD_K
 from navsim.errors import SimulationInputError
-from navsim.physics.simulator import TRAIN_DT_S
+from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
 

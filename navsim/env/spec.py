@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from navsim.physics.simulator import CONTROL_INTERVAL_S
+from navsim.timing import CONTROL_INTERVAL_S
 
 OBS_NAMES = (
     "dist_to_path", "cog_error", "rate_of_turn", "lat_wind_vel", "lat_curr_vel", "dist_to_waypoint",

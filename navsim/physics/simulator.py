@@ -17,11 +17,9 @@ from navsim.physics.kernels import STATE_WIDTH, VALID, physics_kernels
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
 from navsim.runtime import ensure_init, ti
+from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
-CONTROL_INTERVAL_S = 10.0  # T_transition, paper III-C
-TRAIN_DT_S = 2.0  # Delta T_train, paper IV-C
-EVAL_DT_S = 0.1  # Delta T_eval, paper IV-C
 _PRECISIONS = {"float32": np.float32, "float64": np.float64}
 
 
