@@ -1,10 +1,10 @@
 """A track-keeping autopilot, the classical baseline of fast-time ship simulation (issue 11, paper Section I).
 
 Fast-time simulators steer with a "numerical pilot": SHIPMA's track-keeping autopilot responds to track and
-course deviations and anticipates curves by a user "anticipation distance" (channel.md §6). This module is
-that controller, built on the learners' interface and constraints: it reads only the 7-value observation
-(spec.py, Table 1/2), so it runs on any channel file with no per-channel code, and in its discrete mode it
-commands the paper's rudder levels {0, +-20 %, +-50 %} held for 10 s, as the learners do.
+course deviations and anticipates curves by a user "anticipation distance" (MARIN/Deltares SHIPMA
+capabilities). This module is that controller, built on the learners' interface and constraints: it reads
+only the 7-value observation (spec.py, Table 1/2), so it runs on any channel file with no per-channel code,
+and in its discrete mode it commands the paper's rudder levels {0, +-20 %, +-50 %} held for 10 s, as the learners do.
 
 The control law, per vessel and per control step (angles in rad, + = clockwise / starboard):
 
@@ -22,7 +22,8 @@ The control law, per vessel and per control step (angles in rad, + = clockwise /
    ``I = integral of atan2(-e, D) dt`` (a drift trim on the cross-track error, clamped for anti-windup).
    The derivative of the course error is taken as ``-rate_of_turn`` (observed; no differencing).
 4. **Output**: ``continuous``: ``delta`` clipped to the vessel's maximum angle (35 deg for the paper's
-   Suezmax); the steering gear of the physics model (2.32 deg/s, 1 s lag; physics.md §5.1) rate-limits it.
+   Suezmax); the steering gear of the physics model (2.32 deg/s, the SOLAS II-1/29 minimum; 1 s lag as in
+   Fossen's MSS toolbox) rate-limits it.
    ``discrete``: the level of :data:`~navsim.env.spec.RUDDER_LEVELS` nearest to ``delta / maximum angle``,
    with a hysteresis: the previous level is kept unless another one is nearer by more than ``hysteresis``
    (fraction of the maximum angle).
@@ -76,12 +77,13 @@ class AutopilotConfig:
     """Every gain, bound and setting of the autopilot and its search, with its source."""
 
     # --- initial gains (the start of the search); from a quick LOS study of this ship and channel that
-    #     completed calm and the flood scenarios (issue 11 brief; physics.md §0.8 reports the feasibility)
+    #     completed calm and the flood scenarios (issue 11 brief; measured: an independent LOS + PD run on this
+    #     physics model completed them)
     look_ahead_m: float = 400.0  # LOS look-ahead D (about 1.5 Loa; Fossen 2011 §10.3.2 suggests 2-5 L)
     kp: float = 1.5  # rad of rudder per rad of course error
     kd_s: float = 60.0  # rad of rudder per rad/s of rate of turn
     ki_per_s: float = 0.0  # rad of rudder per rad*s of integrated LOS angle (0: PD)
-    anticipation_m: float = 500.0  # SHIPMA anticipation distance (channel.md §6)
+    anticipation_m: float = 500.0  # SHIPMA's anticipation distance (MARIN/Deltares SHIPMA); 500 m is our choice
     anticipation_mode: str = "line"  # "line": LOS on the next segment; "heading": add its heading change
     integral_limit_deg: float = 5.0  # anti-windup: |Ki * I| <= this (a trim, not a steering term)
     hysteresis: float = 0.05  # discrete mode: keep the previous level unless another is nearer by this
@@ -103,11 +105,11 @@ class AutopilotConfig:
     kd_bounds: tuple[float, ...] = (5.0, 300.0)  # s, log box
     ki_bounds: tuple[float, ...] = (0.0, 0.01)  # 1/s, linear box (0.01: 50 m off for 100 s -> 7 deg)
     anticipation_bounds: tuple[float, ...] = (0.0, WAYPOINT_SPACING_M)  # m, linear box; 650 m = a path segment of the
-    #                                                        Porto Sudeste reconstruction (channel.md §5.A)
+    #                                                        Porto Sudeste reconstruction (paper IV-C: L_segment)
     # --- the search objective (per scenario, averaged)
-    margin_target_m: float = 24.0  # 0.5 B of the Suezmax: PIANC/pilot acceptance criterion (channel.md §4)
+    margin_target_m: float = 24.0  # 0.5 B of the Suezmax: typical pilot acceptance margin (our assumption, unverified)
     margin_weight: float = 0.5  # penalty for a hull-to-margin distance of 0 (linear up to the target)
-    rudder_change_weight: float = 0.02  # per rudder change per minute (pilots: < 2-4 /min, channel.md §4)
+    rudder_change_weight: float = 0.02  # per rudder change per minute (pilots: < 2-4 /min; our assumption, unverified)
     search_checks_per_action: int = 5  # geometry checks per 10 s action in search episodes (every 2 s)
     search_max_steps: int = 800  # time limit of a search episode (8,000 s, about 2x a transit)
 

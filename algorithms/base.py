@@ -23,7 +23,8 @@ from channels.errors import NavsimError
 from navsim.timing import EVAL_DT_S, TRAIN_DT_S
 
 #: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
-#: RLlib-based training most likely used (learners.md §6.2: an effective horizon of ~100 actions, 17 min).
+#: RLlib-based training most likely used (our reasoning: an effective horizon 1 / (1 - gamma) of ~100 actions,
+#: 17 min at 10 s per action).
 DEFAULT_GAMMA = 0.99
 
 

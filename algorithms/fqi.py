@@ -78,7 +78,7 @@ class Config:
     # 325 s = 33 actions, paper III-B/IV-C); the bound 2 gamma^N B_r / (1 - gamma)^2 is vacuous at gamma = 0.99
     n_regression_iterations: int = 40
     # experiences per collection round; each round ends with the regressions (50k tuples: about 5 s per
-    # Extra-Trees fit on two cores, learners.md §4.4)
+    # Extra-Trees fit on two cores; measured with scikit-learn 1.9.1, n_jobs=2, 50 trees)
     round_steps: int = 50_000
     # behaviour of the first round: uniformly random (Ernst et al. 2005 collect with a random policy)
     first_round_epsilon: float = 1.0
@@ -164,7 +164,8 @@ class FittedQIteration(Learner):
     diagnostic_keys: ClassVar[tuple[str, ...]] = ("epsilon", "dataset_size", "fqi_round", "q_delta_max",
                                                   "q_delta_mean", "q_mean", "regression_s")
     #: 1e5 experiences = two collection rounds. Not the paper's 6e6: fully grown Extra-Trees grow with the
-    #: data (about 10 M nodes, 0.7 GB, and 20 s per regression at 1e5 tuples on two cores, learners.md §4.4),
+    #: data (about 10 M nodes, 0.7 GB, and 20 s per regression at 1e5 tuples on two cores; measured with
+    #: scikit-learn 1.9.1),
     #: so 6e6 tuples would need about 40 GB per model. Measured: 6e4 experiences in two rounds of N = 20 took
     #: 5 CPU-minutes and 3.9 GB peak memory (a 0.55 GB checkpoint); the default run needs about 15 CPU-minutes.
     default_steps: ClassVar[int] = 100_000

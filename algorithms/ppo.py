@@ -81,7 +81,7 @@ class PPOConfig:
     normalize_advantages: bool = True  # per minibatch, as baselines/CleanRL
     adam_eps: float = PPO_ADAM_EPS
     orthogonal_init: bool = True  # baselines/CleanRL: gain sqrt 2, policy head 0.01, value head 1
-    torch_threads: int = 1  # learners.md §5.2: 1 thread is fastest for this MLP
+    torch_threads: int = 1  # measured: 1 thread is fastest for this MLP (see common/networks.py)
 
 
 # ------------------------------------------------------------------ the pieces, testable on their own

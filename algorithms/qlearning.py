@@ -75,7 +75,7 @@ class Config:
     edges_dist_to_waypoint: tuple[float, ...] = (0.1, 0.25, 0.45)
     # context (III-B), radians, unscaled: straight ahead, gentle and sharp bends to either side (3 and 11 deg)
     edges_next_seg_diff_angle: tuple[float, ...] = (-0.2, -0.05, 0.05, 0.2)
-    # dense table up to this many cells (1e7 float64 = 80 MB), sparse beyond (learners.md §6.2)
+    # dense table up to this many cells (1e7 float64 = 80 MB), sparse beyond (our choice)
     dense_max_cells: int = 10_000_000
     # "auto" (dense up to dense_max_cells), "dense" or "sparse"
     table: str = "auto"
@@ -83,7 +83,7 @@ class Config:
     q_init: float = 0.0
     # "visit": alpha = 1 / (1 + n(s, a))^omega (Even-Dar & Mansour 2003, polynomial rates); "constant": lr
     lr_schedule: str = "visit"
-    # the constant learning rate (learners.md §6.2: 0.1)
+    # the constant learning rate (our choice: 0.1)
     lr: float = 0.1
     # omega of the visit-count schedule, in (0.5, 1] for convergence (Even-Dar & Mansour 2003); 0.8 is theirs
     lr_omega: float = 0.8

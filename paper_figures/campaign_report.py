@@ -214,7 +214,7 @@ def write_report(out_dir: str | Path, *, spec: Any, channel: Any, vessel: Any, r
                      f"{int(timing.get('chunks', 0))} batched simulation(s).")
     lines += [
         "",
-        "## Acceptance criteria (typical pilot practice, channel.md section 4; configurable)",
+        "## Acceptance criteria (our assumption of typical pilot practice, not a published standard; configurable)",
         "",
         "| criterion | limit |",
         "|---|---|",

@@ -31,7 +31,7 @@ AGREES, DIFFERS, MISSING = "agrees", "DIFFERS", "not available"
 PAPER_BUDGET, PAPER_HOURS, PAPER_CORES = PAPER_BUDGET_EXPERIENCES, 1.5, 48
 #: SOG agreement rule: both ends of our range within this of the paper's
 SOG_TOLERANCE_MPS = 0.3
-#: human-like rudder: channel.md sec. 4 acceptance criteria, "fewer than ~2-4 commands per minute"
+#: human-like rudder: typical pilot practice (our assumption, unverified), "fewer than ~2-4 commands per minute"
 RUDDER_CHANGES_PER_MIN = (2.0, 4.0)
 #: convergence: experiences until the mean reward curve first reaches this share of its final level
 CONVERGENCE_SHARE = 0.9
@@ -251,7 +251,7 @@ def claim_rudder(ctx: FigureContext) -> Claim:
     ours = (f"{per_min:.2f} command changes/min ({s['rudder_changes']} in {s['duration_s']:.0f} s, one every "
             f"{interval:.0f} s), mean |rudder| {float(s['mean_abs_rudder_deg']):.1f} deg{_incomplete(s)}")
     low, high = RUDDER_CHANGES_PER_MIN
-    rule = f"(pilots' criterion, channel.md sec. 4: fewer than ~{low:g}-{high:g} commands per minute)"
+    rule = f"(typical pilot practice, our assumption: fewer than ~{low:g}-{high:g} commands per minute)"
     if s["reason"] != "channel_end":
         verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}, no full maneuver to judge {rule}"
     elif per_min <= low:

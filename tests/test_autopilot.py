@@ -32,7 +32,7 @@ from navsim.errors import SimulationInputError
 from navsim.evaluation import evaluate_policy
 
 MAX_RUDDER_DEG = 35.0
-GEAR_RATE_DEG_S = 2.32  # physics.md §5.1
+GEAR_RATE_DEG_S = 2.32  # SOLAS II-1/29: 35 deg one side to 30 deg the other in 28 s
 
 
 def make_obs(cross_m=0.0, cog_error=0.0, rot=0.0, dwp_m=600.0, next_diff=0.0) -> np.ndarray:

@@ -65,7 +65,8 @@ class NStepAccumulator:
     Slot ``t % n`` holds the transition that started at step t. Every step adds gamma^k r_t to the open
     transitions; a transition is emitted when it spans n steps or when its vessel's episode ends: a
     terminated end gives discount 0, a truncated end keeps gamma^k and bootstraps from the final observation
-    (so no return is cut at the wrong discount, the fragment-tail defect of learners.md §1.3).
+    (so no return is cut at the wrong discount, the fragment-tail defect of RLlib's old-stack ``adjust_nstep``,
+    which truncates n at a fragment end but still bootstraps with gamma^n).
     """
 
     def __init__(self, n: int, n_vessels: int, obs_dim: int, gamma: float):

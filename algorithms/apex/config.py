@@ -1,6 +1,7 @@
 """Ape-X DQN settings: the paper's values (IV-C) as defaults, each with its source and interpretation.
 
-How each paper setting is interpreted (learners.md §1.3 lists the ambiguities of RLlib's Ape-X):
+How each paper setting is interpreted (the ambiguities are those of RLlib's APEX-DQN, ``ApexDQNConfig`` in
+ray-project/ray ``rllib/algorithms/apex_dqn/apex_dqn.py``):
 
 * ``target_update_every = 800_000`` (T_theta = 8e5 "steps of experience tuples"): counted in *trained
   samples* (gradient steps x batch size), as RLlib's Ape-X counts it. At the default replay ratio of 1
@@ -16,7 +17,8 @@ How each paper setting is interpreted (learners.md §1.3 lists the ambiguities o
 * ``actor_sync_every = 400``: T_actor is not given in the paper; RLlib's Ape-X default
   (max_weight_sync_delay = 400 experiences) is used.
 * Targets: Eqs. 11 and 13 are written one-step with a plain max, but the paper ran RLlib's APEX-DQN, whose
-  defaults are 3-step returns and the double-Q target (learners.md §1.2-1.3). We follow the implementation:
+  defaults are 3-step returns and the double-Q target (RLlib ``n_step=3``, ``double_q=True``; Horgan et al. 2018
+  also use 3-step double-Q). We follow the implementation:
   ``n_step = 3`` (exact at episode ends: a truncated end keeps gamma^k and bootstraps from the final
   observation, a terminal end does not bootstrap) and ``double_q = True`` (argmax from the online net, value
   from the target net). ``n_step = 1, double_q = False`` gives the equations as printed. Measured on Porto
@@ -77,4 +79,4 @@ class ApexConfig:
     backend: str = "local"  # "local" or "ray" (actors as Ray actors)
     ray_address: str = ""  # Ray cluster address; "" starts a local Ray instance
     ray_replay_shards: int = 1  # Ray backend: replay memory shards
-    torch_threads: int = 1  # learners.md §5.2: 1 thread is fastest for this MLP
+    torch_threads: int = 1  # measured: 1 thread is fastest for this MLP (see common/networks.py)

@@ -291,7 +291,7 @@ class _ProcessActors:
     def __init__(self, make_env: MakeEnv, config: ApexConfig, run: RunConfig, weights, env_steps: int):
         import multiprocessing as mp
 
-        ctx = mp.get_context("spawn")  # Taichi must never be forked (perf_ecosystem.md §1.4)
+        ctx = mp.get_context("spawn")  # Taichi must never be forked (measured: a fork after ti.init hangs)
         flat = flatten_weights(weights)
         self.shared = ctx.Array("f", len(flat))
         np.frombuffer(self.shared.get_obj(), dtype=np.float32)[:] = flat

@@ -30,7 +30,7 @@ from algorithms.base import RunConfig
 from channels.errors import NavsimError
 
 SAMPLE_BATCHES_PER_CALL = 8  # prioritized batches fetched per replay RPC (amortises ~2-4 ms per call)
-PREFETCH_CALLS = 2  # sample calls kept in flight (perf_ecosystem.md §4)
+PREFETCH_CALLS = 2  # sample calls kept in flight (our choice: hides the replay RPC latency behind SGD)
 
 
 class RayUnavailableError(NavsimError):

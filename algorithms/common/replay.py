@@ -7,10 +7,10 @@
   first once the memory is full (the paper's "periodically remove old experiences", Algorithm 2 line 10).
 * :class:`UniformReplay`: the same API with uniform sampling, unit weights and no priorities.
 
-Columns (``learners.md`` §6.1): ``obs`` (N, 7) float32, ``action`` (N,) int64, ``reward`` (N,) float32,
-``next_obs`` (N, 7) float32, ``terminated`` (N,) bool, ``truncated`` (N,) bool, plus any extra columns
-given as ``{name: (shape, dtype)}``. Keep ``terminated`` (no bootstrap) and ``truncated`` (segment end:
-bootstrap) apart; neither buffer merges them.
+Columns (our design; the terminated/truncated split is Gymnasium's step API): ``obs`` (N, 7) float32,
+``action`` (N,) int64, ``reward`` (N,) float32, ``next_obs`` (N, 7) float32, ``terminated`` (N,) bool,
+``truncated`` (N,) bool, plus any extra columns given as ``{name: (shape, dtype)}``. Keep ``terminated``
+(no bootstrap) and ``truncated`` (segment end: bootstrap) apart; neither buffer merges them.
 
 Neither class is thread-safe: one owner (the learner process or thread) adds, samples and updates.
 """
@@ -50,7 +50,7 @@ ColumnSpec = tuple[tuple[int, ...], DTypeLike]
 
 
 def default_columns(obs_dim: int = DEFAULT_OBS_DIM) -> dict[str, ColumnSpec]:
-    """The step-record columns of ``learners.md`` §6.1 for observations of ``obs_dim`` float32 values."""
+    """The step-record columns of the module docstring for observations of ``obs_dim`` float32 values."""
     return {
         "obs": ((obs_dim,), np.float32),
         "action": ((), np.int64),

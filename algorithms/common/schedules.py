@@ -1,7 +1,7 @@
 """Exploration schedules: the paper's linear ε decay and Ape-X's fixed per-actor ε.
 
 Both return plain floats / numpy arrays; the counter they are evaluated at (sampled env steps, trained
-samples, ...) is the caller's choice and should be named where it is used (``learners.md`` §6.1).
+samples, ...) is the caller's choice and should be named where it is used (our convention).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Because the children of node ``n`` are the two consecutive entries ``2n, 2n + 1`
 ``(L, 2)`` holds in row ``n`` exactly the children of node ``n``; every level-by-level step below is one
 gather of those rows, so a batch costs O(B log L) numpy work and no per-item Python loop.
 
-Pitfalls avoided (see ``learners.md`` §2.1):
+Pitfalls avoided (our design; the first is numpy's documented behaviour, see ``numpy.ufunc.at``):
 
 * updates recompute each touched parent from its two children (never a fancy-index ``+=`` of deltas,
   which drops updates when a batch repeats an index); within one batch the last write to a leaf wins;
