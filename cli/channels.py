@@ -15,7 +15,7 @@ from cli.errors import reports_errors
 
 @click.group("channels")
 def channels() -> None:
-    """Channel files: list, check, show."""
+    """Channel files: list, check, show, generate."""
 
 
 @channels.command("list")
@@ -72,6 +72,52 @@ def show_command(channel_name: str, scenario_name: str | None, scenario_file: Pa
     if geojson is not None:
         geojson.write_text(json.dumps(to_geojson(channel), indent=1), encoding="utf-8")
         click.echo(f"wrote {geojson}")
+
+
+@channels.command("generate")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="seed of the layouts (channel i depends on (seed, i))")
+@click.option("--count", type=int, default=20, show_default=True, help="channel files to write")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="directory for the channel files (created)")
+@click.option("--vessel", default="suezmax", show_default=True, help="ship the layouts are sized and checked for")
+@click.option("--include-unnavigable", is_flag=True,
+              help="keep candidates that fail the feasibility check (for training); default: navigable only")
+@reports_errors
+def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_unnavigable: bool) -> None:
+    """Write COUNT random channel files (2-6 legs, 10-90 deg bends, 3-15 ship lengths radius, 3.5-6 beams wide,
+    synthetic tide), each valid for `navsim channels check`; navigable ones only unless told otherwise."""
+    from channels.generate import GeneratorSettings, generate_channels
+    from navsim.files import atomic_write_text
+    from navsim.maneuvers import steady_turning_radius_m
+    from navsim.vessels import load_vessel
+
+    ship = load_vessel(vessel)
+    radius = steady_turning_radius_m(vessel)
+    settings = GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=radius)
+    made, rejected = generate_channels(seed, count, settings, navigable_only=not include_unnavigable)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for channel in made:
+        load_channel_text_check(channel.toml, channel.name)
+        atomic_write_text(out_dir / f"{channel.name}.toml", channel.toml)
+    summary = {"seed": seed, "count": count, "vessel": vessel, "turning_radius_m": radius,
+               "navigable_only": not include_unnavigable, "rejected_candidates": rejected,
+               "channels": [{"name": c.name, "legs": len(c.pis) - 1, "bends_deg": [round(d, 2) for d in
+                                                                                  c.deflections_deg],
+                             "min_radius_m": round(c.min_radius_m, 1), "width_m": round(c.width_m, 2),
+                             "navigable": c.navigable} for c in made]}
+    atomic_write_text(out_dir / "generated.json", json.dumps(summary, indent=1))
+    click.echo(f"wrote {len(made)} channel files to {out_dir} (seed {seed}); steady turning radius of {vessel} at "
+               f"the largest rudder level: {radius:.0f} m; {rejected} candidate(s) rejected as not navigable")
+
+
+def load_channel_text_check(text: str, name: str) -> None:
+    """Validate a generated file's text as the loader would (raises ChannelFileError naming it)."""
+    import tomllib
+
+    from channels.loader import channel_from_document
+
+    channel_from_document(tomllib.loads(text), Path(f"{name}.toml"))
 
 
 @click.command("scenarios")

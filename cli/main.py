@@ -78,7 +78,7 @@ def turning_circle_cmd(vessel, speed_kn, depth, dt, as_json, plot_path, rudder):
         plot_turning_circle(result, plot_path)
     _print_result(result, as_json, ["vessel", "speed_kn", "rudder_deg", "rps", "advance_m", "transfer_m",
                                     "tactical_diameter_m", "advance_L", "transfer_L", "tactical_diameter_L",
-                                    "steady_speed_ratio", "imo_pass"])
+                                    "steady_speed_ratio", "steady_turning_radius_m", "imo_pass"])
 
 
 @maneuver.command("zigzag")

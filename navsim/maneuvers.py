@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from navsim.env.spec import APPROACH_SPEED_MPS, RUDDER_LEVELS
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import KNOT_MPS
 from navsim.physics.params import equilibrium_rps
@@ -51,6 +52,8 @@ class TurningResult(_JsonResult):
     imo_pass: bool
     imo_criteria: dict[str, float] = field(default_factory=dict)
     track: np.ndarray | None = field(default=None, repr=False)
+    #: steady turning radius U / |r| at the end of the turn (450 deg turned), m
+    steady_turning_radius_m: float = float("nan")
 
 
 @dataclass
@@ -143,8 +146,9 @@ def turning_circle(
     L = v.lpp_m
     criteria = {"advance_max_L": 4.5, "tactical_diameter_max_L": 5.0}
     ok = advance_m / L <= criteria["advance_max_L"] and tactical_m / L <= criteria["tactical_diameter_max_L"]
+    radius = float(np.hypot(track[-1, 4], track[-1, 5]) / max(abs(track[-1, 6]), 1e-12))
     return TurningResult(vessel, speed_kn, rudder_deg, depth_m, rps, advance_m, transfer_m, tactical_m,
-                         advance_m / L, transfer_m / L, tactical_m / L, steady, bool(ok), criteria, track)
+                         advance_m / L, transfer_m / L, tactical_m / L, steady, bool(ok), criteria, track, radius)
 
 
 def zigzag(
@@ -189,3 +193,14 @@ def zigzag(
     criteria = imo_zigzag_limits(v.lpp_m, speed_kn * KNOT_MPS, angle_deg)
     ok = os1 <= criteria["overshoot1_max_deg"] and os2 <= criteria.get("overshoot2_max_deg", math.inf)
     return ZigzagResult(vessel, speed_kn, angle_deg, depth_m, rps, os1, os2, bool(ok), criteria, track)
+
+
+def steady_turning_radius_m(vessel: str = "suezmax", *, rudder_fraction: float = max(RUDDER_LEVELS),
+                            depth_m: float = 19.0, speed_mps: float = APPROACH_SPEED_MPS) -> float:
+    """Steady turning radius (m) with ``rudder_fraction`` of the vessel's maximum angle from straight running
+    at ``speed_mps``: by default the paper's largest rudder level (50 %) at its 4 m/s in 19 m (III-C, IV-A/C).
+    """
+    v = load_vessel(vessel)
+    result = turning_circle(vessel, speed_kn=speed_mps / KNOT_MPS, rudder_deg=rudder_fraction * v.max_angle_deg,
+                            depth_m=depth_m)
+    return result.steady_turning_radius_m

@@ -1,0 +1,203 @@
+"""Generated channels: seeded random layouts for training a pilot on many channels and for testing it on
+channels it has never seen.
+
+A generated channel has 2-6 straight legs of 0.8-5 km joined by circular bends of 10-90 deg to either side,
+bend radii of 3-15 ship lengths, one width of 3.5-6 beams, the paper's 19 m depth (IV-A) and a synthetic
+flood/ebb pattern (``[tidal_current]``) whose directions are drawn relative to the legs, with its
+reference station on a bend. Channel ``i`` of seed ``S`` depends only on ``(S, i)``: the same seed gives the
+same files, and a larger ``count`` only adds channels.
+
+**Feasibility** (:func:`is_navigable`). With the paper's largest rudder level (50 % of 35 deg) a loaded
+Suezmax in 19 m turns on a steady radius of about 1.07 km (``navsim maneuver turning-circle --rudder 17.5
+--depth 19``), so a tight bend in a narrow channel can be impossible for any pilot with that rudder set.
+A bend is accepted as navigable when an arc concentric with the bend's centerline, of radius at least the
+ship's steady turning radius, fits inside the margins with the hull's half beam plus a clearance to both
+of them: ``R + W/2 - (B/2 + clearance) >= R_turn``. This is a sufficient condition for the geometry alone
+(a path that cuts the corner can do better; drift, current and wind are not counted): channels it
+accepts are navigable in calm water; channels it rejects may still be.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from channels.build_data import RouteSpec, render, route_centerline
+from channels.errors import NavsimError
+
+__all__ = ["GeneratedChannel", "GeneratorSettings", "generate_channels", "is_navigable"]
+
+
+class GeneratorError(NavsimError):
+    """Bad generator settings (ranges, counts)."""
+
+
+@dataclass(frozen=True)
+class GeneratorSettings:
+    """Ranges of the random layouts (uniform draws) and the ship they are sized for."""
+
+    n_legs: tuple[int, int] = (2, 6)  # straight legs, inclusive
+    leg_length_m: tuple[float, float] = (800.0, 5000.0)
+    deflection_deg: tuple[float, float] = (10.0, 90.0)  # bend angle, to either side
+    radius_ship_lengths: tuple[float, float] = (3.0, 15.0)  # bend radius of the centerline, in ship lengths
+    width_beams: tuple[float, float] = (3.5, 6.0)
+    depth_m: float = 19.0  # the paper's dredged depth (IV-A)
+    ship_length_m: float = 275.0  # Loa of the paper's Suezmax (navsim/vessels/suezmax.toml)
+    ship_beam_m: float = 47.85  # beam of the paper's Suezmax
+    #: steady turning radius of the ship with the pilot's largest rudder level, m (measured by the caller;
+    #: 1,068 m for the Suezmax at 17.5 deg, 4 m/s, 19 m); 0 disables the feasibility check
+    turning_radius_m: float = 1068.0
+    #: clearance kept between the hull side and each margin in the feasibility check, in beams (0.5 beam:
+    #: the paper's safe-distance criterion, IV-D)
+    clearance_beams: float = 0.5
+    #: straight length kept between two bends' tangent points on a leg, m
+    min_straight_m: float = 200.0
+    #: flood direction relative to the first leg's heading, deg (either sense), and the ebb's deviation from
+    #: the reverse of the flood
+    flood_offset_deg: tuple[float, float] = (0.0, 90.0)
+    ebb_deviation_deg: tuple[float, float] = (0.0, 20.0)
+
+    def check(self) -> None:
+        pairs = {"n_legs": self.n_legs, "leg_length_m": self.leg_length_m, "deflection_deg": self.deflection_deg,
+                 "radius_ship_lengths": self.radius_ship_lengths, "width_beams": self.width_beams,
+                 "flood_offset_deg": self.flood_offset_deg, "ebb_deviation_deg": self.ebb_deviation_deg}
+        for name, (lo, hi) in pairs.items():
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+                raise GeneratorError(f"generator setting {name}: need 0 <= low <= high, got ({lo}, {hi})")
+        if self.n_legs[0] < 2:
+            raise GeneratorError(f"generator setting n_legs: at least 2 legs, got {self.n_legs}")
+        if not 0 < self.deflection_deg[1] < 180:
+            raise GeneratorError(f"generator setting deflection_deg: bends must be below 180 deg, got "
+                                 f"{self.deflection_deg}")
+        for name in ("depth_m", "ship_length_m", "ship_beam_m"):
+            if not getattr(self, name) > 0:
+                raise GeneratorError(f"generator setting {name} must be > 0, got {getattr(self, name)}")
+        if self.width_beams[0] * self.ship_beam_m <= self.ship_beam_m:
+            raise GeneratorError("generator setting width_beams: channels must be wider than one beam")
+
+
+@dataclass(frozen=True)
+class GeneratedChannel:
+    """One generated layout: its file text and what it was drawn from."""
+
+    name: str
+    toml: str
+    seed: int
+    index: int
+    pis: np.ndarray  # (n_legs + 1, 2) points of intersection, m
+    radii_m: tuple[float, ...]
+    deflections_deg: tuple[float, ...]  # signed, + = starboard
+    width_m: float
+    navigable: bool
+
+    @property
+    def sharpest_bend_deg(self) -> float:
+        return max(abs(d) for d in self.deflections_deg)
+
+    @property
+    def min_radius_m(self) -> float:
+        return min(self.radii_m)
+
+
+def is_navigable(radii_m: Sequence[float], width_m: float, settings: GeneratorSettings) -> bool:
+    """The feasibility rule of the module docstring, for every bend."""
+    if settings.turning_radius_m <= 0:
+        return True
+    spare = width_m / 2.0 - settings.ship_beam_m * (0.5 + settings.clearance_beams)
+    return spare >= 0 and all(r + spare >= settings.turning_radius_m for r in radii_m)
+
+
+def _draw(rng: np.random.Generator, settings: GeneratorSettings) -> tuple[np.ndarray, list[float], list[float],
+                                                                          float, float]:
+    """One random layout: PIs, radii, signed deflections (rad), width, first heading (rad)."""
+    n_legs = int(rng.integers(settings.n_legs[0], settings.n_legs[1] + 1))
+    deflections = [math.radians(rng.uniform(*settings.deflection_deg)) * (1 if rng.random() < 0.5 else -1)
+                   for _ in range(n_legs - 1)]
+    radii = [rng.uniform(*settings.radius_ship_lengths) * settings.ship_length_m for _ in deflections]
+    tangents = [r * math.tan(abs(d) / 2.0) for r, d in zip(radii, deflections, strict=True)]
+    lengths = []
+    for j in range(n_legs):
+        need = (tangents[j - 1] if j > 0 else 0.0) + (tangents[j] if j < n_legs - 1 else 0.0)
+        lo = max(settings.leg_length_m[0], need + settings.min_straight_m)
+        lengths.append(rng.uniform(lo, max(lo, settings.leg_length_m[1])))
+    heading = rng.uniform(0.0, 2.0 * math.pi)
+    width = rng.uniform(*settings.width_beams) * settings.ship_beam_m
+    points = [np.zeros(2)]
+    h = heading
+    for j, length in enumerate(lengths):
+        points.append(points[-1] + length * np.array([math.sin(h), math.cos(h)]))
+        if j < len(deflections):
+            h += deflections[j]
+    return np.array(points), radii, deflections, width, heading
+
+
+def _bend_station(vertices: np.ndarray, pis: np.ndarray, bend: int) -> float:
+    """Station (m along the centerline) of the centerline point nearest to interior PI ``bend + 1``."""
+    seg = np.hypot(*np.diff(vertices, axis=0).T)
+    stations = np.concatenate([[0.0], np.cumsum(seg)])
+    k = int(np.argmin(np.hypot(*(vertices - pis[bend + 1]).T)))
+    return float(stations[k])
+
+
+def _one(seed: int, index: int, settings: GeneratorSettings) -> GeneratedChannel:
+    rng = np.random.default_rng([int(seed), int(index)])
+    pis, radii, deflections, width, heading = _draw(rng, settings)
+    bend = int(rng.integers(0, len(radii)))
+    vertices, _ = route_centerline(pis, radii)
+    flood = math.degrees(heading) + rng.uniform(*settings.flood_offset_deg) * (1 if rng.random() < 0.5 else -1)
+    ebb = flood + 180.0 + rng.uniform(*settings.ebb_deviation_deg) * (1 if rng.random() < 0.5 else -1)
+    name = f"gen-s{seed}-{index:04d}"
+    degrees = [round(math.degrees(d), 1) for d in deflections]
+    spec = RouteSpec(
+        file_stem=name, name=name,
+        title=f"Generated channel {index} of seed {seed}: {len(pis) - 1} legs, bends {degrees} deg",
+        source="navsim channels generate (channels/generate.py)", provenance="synthetic",
+        notes=(f"Seeded random layout (seed {seed}, index {index}): widths {width:.1f} m "
+               f"({width / settings.ship_beam_m:.2f} beams), bend radii "
+               f"{[round(r) for r in radii]} m, depth {settings.depth_m:g} m.\n"),
+        pis=[tuple(p) for p in pis], radii_m=radii, width_m=width, min_depth_m=settings.depth_m,
+        header=f"# Generated by `navsim channels generate --seed {seed}` (channel {index}); synthetic, not a real "
+               "site.",
+        tidal_current={"flood_towards_deg": round(flood % 360.0, 3), "ebb_towards_deg": round(ebb % 360.0, 3),
+                       "reference_station_m": round(_bend_station(vertices, pis, bend), 3),
+                       "decay_length_m": 2500.0, "min_speed_ratio": 0.4, "grid_resolution_m": 50.0,
+                       "grid_margin_m": 1000.0},
+    )
+    return GeneratedChannel(name, render(spec), int(seed), int(index), pis, tuple(radii),
+                            tuple(math.degrees(d) for d in deflections), width,
+                            is_navigable(radii, width, settings))
+
+
+def generate_channels(seed: int, count: int, settings: GeneratorSettings | None = None, *,
+                      navigable_only: bool = True, max_candidates: int | None = None
+                      ) -> tuple[list[GeneratedChannel], int]:
+    """``count`` channels of ``seed`` and the number of candidates rejected as not navigable.
+
+    With ``navigable_only`` candidates ``0, 1, 2, ...`` are drawn until ``count`` pass :func:`is_navigable`;
+    without it the first ``count`` candidates are returned, navigable or not (training may use them all).
+    """
+    settings = settings or GeneratorSettings()
+    settings.check()
+    if not (isinstance(count, int) and count >= 1):
+        raise GeneratorError(f"count must be a positive integer, got {count!r}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise GeneratorError(f"seed must be a non-negative integer, got {seed!r}")
+    limit = max_candidates if max_candidates is not None else 100 * count
+    out: list[GeneratedChannel] = []
+    rejected = 0
+    index = 0
+    while len(out) < count:
+        if index >= limit:
+            raise GeneratorError(f"only {len(out)} of {count} navigable channels in {limit} candidates: the "
+                                 f"ranges allow few bends wider than the turning radius "
+                                 f"{settings.turning_radius_m:.0f} m")
+        candidate = _one(seed, index, settings)
+        index += 1
+        if navigable_only and not candidate.navigable:
+            rejected += 1
+            continue
+        out.append(candidate)
+    return out, rejected
