@@ -234,6 +234,11 @@ S_CURVE = RouteSpec(
     radii_m=(1600.0, 1600.0),
     width_m=250.0,
     min_depth_m=19.0,
+    # synthetic tide (so the paper's current scenarios run here too): flood towards 045 deg, across the
+    # legs at 45 deg, ebb the reverse; reference station at the middle of the first bend
+    tidal_current={"flood_towards_deg": 45.0, "ebb_towards_deg": 225.0, "reference_station_m": 3206.6,
+                   "decay_length_m": 2500.0, "min_speed_ratio": 0.4, "grid_resolution_m": 50.0,
+                   "grid_margin_m": 1000.0},
 )
 
 ROUTES = (PORTO_SUDESTE, STRAIGHT, S_CURVE)

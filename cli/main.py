@@ -165,6 +165,58 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
         click.echo(f"{key:>40}: {value:,.1f}")
 
 
+@bench.command("generalization")
+@click.argument("run_dir", required=False, type=click.Path(file_okay=False))
+@click.option("--autopilot-run", type=click.Path(file_okay=False), default=None,
+              help="an autopilot run whose searched gains are the baseline [the autopilot's default gains]")
+@click.option("--vessel", default="suezmax", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="one JSON row per (pilot, suite)")
+@click.option("--transits", "transits_path", type=click.Path(dir_okay=False), default=None,
+              help="also write every transit (channel, condition, result, bend sharpness, width) as JSON")
+@reports_errors
+def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_path):
+    """A pilot (RUN_DIR) and the LOS autopilot on a fixed, seeded suite of unseen channels (20 generated, Porto
+    Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s."""
+    from algorithms.autopilot import Autopilot, AutopilotConfig
+    from algorithms.runner import load_policy
+    from navsim.env.batch import LearnerEnvInfo
+    from navsim.files import atomic_write_text
+    from navsim.generalization import run_suite, suite_channels, summarize, transit_rows
+    from navsim.maneuvers import steady_turning_radius_m
+    from navsim.vessels import load_vessel
+
+    pilots = []
+    if run_dir:
+        learner, resolved = load_policy(run_dir)
+        pilots.append((f"{resolved.algo} ({run_dir})", learner))
+    if autopilot_run:
+        autopilot, _ = load_policy(autopilot_run)
+        if not isinstance(autopilot, Autopilot):
+            raise NavsimError(f"--autopilot-run {autopilot_run} is not an autopilot run")
+        pilots.append((f"autopilot ({autopilot_run})", autopilot))
+    else:
+        pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)))
+    channels, rejected = suite_channels(steady_turning_radius_m(vessel), vessel)
+    transits = []
+    for label, learner in pilots:
+        reset = getattr(learner, "reset_state", None)
+        transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), channels, reset=reset,
+                              vessel=vessel)
+    rows = summarize(transits, load_vessel(vessel).beam_m)
+    if transits_path:
+        atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))
+    if as_json:
+        click.echo(json.dumps(rows, indent=2))
+        return
+    click.echo(f"suite: {len(channels)} channels ({len(channels) - 2} generated, {rejected} candidates rejected as "
+               f"not navigable, plus Porto Sudeste and the s-curve)")
+    click.echo(f"{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} {'safe':>6} {'med. margin m':>13} "
+               f"{'cmd/min':>8}")
+    for r in rows:
+        click.echo(f"{r['pilot'][:40]:<40} {r['suite']:<13} {r['n_transits']:>4} {r['success_rate']:>8.3f} "
+                   f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f}")
+
+
 def _parse_sizes(sizes: str) -> list[int]:
     try:
         ns = [int(s) for s in sizes.split(",") if s.strip()]

@@ -1,0 +1,58 @@
+"""The generalisation benchmark's suite, runner and summary (issue 16, item 6)."""
+
+from __future__ import annotations
+
+import pytest
+
+from algorithms.autopilot import Autopilot, AutopilotConfig
+from channels.loader import load_channel
+from channels.scenarios import Scenario
+from navsim.env.batch import LearnerEnvInfo
+from navsim.generalization import (
+    BEYOND_RANGE,
+    IN_RANGE,
+    SUITE_COUNT,
+    SuiteChannel,
+    Transit,
+    run_suite,
+    suite_channels,
+    summarize,
+)
+
+
+def test_suite_is_fixed_and_holds_the_generated_and_built_in_channels():
+    a, rejected = suite_channels(1068.0)
+    b, _ = suite_channels(1068.0)
+    assert [c.channel.name for c in a] == [c.channel.name for c in b]
+    assert len(a) == SUITE_COUNT + 2 and rejected >= 0
+    assert [c.channel.name for c in a[-2:]] == ["porto-sudeste", "s-curve"]
+    assert all(c.channel.name.startswith("gen-s900001-") for c in a[:-2])
+    assert all(0 < c.sharpest_bend_deg <= 90.5 and c.width_m > 0 for c in a)
+    # conditions: the paper's Tables 3/4 ranges and beyond them
+    assert {s.current_speed_kn for s in IN_RANGE} <= {0.4, 0.7, 1.0} and {s.wind_speed_kn for s in IN_RANGE} == {20.0}
+    assert min(s.current_speed_kn for s in BEYOND_RANGE) >= 1.2 and min(s.wind_speed_kn for s in BEYOND_RANGE) >= 25
+
+
+def test_summary_rates_and_margin_rule():
+    def t(ok, margin, suite="in_range", cmd=2.0):
+        return Transit("p", suite, "c", "s", ok, not ok, margin, cmd, 30.0, 1000.0, 200.0)
+
+    rows = summarize([t(True, 30.0), t(True, 10.0), t(False, -1.0), t(True, 50.0, "beyond_range", 4.0)], beam_m=40.0)
+    first, second = rows
+    assert (first["suite"], first["n_transits"]) == ("in_range", 3)
+    assert first["success_rate"] == pytest.approx(2 / 3)
+    assert first["safe_success_rate"] == pytest.approx(1 / 3)  # 10 m < 0.5 x 40 m
+    assert first["median_min_margin_m"] == 10.0 and first["commands_per_min"] == 2.0
+    assert (second["suite"], second["success_rate"], second["commands_per_min"]) == ("beyond_range", 1.0, 4.0)
+
+
+def test_run_suite_sails_every_channel_and_condition():
+    autopilot = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
+    s_curve = load_channel("s-curve")
+    channels = [SuiteChannel(s_curve, 90.0, 1600.0, s_curve.min_width_m)]
+    suites = {"in_range": (Scenario("calm-a", "none", 0.0, 0.0, 0.0),), "beyond_range": (IN_RANGE[0],)}
+    transits = run_suite("autopilot", lambda o: autopilot.act(o), channels, reset=autopilot.reset_state, dt=0.5,
+                         suites=suites)
+    assert [(t.suite, t.scenario) for t in transits] == [("in_range", "calm-a"), ("beyond_range", "in-E04")]
+    calm = transits[0]
+    assert calm.reached_end and not calm.collided and calm.min_margin_m > 0
