@@ -102,21 +102,24 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="draw the tracks")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="series dir [RUN/eval]")
 @click.option("--continuous", is_flag=True, help="continuous rudder (the autopilot only) instead of the 5 levels")
+@click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
 @reports_errors
-def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous) -> None:
+def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel) -> None:
     """Run a trained policy through the full channel and report per-scenario results."""
     from algorithms.runner import load_policy
+    from channels.loader import load_channel
     from navsim.evaluation import evaluate_policy
 
     learner, resolved = load_policy(run_dir, checkpoint)
+    channel = load_channel(channel) if channel else resolved.run.channel  # any channel file: a named error if bad
     names = [s.strip() for s in scenarios.split(",")] if scenarios else [resolved.run.eval_scenario]
     if continuous:
         policy = learner.continuous_policy()  # NoContinuousPolicyError for the learners with levels only
-        result = evaluate_policy(policy.act, resolved.run.channel, names, dt=dt, seed=resolved.run.seed,
+        result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed,
                                  action_mode="continuous", action_interval_s=policy.interval_s,
                                  rudder_change_deg=policy.rudder_change_deg)
     else:
-        result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, names, dt=dt,
+        result = evaluate_policy(lambda obs: learner.act(obs, explore=False), channel, names, dt=dt,
                                  seed=resolved.run.seed)
     result.save(Path(out_dir) if out_dir else Path(run_dir) / "eval")
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")
@@ -127,7 +130,7 @@ def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir, co
     if plot_path:
         from paper_figures.tracks import plot_tracks
 
-        plot_tracks(result, resolved.run.channel, plot_path)
+        plot_tracks(result, channel, plot_path)
     if as_json:
         click.echo(json.dumps(report, indent=2))
         return

@@ -56,3 +56,21 @@ def test_run_suite_sails_every_channel_and_condition():
     assert [(t.suite, t.scenario) for t in transits] == [("in_range", "calm-a"), ("beyond_range", "in-E04")]
     calm = transits[0]
     assert calm.reached_end and not calm.collided and calm.min_margin_m > 0
+
+
+def test_evaluate_takes_any_channel_file(autopilot_run, tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from cli.main import cli
+
+    result = CliRunner().invoke(cli, ["evaluate", str(autopilot_run), "--channel", "s-curve", "--scenarios", "calm",
+                                      "--dt", "0.5", "--json", "--out", str(tmp_path / "eval")])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout[result.stdout.index("{"):])
+    assert report["calm"]["fraction_reached"] > 0.9
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe not a channel")
+    failed = CliRunner().invoke(cli, ["evaluate", str(autopilot_run), "--channel", str(bad)])
+    assert failed.exit_code == 2 and "bad.toml" in failed.output
