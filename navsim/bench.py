@@ -115,6 +115,78 @@ def bench_env(sizes=(1, 256, 4096, 16384), *, arch: str | None = None, min_time_
     return rows
 
 
+def channel_variants(base: str = "porto-sudeste", count: int = 256) -> list:
+    """``count`` distinct copies of a built-in channel for mixed-channel benchmarks, by a deterministic rule:
+    variant j is mirrored east-west if bit 0 of j is set, turned by 180 degrees if bit 1 is, and shifted by
+    20 km steps (east by (j >> 2) % 8, north by j >> 5); its tidal-current directions turn with it."""
+    import dataclasses
+
+    from channels.loader import load_channel
+
+    ch = load_channel(base)
+
+    def turn(spec, fn):
+        if isinstance(spec, (int, float)):
+            return fn(float(spec))
+        return tuple((st, fn(float(d))) for st, d in spec)
+
+    out = []
+    for j in range(count):
+        mirror, rotate = bool(j & 1), bool(j & 2)
+        sx, sy = np.array([-1.0 if mirror else 1.0, 1.0]) * (-1.0 if rotate else 1.0)
+        shift = np.array([20000.0 * ((j >> 2) % 8), 20000.0 * (j >> 5)])
+
+        def move(p, sx=sx, sy=sy, shift=shift):
+            return np.asarray(p, dtype=np.float64) * np.array([sx, sy]) + shift
+
+        def deg(d, mirror=mirror, rotate=rotate):
+            d = (360.0 - d) % 360.0 if mirror else d
+            return (d + 180.0) % 360.0 if rotate else d
+
+        left, right = move(ch.left_margin), move(ch.right_margin)
+        if mirror:  # a reflection swaps the sides
+            left, right = right, left
+        tc = ch.tidal_current
+        if tc is not None:
+            tc = dataclasses.replace(tc, flood_towards_deg=turn(tc.flood_towards_deg, deg),
+                                     ebb_towards_deg=turn(tc.ebb_towards_deg, deg))
+        out.append(dataclasses.replace(ch, name=f"{ch.name}-v{j}", centerline=move(ch.centerline), left_margin=left,
+                                       right_margin=right, frame=None, tidal_current=tc, path=None))
+    return out
+
+
+@dataclass
+class MixedEnvBenchRow:
+    n: int
+    n_channels: int
+    transitions_per_s: float
+
+
+def bench_env_mixed(n: int = 4096, n_channels: int = 256, *, arch: str | None = None, min_time_s: float = 2.0,
+                    base: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08"),
+                    channels: list | None = None) -> list[MixedEnvBenchRow]:
+    """Environment transitions/s of N vessels in one channel against N vessels spread over ``n_channels``
+    channels (vessel i in channel i % n_channels; default: :func:`channel_variants` of ``base``), the same
+    scenarios and actions, measured in the same run."""
+    from navsim.env.batch import BatchChannelEnv
+
+    many = channels if channels is not None else channel_variants(base, n_channels)
+    rows = []
+    for chans in (many[:1], many):
+        env = BatchChannelEnv(list(chans), list(scenarios), n_vessels=n, arch=arch, seed=0)
+        env.reset(seed=0)
+        actions = np.random.default_rng(0).integers(0, 5, size=(64, n))
+        counter = [0]
+
+        def run(env=env, actions=actions, counter=counter):
+            env.step(actions[counter[0] % 64])
+            counter[0] += 1
+
+        rows.append(MixedEnvBenchRow(n, len(chans), n / _timed(run, min_time_s)))
+        del env
+    return rows
+
+
 def bench_gym_env(*, min_time_s: float = 1.0) -> float:
     """Steps/s of the single-vessel Gymnasium env (random actions, auto-reset by the caller)."""
     from navsim.env.gym_env import ChannelEnv

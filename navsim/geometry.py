@@ -11,6 +11,10 @@ one int32, with a header of offsets), so any channel runs through the same compi
   outline outside the margins). Only the margin segments indexed for path segment k are visited
   (channels.model.MarginIndex), never every buoy.
 
+Every function takes ``hb``, the index in ``geo_i`` of the channel's header: 0 for one channel;
+:class:`PackedGeometry` concatenates several channels (a mixed batch: each vessel passes its own channel's
+``hb``).
+
 A plain-numpy twin of each function (``*_numpy``) serves tests and host-side evaluation.
 """
 
@@ -64,6 +68,7 @@ class ChannelGeometry:
         header[H_LOFF], header[H_LIDX], header[H_ROFF], header[H_RIDX] = i_off[:4]
         geo_f = np.concatenate(floats).astype(dtype)
         geo_i = np.concatenate([header] + ints).astype(np.int32)
+        self.geo_f_numpy, self.geo_i_numpy = geo_f, geo_i
         self.geo_f = ti.ndarray(ti.f32 if precision == "float32" else ti.f64, shape=geo_f.shape)
         self.geo_f.from_numpy(geo_f)
         self.geo_i = ti.ndarray(ti.i32, shape=geo_i.shape)
@@ -107,6 +112,54 @@ class ChannelGeometry:
             out.append(0.0 if collided else best)
             any_collision = any_collision or collided
         return out[0], out[1], any_collision
+
+
+class PackedGeometry:
+    """Several channels' packed geometry concatenated into one ``geo_f`` / ``geo_i`` pair (mixed batches).
+
+    Channel c's floats start at ``float_bases[c]`` and its ints (16-int header, then margin indexes) at
+    ``header_bases[c]``; its header is rewritten so that every offset in it is absolute, so the ``ti.func``s
+    read channel c by being given ``hb = header_bases[c]``. With one channel the arrays are that channel's own
+    (``hb = 0``), so a single-channel batch runs exactly as before.
+    """
+
+    def __init__(self, geometries: list[ChannelGeometry]):
+        if not geometries:
+            raise ValueError("PackedGeometry needs at least one channel geometry")
+        precisions = {g.precision for g in geometries}
+        if len(precisions) != 1:
+            raise ValueError(f"channel geometries of mixed precision: {sorted(precisions)}")
+        self.geometries = list(geometries)
+        self.precision = geometries[0].precision
+        self.n_segments = np.array([g.n_segments for g in geometries], dtype=np.int32)
+        if len(geometries) == 1:
+            self.float_bases = np.zeros(1, dtype=np.int64)
+            self.header_bases = np.zeros(1, dtype=np.int32)
+            self.geo_f, self.geo_i = geometries[0].geo_f, geometries[0].geo_i
+            return
+        self.float_bases = np.cumsum([0] + [len(g.geo_f_numpy) for g in geometries])[:-1]
+        self.header_bases = np.cumsum([0] + [len(g.geo_i_numpy) for g in geometries])[:-1].astype(np.int64)
+        if self.header_bases[-1] + len(geometries[-1].geo_i_numpy) >= 2 ** 31 or \
+                self.float_bases[-1] + len(geometries[-1].geo_f_numpy) >= 2 ** 31:
+            raise ValueError("packed channel geometry too large for int32 offsets")
+        ints = []
+        for g, fb, ib in zip(geometries, self.float_bases, self.header_bases, strict=True):
+            gi = g.geo_i_numpy.astype(np.int64)  # a copy: the channel's own packing stays as it is
+            for h in (H_TOTAL, H_WP, H_HEAD, H_LEN, H_DIFF, H_STATION, H_LEFT, H_RIGHT):
+                gi[h] += fb
+            for h in (H_LOFF, H_LIDX, H_ROFF, H_RIDX):
+                gi[h] += ib
+            ints.append(gi)
+        geo_f = np.concatenate([g.geo_f_numpy for g in geometries])
+        geo_i = np.concatenate(ints).astype(np.int32)
+        self.header_bases = self.header_bases.astype(np.int32)
+        self.geo_f = ti.ndarray(ti.f32 if self.precision == "float32" else ti.f64, shape=geo_f.shape)
+        self.geo_f.from_numpy(geo_f)
+        self.geo_i = ti.ndarray(ti.i32, shape=geo_i.shape)
+        self.geo_i.from_numpy(geo_i)
+
+    def __len__(self) -> int:
+        return len(self.geometries)
 
 
 def hull_corners(x: float, y: float, psi: float, loa: float, beam: float) -> np.ndarray:
@@ -162,14 +215,14 @@ def geometry_funcs(real_name: str = "float32") -> SimpleNamespace:
     big = 1e30
 
     @ti.func
-    def segment_frame(gf: ti.template(), gi: ti.template(), k: ti.i32, px: real, py: real):
+    def segment_frame(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32, px: real, py: real):
         """Signed cross-track (m, - = left), along-track from the start way-point (m), distance to end way-point."""
-        wp = gi[H_WP]
+        wp = gi[hb + H_WP]
         ax = gf[wp + 2 * k]
         ay = gf[wp + 2 * k + 1]
         bx = gf[wp + 2 * k + 2]
         by = gf[wp + 2 * k + 3]
-        h = gf[gi[H_HEAD] + k]
+        h = gf[gi[hb + H_HEAD] + k]
         dx = px - ax
         dy = py - ay
         along = dx * ti.sin(h) + dy * ti.cos(h)
@@ -265,67 +318,71 @@ def geometry_funcs(real_name: str = "float32") -> SimpleNamespace:
         return best, collided
 
     @ti.func
-    def margin_clearance(gf: ti.template(), gi: ti.template(), k: ti.i32, x: real, y: real, psi: real,
-                         loa: real, beam: real):
+    def margin_clearance(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32, x: real, y: real,
+                         psi: real, loa: real, beam: real):
         """(min distance hull-left margin, hull-right margin (m), collided 0/1) for a vessel on segment k."""
         sn = ti.sin(psi)
         cs = ti.cos(psi)
-        dl, cl = one_margin(gf, gi, gi[H_LEFT], gi[H_N_LEFT], gi[H_LOFF], gi[H_LIDX], k, x, y, sn, cs,
-                            0.5 * loa, 0.5 * beam, 1.0)
-        dr, cr = one_margin(gf, gi, gi[H_RIGHT], gi[H_N_RIGHT], gi[H_ROFF], gi[H_RIDX], k, x, y, sn, cs,
-                            0.5 * loa, 0.5 * beam, -1.0)
+        dl, cl = one_margin(gf, gi, gi[hb + H_LEFT], gi[hb + H_N_LEFT], gi[hb + H_LOFF], gi[hb + H_LIDX], k, x, y,
+                            sn, cs, 0.5 * loa, 0.5 * beam, 1.0)
+        dr, cr = one_margin(gf, gi, gi[hb + H_RIGHT], gi[hb + H_N_RIGHT], gi[hb + H_ROFF], gi[hb + H_RIDX], k, x,
+                            y, sn, cs, 0.5 * loa, 0.5 * beam, -1.0)
         collided = 0
         if cl == 1 or cr == 1:
             collided = 1
         return dl, dr, collided
 
     @ti.func
-    def segment_heading(gf: ti.template(), gi: ti.template(), k: ti.i32) -> real:
-        return gf[gi[H_HEAD] + k]
+    def segment_heading(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32) -> real:
+        return gf[gi[hb + H_HEAD] + k]
 
     @ti.func
-    def segment_length(gf: ti.template(), gi: ti.template(), k: ti.i32) -> real:
-        return gf[gi[H_LEN] + k]
+    def segment_length(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32) -> real:
+        return gf[gi[hb + H_LEN] + k]
 
     @ti.func
-    def next_segment_diff(gf: ti.template(), gi: ti.template(), k: ti.i32) -> real:
-        return gf[gi[H_DIFF] + k]
+    def next_segment_diff(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32) -> real:
+        return gf[gi[hb + H_DIFF] + k]
 
     @ti.func
-    def progress_fraction(gf: ti.template(), gi: ti.template(), k: ti.i32, along: real) -> real:
+    def progress_fraction(gf: ti.template(), gi: ti.template(), hb: ti.i32, k: ti.i32, along: real) -> real:
         """Fraction of the channel (by centerline station of the way-points) reached on segment k."""
-        length = gf[gi[H_LEN] + k]
-        s = gf[gi[H_STATION] + k] + ti.min(ti.max(along, 0.0), length)
-        return s / gf[gi[H_TOTAL]]
+        length = gf[gi[hb + H_LEN] + k]
+        s = gf[gi[hb + H_STATION] + k] + ti.min(ti.max(along, 0.0), length)
+        return s / gf[gi[hb + H_TOTAL]]
 
     @ti.kernel
-    def probe(gf: ti.types.ndarray(), gi: ti.types.ndarray(), seg: ti.types.ndarray(), pose: ti.types.ndarray(),
-              hull: ti.types.ndarray(), out: ti.types.ndarray()):
-        """Evaluate the geometry functions for many poses (tests, host-side evaluation): out (N, 7) =
-        cross, along, dist_end, left clearance, right clearance, collided, progress."""
+    def probe(gf: ti.types.ndarray(), gi: ti.types.ndarray(), hb: ti.i32, seg: ti.types.ndarray(),
+              pose: ti.types.ndarray(), hull: ti.types.ndarray(), out: ti.types.ndarray()):
+        """Evaluate the geometry functions for many poses (tests, host-side evaluation) in the channel whose
+        header starts at gi[hb]: out (N, 7) = cross, along, dist_end, left clearance, right clearance,
+        collided, progress."""
         for i in range(pose.shape[0]):
             k = seg[i]
-            cross, along, dist_end = segment_frame(gf, gi, k, pose[i, 0], pose[i, 1])
-            dl, dr, col = margin_clearance(gf, gi, k, pose[i, 0], pose[i, 1], pose[i, 2], hull[0], hull[1])
+            cross, along, dist_end = segment_frame(gf, gi, hb, k, pose[i, 0], pose[i, 1])
+            dl, dr, col = margin_clearance(gf, gi, hb, k, pose[i, 0], pose[i, 1], pose[i, 2], hull[0], hull[1])
             out[i, 0] = cross
             out[i, 1] = along
             out[i, 2] = dist_end
             out[i, 3] = dl
             out[i, 4] = dr
             out[i, 5] = ti.cast(col, real)
-            out[i, 6] = progress_fraction(gf, gi, k, along)
+            out[i, 6] = progress_fraction(gf, gi, hb, k, along)
 
     return SimpleNamespace(segment_frame=segment_frame, margin_clearance=margin_clearance,
                            segment_heading=segment_heading, segment_length=segment_length,
                            next_segment_diff=next_segment_diff, progress_fraction=progress_fraction, probe=probe)
 
 
-def probe_geometry(geometry: ChannelGeometry, segments: np.ndarray, poses: np.ndarray, loa: float,
-                   beam: float) -> np.ndarray:
-    """Run the kernel-side geometry for poses (N, 3) = x, y, psi on path segments (N,): returns (N, 7)."""
+def probe_geometry(geometry: ChannelGeometry | PackedGeometry, segments: np.ndarray, poses: np.ndarray, loa: float,
+                   beam: float, channel: int = 0) -> np.ndarray:
+    """Run the kernel-side geometry for poses (N, 3) = x, y, psi on path segments (N,): returns (N, 7).
+
+    With a :class:`PackedGeometry`, ``channel`` picks the packed channel the poses are in."""
     dtype = np.float32 if geometry.precision == "float32" else np.float64
     funcs = geometry_funcs(geometry.precision)
+    hb = 0 if isinstance(geometry, ChannelGeometry) else int(geometry.header_bases[channel])
     out = np.zeros((len(poses), 7), dtype=dtype)
-    funcs.probe(geometry.geo_f, geometry.geo_i, np.ascontiguousarray(segments, dtype=np.int32),
+    funcs.probe(geometry.geo_f, geometry.geo_i, hb, np.ascontiguousarray(segments, dtype=np.int32),
                 np.ascontiguousarray(poses, dtype=dtype), np.array([loa, beam], dtype=dtype), out)
     return out

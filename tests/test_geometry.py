@@ -153,9 +153,9 @@ def _segment_table_kernel(precision: str):
     @ti.kernel
     def table(gf: ti.types.ndarray(), gi: ti.types.ndarray(), out: ti.types.ndarray()):
         for k in range(out.shape[0]):
-            out[k, 0] = funcs.segment_heading(gf, gi, k)
-            out[k, 1] = funcs.segment_length(gf, gi, k)
-            out[k, 2] = funcs.next_segment_diff(gf, gi, k)
+            out[k, 0] = funcs.segment_heading(gf, gi, 0, k)
+            out[k, 1] = funcs.segment_length(gf, gi, 0, k)
+            out[k, 2] = funcs.next_segment_diff(gf, gi, 0, k)
 
     return table
 

@@ -39,8 +39,8 @@ from navsim.env.spec import (
     T_TRANSITION_S,
 )
 from navsim.errors import SimulationInputError
-from navsim.fields.scenario import build_scenario_fields
-from navsim.geometry import ChannelGeometry
+from navsim.fields.scenario import build_channel_scenario_fields, build_scenario_fields
+from navsim.geometry import ChannelGeometry, PackedGeometry
 from navsim.physics.simulator import BatchSimulator, substeps_for
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
@@ -81,10 +81,12 @@ def _resolve_scenarios(scenarios: Sequence[str | Scenario]) -> list[Scenario]:
 
 
 class BatchChannelEnv:
-    """N vessels sailing one channel, each in its own scenario and episode.
+    """N vessels sailing one channel (or each its own of several), each in its own scenario and episode.
 
     Args:
-        channel: a :class:`Channel`, a built-in channel name or a channel file path.
+        channel: a :class:`Channel`, a built-in channel name or a channel file path; or a list of them (a
+            mixed-channel batch: the channels' geometry is packed into one pair of arrays and every vessel
+            reads its own channel's; all must share one water depth). A one-element list is a single channel.
         scenarios: scenario names/files/objects; vessel i sails ``scenarios[i % len(scenarios)]`` unless
             ``vessel_scenarios`` (one per vessel) is given.
         n_vessels: batch size N.
@@ -103,13 +105,18 @@ class BatchChannelEnv:
             scale with it so that they stay the same in seconds.
         rudder_change_deg: continuous mode: the smallest change of the commanded angle (deg) counted as a
             rudder change in the episode statistics.
+        vessel_channels: mixed-channel batch: the channel index of each vessel (N,), ``i % len(channel)`` by
+            default. Each (channel, scenario) pair in use gets its own current grid.
+
+    ``channel`` and ``geometry`` are the first channel's; ``channels``, ``geometries`` and ``vessel_channels``
+    describe them all.
     """
 
     metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(
         self,
-        channel: Channel | str = "porto-sudeste",
+        channel: Channel | str | Sequence[Channel | str] = "porto-sudeste",
         scenarios: Sequence[str | Scenario] = ("E04", "E08", "F04", "F08"),
         n_vessels: int = 64,
         *,
@@ -130,6 +137,7 @@ class BatchChannelEnv:
         action_mode: str = "discrete",
         action_interval_s: float = T_TRANSITION_S,
         rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
+        vessel_channels: Sequence[int] | np.ndarray | None = None,
     ):
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
@@ -143,40 +151,71 @@ class BatchChannelEnv:
             raise SimulationInputError(f"rudder_change_deg must be a finite number >= 0, got {rudder_change_deg!r}")
         if not (isinstance(checks_per_action, int) and checks_per_action >= 1):
             raise SimulationInputError(f"checks_per_action must be a positive integer, got {checks_per_action!r}")
-        self.channel = channel if isinstance(channel, Channel) else load_channel(channel)
+        many = isinstance(channel, (list, tuple))
+        self.channels = [c if isinstance(c, Channel) else load_channel(c) for c in (channel if many else [channel])]
+        if not self.channels:
+            raise SimulationInputError("at least one channel is needed")
+        self.channel = self.channels[0]
+        depths = {c.min_depth_m for c in self.channels}
+        if len(depths) > 1:
+            raise SimulationInputError(f"a mixed-channel batch needs one water depth, the channels have "
+                                       f"{sorted(depths)} m")
         self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
         self.scenarios = _resolve_scenarios(scenarios)
         self.n = int(n_vessels)
+        n_ch = len(self.channels)
+        if vessel_channels is None:
+            vch = np.arange(self.n) % n_ch
+        else:
+            vch = np.asarray(vessel_channels)
+            if vch.shape != (self.n,) or not np.issubdtype(vch.dtype, np.integer):
+                raise SimulationInputError(f"vessel_channels needs {self.n} integer channel indices, got shape "
+                                           f"{vch.shape} of {vch.dtype}")
+            if vch.size and (vch.min() < 0 or vch.max() >= n_ch):
+                raise SimulationInputError(f"vessel_channels must be in [0, {n_ch})")
+        self.vessel_channels = vch.astype(np.int32)
         self.mode = mode
         self.action_mode = action_mode
         self.action_interval_s = float(action_interval_s)
         self.spec = LearnerEnvInfo(control_interval_s=self.action_interval_s)
-        self.scenario_fields = build_scenario_fields(self.channel, self.scenarios)
-        self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
-                                  fields=self.scenario_fields.fields, dt=dt, control_interval_s=self.action_interval_s,
-                                  precision=precision, arch=arch)
-        self.geometry = ChannelGeometry(self.channel, precision=precision)
         if vessel_scenarios is None:
             names = [self.scenarios[i % len(self.scenarios)].name for i in range(self.n)]
         else:
             names = [str(s) for s in vessel_scenarios]
             if len(names) != self.n:
                 raise SimulationInputError(f"vessel_scenarios needs {self.n} names, got {len(names)}")
+        if n_ch == 1:
+            self.scenario_fields = build_scenario_fields(self.channel, self.scenarios)
+        else:
+            used = list(dict.fromkeys(zip(self.vessel_channels.tolist(), names, strict=True)))
+            self.scenario_fields = build_channel_scenario_fields(self.channels, self.scenarios, used)
+        self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
+                                  fields=self.scenario_fields.fields, dt=dt, control_interval_s=self.action_interval_s,
+                                  precision=precision, arch=arch)
+        self.geometries = [ChannelGeometry(c, precision=precision) for c in self.channels]
+        self.geometry = self.geometries[0]
+        self.packed_geometry = PackedGeometry(self.geometries)
+        #: per vessel: the index in the packed int array of its channel's header (what the kernels read)
+        self._vgeo = self.packed_geometry.header_bases[self.vessel_channels].astype(np.int32)
         self.vessel_scenarios = np.array(names)
-        cur, wind = self.scenario_fields.ids_for(names)
+        if n_ch == 1:
+            cur, wind = self.scenario_fields.ids_for(names)
+        else:
+            cur, wind = self.scenario_fields.ids_for(names, self.vessel_channels)
         self.sim.set_field_ids(cur, wind)
         self.checks_per_action = checks_per_action
         check_s = self.action_interval_s / checks_per_action
         per_action = T_TRANSITION_S / self.action_interval_s  # default limits are in 10 s actions
         substeps, h = substeps_for(check_s, dt)
         n_seg = self.geometry.n_segments
+        min_seg = int(self.packed_geometry.n_segments.min())
         if mode == "segment":
             start_lo, start_n = 0, max(1, n_seg - SEGMENTS_PER_EPISODE + 1)
             limit = _scaled_limit(DEFAULT_SEGMENT_MAX_STEPS, per_action) if max_episode_steps is None \
                 else max_episode_steps
         else:
-            if not 0 <= start_waypoint < n_seg:
-                raise SimulationInputError(f"start_waypoint must be in [0, {n_seg}), got {start_waypoint}")
+            if not 0 <= start_waypoint < min_seg:
+                raise SimulationInputError(f"start_waypoint must be in [0, {min_seg}), got {start_waypoint}")
             start_lo, start_n = int(start_waypoint), 1
             limit = _scaled_limit(DEFAULT_FULL_MAX_STEPS, per_action) if max_episode_steps is None \
                 else max_episode_steps
@@ -220,8 +259,9 @@ class BatchChannelEnv:
         if m.shape != (self.n,):
             raise SimulationInputError(f"reset mask: expected shape ({self.n},), got {m.shape}")
         d = self.sim.device_arrays
-        self._k.reset(d["state"], d["command"], d["field_ids"], d["grids"], d["meta"], self.geometry.geo_f,
-                      self.geometry.geo_i, self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
+        g = self.packed_geometry
+        self._k.reset(d["state"], d["command"], d["field_ids"], d["grids"], d["meta"], g.geo_f, g.geo_i, self._vgeo,
+                      self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
         self._reset_done = True
         self.step_count = 0
         return self._out[:, :OBS_DIM].astype(np.float32)
@@ -240,9 +280,10 @@ class BatchChannelEnv:
         self._actions[:] = a
         d = self.sim.device_arrays
         t0 = self.step_count * self.action_interval_s
-        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
-                     self.geometry.geo_f, self.geometry.geo_i, self._ep_i, self._ep_f, self._actions, self._env_f,
-                     self._env_i, self._out, self._rec, t0)
+        g = self.packed_geometry
+        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"], g.geo_f,
+                     g.geo_i, self._vgeo, self._ep_i, self._ep_f, self._actions, self._env_f, self._env_i, self._out,
+                     self._rec, t0)
         self.step_count += 1
         out = self._out
         obs = out[:, :OBS_DIM].astype(np.float32)

@@ -48,7 +48,8 @@ EF_WIDTH = 8
 F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H, F_CHANGE_RAD = range(8)
 ENV_F_WIDTH = 8
 # env_i: mode (0 segment, 1 full), autoreset, max steps, checks per action, substeps per check, seed, record,
-#        first start way-point, number of start way-points
+#        first start way-point, number of start way-points (of the first channel: in segment mode the kernel
+#        uses each vessel's own channel's count, the same number for a one-channel batch)
 I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N = range(9)
 ENV_I_WIDTH = 9
 MODE_SEGMENT, MODE_FULL = 0, 1
@@ -109,7 +110,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
 
     @ti.func
     def observe(i: ti.i32, k: ti.i32, state: ti.template(), field_ids: ti.template(), grids: ti.template(),
-                meta: ti.template(), gf: ti.template(), gi: ti.template(), out: ti.template(), col: ti.i32):
+                meta: ti.template(), gf: ti.template(), gi: ti.template(), hb: ti.i32, out: ti.template(),
+                col: ti.i32):
         """Write the scaled observation of vessel i relative to path segment k into out[i, col:col+7]."""
         x = state[i, 0]
         y = state[i, 1]
@@ -118,13 +120,13 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
         v = state[i, 4]
         sn = ti.sin(psi)
         cs = ti.cos(psi)
-        cross, along, dist_end = geo.segment_frame(gf, gi, k, x, y)
+        cross, along, dist_end = geo.segment_frame(gf, gi, hb, k, x, y)
         vx = u * sn + v * cs
         vy = u * cs - v * sn
         cog = psi
         if vx * vx + vy * vy > 1e-8:
             cog = ti.atan2(vx, vy)
-        cog_error = wrap(geo.segment_heading(gf, gi, k) - cog)
+        cog_error = wrap(geo.segment_heading(gf, gi, hb, k) - cog)
         wind, _ = phys.sample_field(grids, meta, field_ids[i, 1], x, y)
         cur, _g = phys.sample_field(grids, meta, field_ids[i, 0], x, y)
         out[i, col + 0] = cross / scale[0]
@@ -133,21 +135,23 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
         out[i, col + 3] = (wind[0] * cs - wind[1] * sn) / scale[3]
         out[i, col + 4] = (cur[0] * cs - cur[1] * sn) / scale[4]
         out[i, col + 5] = dist_end / scale[5]
-        out[i, col + 6] = geo.next_segment_diff(gf, gi, k) / scale[6]
+        out[i, col + 6] = geo.next_segment_diff(gf, gi, hb, k) / scale[6]
 
     @ti.func
     def start_episode(i: ti.i32, state: ti.template(), command: ti.template(), gf: ti.template(),
-                      gi: ti.template(), ep_i: ti.template(), ep_f: ti.template(), env_f: ti.template(),
-                      env_i: ti.template(), teleport: ti.i32):
+                      gi: ti.template(), hb: ti.i32, ep_i: ti.template(), ep_f: ti.template(),
+                      env_f: ti.template(), env_i: ti.template(), teleport: ti.i32):
         """Begin a new episode for vessel i: at a random way-point (segment mode) or the entrance (full mode),
         on the path at the approach speed and segment heading; or, when teleport == 0, from where it is."""
         k = ep_i[i, EI_SEG]
         if teleport == 1:
             k = env_i[I_START_LO]
             if env_i[I_MODE] == MODE_SEGMENT:
-                k = env_i[I_START_LO] + random_index(env_i[I_SEED], i, ep_i[i, EI_EPISODE], env_i[I_START_N])
-            wp = gi[H_WP]
-            h = geo.segment_heading(gf, gi, k)
+                # the number of start way-points is the vessel's own channel's (env_i[I_START_N] for one channel)
+                n_start = ti.max(1, gi[hb + H_N_SEG] - SEGMENTS_PER_EPISODE + 1)
+                k = env_i[I_START_LO] + random_index(env_i[I_SEED], i, ep_i[i, EI_EPISODE], n_start)
+            wp = gi[hb + H_WP]
+            h = geo.segment_heading(gf, gi, hb, k)
             lateral = ep_f[i, EF_OFF_LATERAL]
             state[i, 0] = gf[wp + 2 * k] + lateral * ti.cos(h)
             state[i, 1] = gf[wp + 2 * k + 1] - lateral * ti.sin(h)
@@ -167,16 +171,16 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
         ep_f[i, EF_RETURN] = 0.0
         ep_f[i, EF_MIN_MARGIN] = 1e9
         ep_f[i, EF_MIN_MARGIN_PROGRESS] = 0.0
-        ep_f[i, EF_PROGRESS] = geo.progress_fraction(gf, gi, k, 0.0)
+        ep_f[i, EF_PROGRESS] = geo.progress_fraction(gf, gi, hb, k, 0.0)
         ep_f[i, EF_MAX_DRIFT] = 0.0
 
     @ti.func
     def step_one(i: ti.i32, state: ti.template(), command: ti.template(), field_ids: ti.template(),
                  params: ti.template(), grids: ti.template(), meta: ti.template(), gf: ti.template(),
-                 gi: ti.template(), ep_i: ti.template(), ep_f: ti.template(), actions: ti.template(),
-                 env_f: ti.template(), env_i: ti.template(), out: ti.template(), rec: ti.template(),
-                 t0: real):
-        n_seg = gi[H_N_SEG]
+                 gi: ti.template(), hb: ti.i32, ep_i: ti.template(), ep_f: ti.template(),
+                 actions: ti.template(), env_f: ti.template(), env_i: ti.template(), out: ti.template(),
+                 rec: ti.template(), t0: real):
+        n_seg = gi[hb + H_N_SEG]
         out[i, O_TERMINATED] = 0.0
         out[i, O_TRUNCATED] = 0.0
         out[i, O_REWARD] = 0.0
@@ -211,15 +215,15 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
                     # way-point passing: the along-track position passed the segment's end way-point
                     for _ in range(4):
                         if k < n_seg:
-                            cr, al, de = geo.segment_frame(gf, gi, k, x, y)
-                            if al >= geo.segment_length(gf, gi, k):
+                            cr, al, de = geo.segment_frame(gf, gi, hb, k, x, y)
+                            if al >= geo.segment_length(gf, gi, hb, k):
                                 k += 1
                     kk = ti.min(k, n_seg - 1)
-                    cross, along, dist_end = geo.segment_frame(gf, gi, kk, x, y)
-                    dl, dr, col = geo.margin_clearance(gf, gi, kk, x, y, psi, env_f[F_LOA], env_f[F_BEAM])
+                    cross, along, dist_end = geo.segment_frame(gf, gi, hb, kk, x, y)
+                    dl, dr, col = geo.margin_clearance(gf, gi, hb, kk, x, y, psi, env_f[F_LOA], env_f[F_BEAM])
                     if col == 1:
                         collided = 1
-                    prog = geo.progress_fraction(gf, gi, kk, along)
+                    prog = geo.progress_fraction(gf, gi, hb, kk, along)
                     if k >= n_seg:
                         prog = 1.0
                     dmin = ti.min(dl, dr)
@@ -259,7 +263,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
             ep_i[i, EI_SEG] = k
             ep_i[i, EI_STEPS] += 1
             kk = ti.min(k, n_seg - 1)
-            observe(i, kk, state, field_ids, grids, meta, gf, gi, out, O_OBS)
+            observe(i, kk, state, field_ids, grids, meta, gf, gi, hb, out, O_OBS)
             reward = (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 1])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 0])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 2])))
@@ -300,8 +304,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
                     teleport = 1
                     if reason == REASON_SEGMENT_DONE:
                         teleport = 0  # the same ship sails on: the next episode starts where this one ended
-                    start_episode(i, state, command, gf, gi, ep_i, ep_f, env_f, env_i, teleport)
-                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, out, O_OBS)
+                    start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, teleport)
+                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, out, O_OBS)
                 else:
                     ep_i[i, EI_ACTIVE] = 0
         out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
@@ -309,24 +313,27 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
     @ti.kernel
     def step(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
              params: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
-             gf: ti.types.ndarray(), gi: ti.types.ndarray(), ep_i: ti.types.ndarray(), ep_f: ti.types.ndarray(),
-             actions: ti.types.ndarray(), env_f: ti.types.ndarray(), env_i: ti.types.ndarray(),
-             out: ti.types.ndarray(), rec: ti.types.ndarray(), t0: real):
+             gf: ti.types.ndarray(), gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
+             ep_f: ti.types.ndarray(), actions: ti.types.ndarray(), env_f: ti.types.ndarray(),
+             env_i: ti.types.ndarray(), out: ti.types.ndarray(), rec: ti.types.ndarray(), t0: real):
+        """One action for every vessel; vessel i sails the packed channel whose header starts at gi[vgeo[i]]."""
         for i in range(state.shape[0]):
-            step_one(i, state, command, field_ids, params, grids, meta, gf, gi, ep_i, ep_f, actions, env_f,
-                     env_i, out, rec, t0)
+            step_one(i, state, command, field_ids, params, grids, meta, gf, gi, vgeo[i], ep_i, ep_f, actions,
+                     env_f, env_i, out, rec, t0)
 
     @ti.kernel
     def reset(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
               grids: ti.types.ndarray(), meta: ti.types.ndarray(), gf: ti.types.ndarray(),
-              gi: ti.types.ndarray(), ep_i: ti.types.ndarray(), ep_f: ti.types.ndarray(),
-              env_f: ti.types.ndarray(), env_i: ti.types.ndarray(), mask: ti.types.ndarray(),
-              out: ti.types.ndarray()):
+              gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
+              ep_f: ti.types.ndarray(), env_f: ti.types.ndarray(), env_i: ti.types.ndarray(),
+              mask: ti.types.ndarray(), out: ti.types.ndarray()):
         """Start a new episode (teleporting to the start way-point) for every vessel with mask[i] == 1."""
         for i in range(state.shape[0]):
+            hb = vgeo[i]
             if mask[i] == 1:
-                start_episode(i, state, command, gf, gi, ep_i, ep_f, env_f, env_i, 1)
-            observe(i, ti.min(ep_i[i, EI_SEG], gi[H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, out, O_OBS)
+                start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, 1)
+            observe(i, ti.min(ep_i[i, EI_SEG], gi[hb + H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, hb,
+                    out, O_OBS)
             out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
 
     return SimpleNamespace(step=step, reset=reset, real=real)

@@ -1,4 +1,5 @@
-"""The fields of named scenarios on one channel, packed into one FieldSet so a batch can mix scenarios."""
+"""The fields of named scenarios on one channel (or, for a mixed-channel batch, on several), packed into one
+FieldSet so a batch can mix scenarios."""
 
 from __future__ import annotations
 
@@ -71,3 +72,54 @@ def build_scenario_fields(channel: Channel, scenarios: list[Scenario] | tuple[Sc
         grids.append(uniform_wind(s.wind_speed_kn, s.wind_from_deg, name=f"{s.name}:wind"))
         ids[s.name] = (len(grids) - 2, len(grids) - 1)
     return ScenarioFields(FieldSet(grids), tuple(unique.values()), ids)
+
+
+@dataclass
+class ChannelScenarioFields:
+    """The fields of a mixed-channel batch: one FieldSet holding the current of every (channel, scenario) pair
+    in use and one wind field per scenario; ``ids[(channel_index, name)] = (current_id, wind_id)``. A calm
+    scenario's uniform current is shared by all channels."""
+
+    fields: FieldSet
+    scenarios: tuple[Scenario, ...]
+    ids: dict[tuple[int, str], tuple[int, int]]
+
+    def ids_for(self, names: list[str] | np.ndarray, channels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Current and wind field ids (int32 arrays) per vessel, from its scenario name and channel index."""
+        try:
+            pairs = np.array([self.ids[(int(c), str(n))] for n, c in zip(names, channels, strict=True)],
+                             dtype=np.int32).reshape(-1, 2)
+        except KeyError as exc:
+            raise SimulationInputError(f"no field for (channel, scenario) {exc.args[0]!r} in this field set") from None
+        return pairs[:, 0], pairs[:, 1]
+
+
+def build_channel_scenario_fields(channels: list[Channel] | tuple[Channel, ...],
+                                  scenarios: list[Scenario] | tuple[Scenario, ...],
+                                  pairs: list[tuple[int, str]]) -> ChannelScenarioFields:
+    """Fields for the (channel index, scenario name) pairs in ``pairs`` (each built once, in order of first use),
+    packed into one FieldSet: a current grid per channel and scenario, a wind field per scenario."""
+    unique: dict[str, Scenario] = {}
+    for s in scenarios:
+        unique.setdefault(s.name, s)
+    grids: list[FieldGrid] = []
+    current_ids: dict[tuple[int | None, str], int] = {}
+    wind_ids: dict[str, int] = {}
+    ids: dict[tuple[int, str], tuple[int, int]] = {}
+    for c, name in pairs:
+        key = (int(c), str(name))
+        if key in ids:
+            continue
+        if name not in unique:
+            raise SimulationInputError(f"scenario {name!r} is not among this batch's scenarios ({', '.join(unique)})")
+        s = unique[name]
+        calm = s.tide == "none" or s.effective_current_speed_kn == 0.0
+        ckey = (None if calm else key[0], name)
+        if ckey not in current_ids:
+            grids.append(current_field(channels[key[0]], s))
+            current_ids[ckey] = len(grids) - 1
+        if name not in wind_ids:
+            grids.append(uniform_wind(s.wind_speed_kn, s.wind_from_deg, name=f"{s.name}:wind"))
+            wind_ids[name] = len(grids) - 1
+        ids[key] = (current_ids[ckey], wind_ids[name])
+    return ChannelScenarioFields(FieldSet(grids), tuple(unique.values()), ids)
