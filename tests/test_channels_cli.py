@@ -115,10 +115,11 @@ def test_show_takes_a_scenario_file(runner: CliRunner, tmp_path: Path) -> None:
 
 
 def test_show_a_scenario_current_on_a_channel_without_tidal_pattern_exits_2(runner: CliRunner, tmp_path: Path) -> None:
-    result = runner.invoke(channels, ["show", "s-curve", "--scenario", "E08", "-o", str(tmp_path / "x.png")])
+    # the straight test channel has no [tidal_current] (the s-curve has had one since the generalisation suite)
+    result = runner.invoke(channels, ["show", "straight", "--scenario", "E08", "-o", str(tmp_path / "x.png")])
     assert result.exit_code == 2 and "tidal_current" in result.stderr
     assert not (tmp_path / "x.png").exists()
-    calm = runner.invoke(channels, ["show", "s-curve", "--scenario", "calm", "-o", str(tmp_path / "calm.png")])
+    calm = runner.invoke(channels, ["show", "straight", "--scenario", "calm", "-o", str(tmp_path / "calm.png")])
     assert calm.exit_code == 0, calm.output
 
 
