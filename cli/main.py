@@ -173,8 +173,10 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 @click.option("--json", "as_json", is_flag=True, help="one JSON row per (pilot, suite)")
 @click.option("--transits", "transits_path", type=click.Path(dir_okay=False), default=None,
               help="also write every transit (channel, condition, result, bend sharpness, width) as JSON")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
+              help="draw safe success against bend sharpness and width per pilot (PNG, data beside it as CSV)")
 @reports_errors
-def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_path):
+def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_path, plot_path):
     """A pilot (RUN_DIR) and the LOS autopilot on a fixed, seeded suite of unseen channels (20 generated, Porto
     Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s."""
     from algorithms.autopilot import Autopilot, AutopilotConfig
@@ -205,6 +207,10 @@ def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_p
     rows = summarize(transits, load_vessel(vessel).beam_m)
     if transits_path:
         atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))
+    if plot_path:
+        from paper_figures.fig_generalization import plot_generalization
+
+        plot_generalization(transit_rows(transits), load_vessel(vessel).beam_m, plot_path)
     if as_json:
         click.echo(json.dumps(rows, indent=2))
         return

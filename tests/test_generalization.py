@@ -74,3 +74,20 @@ def test_evaluate_takes_any_channel_file(autopilot_run, tmp_path):
     bad.write_bytes(b"\xff\xfe not a channel")
     failed = CliRunner().invoke(cli, ["evaluate", str(autopilot_run), "--channel", str(bad)])
     assert failed.exit_code == 2 and "bad.toml" in failed.output
+
+
+def test_generalization_figure_bins_the_safe_success(tmp_path):
+    from paper_figures.data_io import read_table
+    from paper_figures.fig_generalization import plot_generalization
+
+    def row(bend, width, ok, margin):
+        return {"pilot": "p", "suite": "in_range", "reached_end": ok, "min_margin_m": margin,
+                "sharpest_bend_deg": bend, "width_m": width}
+
+    rows = [row(20.0, 200.0, True, 30.0), row(25.0, 200.0, True, 10.0), row(80.0, 250.0, False, -1.0)]
+    png = plot_generalization(rows, 40.0, tmp_path / "gen.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = read_table(tmp_path / "gen.csv")
+    bends = table.where("axis", "sharpest_bend_deg")
+    assert list(bends["transits"]) == [2, 0, 0, 1]
+    assert bends["safe_success_rate"][0] == 0.5 and bends["safe_success_rate"][3] == 0.0
