@@ -95,6 +95,21 @@ class EnvBenchRow:
     transitions_per_s: float
 
 
+def _env_transitions_per_s(env, n: int, min_time_s: float) -> float:
+    """Transitions/s of ``env`` stepping 64 pre-drawn random action rows in turn (from a reset)."""
+    from navsim.env.spec import N_ACTIONS
+
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, N_ACTIONS, size=(64, n))
+    counter = [0]
+
+    def run() -> None:
+        env.step(actions[counter[0] % 64])
+        counter[0] += 1
+
+    return n / _timed(run, min_time_s)
+
+
 def bench_env(sizes=(1, 256, 4096, 16384), *, arch: str | None = None, min_time_s: float = 1.0,
               channel: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08")) -> list[EnvBenchRow]:
     """Environment transitions/s: physics, observations, rewards, geometry and auto-reset included."""
@@ -103,15 +118,7 @@ def bench_env(sizes=(1, 256, 4096, 16384), *, arch: str | None = None, min_time_
     rows = []
     for n in sizes:
         env = BatchChannelEnv(channel, list(scenarios), n_vessels=n, arch=arch, seed=0)
-        env.reset(seed=0)
-        actions = np.random.default_rng(0).integers(0, 5, size=(64, n))
-        counter = [0]
-
-        def run(env=env, actions=actions, counter=counter):
-            env.step(actions[counter[0] % 64])
-            counter[0] += 1
-
-        rows.append(EnvBenchRow(n, n / _timed(run, min_time_s)))
+        rows.append(EnvBenchRow(n, _env_transitions_per_s(env, n, min_time_s)))
     return rows
 
 
@@ -174,15 +181,7 @@ def bench_env_mixed(n: int = 4096, n_channels: int = 256, *, arch: str | None = 
     rows = []
     for chans in (many[:1], many):
         env = BatchChannelEnv(list(chans), list(scenarios), n_vessels=n, arch=arch, seed=0)
-        env.reset(seed=0)
-        actions = np.random.default_rng(0).integers(0, 5, size=(64, n))
-        counter = [0]
-
-        def run(env=env, actions=actions, counter=counter):
-            env.step(actions[counter[0] % 64])
-            counter[0] += 1
-
-        rows.append(MixedEnvBenchRow(n, len(chans), n / _timed(run, min_time_s)))
+        rows.append(MixedEnvBenchRow(n, len(chans), _env_transitions_per_s(env, n, min_time_s)))
         del env
     return rows
 
