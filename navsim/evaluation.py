@@ -25,7 +25,7 @@ from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
 from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, BatchChannelEnv
-from navsim.env.spec import REASON_NAMES, T_TRANSITION_S
+from navsim.env.spec import DEFAULT_OBSERVATION, REASON_NAMES, T_TRANSITION_S
 from navsim.files import atomic_path
 from navsim.timing import EVAL_DT_S
 
@@ -102,6 +102,7 @@ def evaluate_policy(
     action_mode: str = "discrete",
     action_interval_s: float = T_TRANSITION_S,
     rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
+    observation: str = DEFAULT_OBSERVATION,
 ) -> EvaluationResult:
     """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
 
@@ -111,14 +112,16 @@ def evaluate_policy(
     it must have been made for the same channel, scenarios, dt and recording.
     ``action_mode``, ``action_interval_s`` (s per policy call) and ``rudder_change_deg``: the environment's
     action settings (:class:`BatchChannelEnv`); e.g. ``action_mode="continuous", action_interval_s=1.0``
-    for a continuous-rudder controller commanding every second.
+    for a continuous-rudder controller commanding every second. ``observation``: the policy's observation set
+    (``paper`` or ``extended``, :mod:`navsim.env.spec`).
     """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
     if env is None:
         env = evaluation_env(channel, scenarios, dt=dt, vessel=vessel, record_every_s=record_every_s,
                              max_steps=max_steps, record=record, seed=seed, action_mode=action_mode,
-                             action_interval_s=action_interval_s, rudder_change_deg=rudder_change_deg)
+                             action_interval_s=action_interval_s, rudder_change_deg=rudder_change_deg,
+                             observation=observation)
     if start_offsets is not None:
         env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
@@ -206,14 +209,15 @@ def evaluation_env(channel: Channel | str, scenarios: Sequence[str | Scenario], 
                    vessel: str = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
                    record: bool = True, seed: int = 0, action_mode: str = "discrete",
                    action_interval_s: float = T_TRANSITION_S,
-                   rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG) -> BatchChannelEnv:
+                   rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
+                   observation: str = DEFAULT_OBSERVATION) -> BatchChannelEnv:
     """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs:
     a geometry check (and a recorded row) every ``record_every_s`` within each ``action_interval_s``."""
     checks = max(1, int(round(action_interval_s / record_every_s)))
     return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
                            checks_per_action=checks, autoreset=False, record=record, max_episode_steps=max_steps,
                            seed=seed, action_mode=action_mode, action_interval_s=action_interval_s,
-                           rudder_change_deg=rudder_change_deg)
+                           rudder_change_deg=rudder_change_deg, observation=observation)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:

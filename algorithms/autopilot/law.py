@@ -15,9 +15,15 @@ from navsim.env.spec import AMIDSHIPS, OBS_DIM, T_TRANSITION_S
 
 # ------------------------------------------------------------------ the control law (vectorised)
 def unscale(observations: np.ndarray) -> np.ndarray:
-    """The (N, 7) observation in SI units (m, rad, rad/s, m/s), undoing the Table 2 factors."""
-    obs = np.asarray(observations, dtype=np.float64).reshape(-1, OBS_DIM)
-    return obs * _SCALE
+    """The paper's seven observation columns (N, 7) in SI units (m, rad, rad/s, m/s), undoing the Table 2
+    factors; an extended observation's further columns are not used."""
+    return paper_columns(observations).astype(np.float64) * _SCALE
+
+
+def paper_columns(observations: np.ndarray) -> np.ndarray:
+    """(N, 7): the paper's observation columns of a batch (or of one observation) of either observation set."""
+    obs = np.asarray(observations)
+    return (obs[None] if obs.ndim == 1 else obs)[:, :OBS_DIM]
 
 
 def next_line_cross_track(cross_m: np.ndarray, dist_to_waypoint_m: np.ndarray,

@@ -29,6 +29,7 @@ from navsim.env.spec import (
     APPROACH_SPEED_MPS,
     COLLISION_PENALTY,
     DEFAULT_FULL_MAX_STEPS,
+    DEFAULT_OBSERVATION,
     DEFAULT_SEGMENT_MAX_STEPS,
     N_ACTIONS,
     OBS_DIM,
@@ -37,6 +38,7 @@ from navsim.env.spec import (
     REWARD_K,
     SEGMENTS_PER_EPISODE,
     T_TRANSITION_S,
+    observation_names,
 )
 from navsim.errors import SimulationInputError
 from navsim.fields.scenario import build_channel_scenario_fields, build_scenario_fields
@@ -63,6 +65,14 @@ class LearnerEnvInfo:
     control_interval_s: float = T_TRANSITION_S
     #: the vessel's maximum rudder angle, rad (the rudder levels are fractions of it; paper III-C: 35 deg)
     max_rudder_angle_rad: float = field(default_factory=lambda: load_vessel().max_angle_rad)
+    #: the observation set's name (:data:`navsim.env.spec.OBSERVATION_SETS`)
+    observation: str = DEFAULT_OBSERVATION
+
+    @classmethod
+    def for_observation(cls, observation: str = DEFAULT_OBSERVATION, **kwargs: Any) -> LearnerEnvInfo:
+        """The info of a batch with the named observation set (``paper`` or ``extended``)."""
+        names = observation_names(observation)
+        return cls(obs_dim=len(names), obs_names=names, observation=observation, **kwargs)
 
 
 EPISODE_KEYS = ("return", "length", "fraction", "min_margin_m", "min_margin_at_fraction", "collided", "reason",
@@ -107,6 +117,8 @@ class BatchChannelEnv:
             rudder change in the episode statistics.
         vessel_channels: mixed-channel batch: the channel index of each vessel (N,), ``i % len(channel)`` by
             default. Each (channel, scenario) pair in use gets its own current grid.
+        observation: the observation set, ``"paper"`` (Tables 1/2 + context variable, 7 values) or
+            ``"extended"`` (14 values; :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
 
     ``channel`` and ``geometry`` are the first channel's; ``channels``, ``geometries`` and ``vessel_channels``
     describe them all.
@@ -138,6 +150,7 @@ class BatchChannelEnv:
         action_interval_s: float = T_TRANSITION_S,
         rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
         vessel_channels: Sequence[int] | np.ndarray | None = None,
+        observation: str = DEFAULT_OBSERVATION,
     ):
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
@@ -177,7 +190,11 @@ class BatchChannelEnv:
         self.mode = mode
         self.action_mode = action_mode
         self.action_interval_s = float(action_interval_s)
-        self.spec = LearnerEnvInfo(control_interval_s=self.action_interval_s)
+        self.observation = observation
+        self.obs_names = observation_names(observation)
+        self.obs_dim = len(self.obs_names)
+        self.spec = LearnerEnvInfo.for_observation(observation, control_interval_s=self.action_interval_s,
+                                                   max_rudder_angle_rad=self.vessel.max_angle_rad)
         if vessel_scenarios is None:
             names = [self.scenarios[i % len(self.scenarios)].name for i in range(self.n)]
         else:
@@ -235,7 +252,7 @@ class BatchChannelEnv:
         self._out = np.zeros((self.n, K.OUT_WIDTH), dtype=self.dtype)
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
         self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
-        self._k = K.env_kernels(precision, action_mode == "continuous")
+        self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim)
         self.record = record
         self.step_count = 0
         self._reset_done = False
@@ -246,7 +263,7 @@ class BatchChannelEnv:
         return self.n
 
     def reset(self, seed: int | None = None, mask: np.ndarray | None = None) -> np.ndarray:
-        """Start new episodes (all vessels, or those in ``mask``); returns the (N, 7) float32 observations.
+        """Start new episodes (all vessels, or those in ``mask``); returns the (N, obs_dim) float32 observations.
 
         The same seed gives the same start way-points and trajectories.
         """
@@ -264,14 +281,14 @@ class BatchChannelEnv:
                       self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
         self._reset_done = True
         self.step_count = 0
-        return self._out[:, :OBS_DIM].astype(np.float32)
+        return self._out[:, :self.obs_dim].astype(np.float32)
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         """Apply one rudder action per vessel for ``action_interval_s`` (10 s by default); returns obs,
         reward, terminated, truncated, info. Actions: (N,) level indices (discrete mode) or (N,) fractions
         in [-1, 1] of the maximum rudder angle (continuous mode).
 
-        ``info`` holds ``final_obs`` (N, 7) and ``episode`` (a dict of (N,) arrays) with the boolean mask
+        ``info`` holds ``final_obs`` (N, obs_dim) and ``episode`` (a dict of (N,) arrays) with the boolean mask
         ``_final`` of the vessels whose episode ended in this step.
         """
         if not self._reset_done:
@@ -286,16 +303,16 @@ class BatchChannelEnv:
                      self._rec, t0)
         self.step_count += 1
         out = self._out
-        obs = out[:, :OBS_DIM].astype(np.float32)
+        obs = out[:, :self.obs_dim].astype(np.float32)
         reward = out[:, K.O_REWARD].astype(np.float32)
         terminated = out[:, K.O_TERMINATED] > 0.5
         truncated = out[:, K.O_TRUNCATED] > 0.5
         done = terminated | truncated
         if done.any():
-            final_obs = out[:, K.O_FINAL_OBS:K.O_FINAL_OBS + OBS_DIM].astype(np.float32)
+            final_obs = out[:, K.O_FINAL_OBS:K.O_FINAL_OBS + self.obs_dim].astype(np.float32)
             episode = {key: out[:, col].copy() for key, col in zip(EPISODE_KEYS, _EPISODE_COLUMNS, strict=True)}
         else:  # nothing ended: fresh zeros (cheaper than copying the kernel's columns)
-            final_obs = np.zeros((self.n, OBS_DIM), dtype=np.float32)
+            final_obs = np.zeros((self.n, self.obs_dim), dtype=np.float32)
             zeros = np.zeros(self.n, dtype=self.dtype)
             episode = {key: zeros.copy() for key in EPISODE_KEYS}
         info = {"_final": done, "final_obs": final_obs, "episode": episode, "progress": out[:, K.O_PROGRESS].copy()}

@@ -40,9 +40,9 @@ from navsim.env.settings import ChannelEnvSettings
 from navsim.env.spec import (
     DIVIDING_FACTORS,
     N_ACTIONS,
-    OBS_DIM,
     OBS_NAMES,
     REASON_NAMES,
+    observation_names,
 )
 from navsim.errors import SimulationInputError
 
@@ -62,13 +62,27 @@ OBS_LOW = np.array([lo * g / f for (lo, _), g, f in zip(TABLE1_RANGES, BOUND_FAC
 OBS_HIGH = np.array([hi * g / f for (_, hi), g, f in zip(TABLE1_RANGES, BOUND_FACTORS, DIVIDING_FACTORS, strict=True)],
                     dtype=np.float32)
 
+#: Bounds of the extended set's further columns, in their scaled units (EXTENDED_OBS_NAMES[7:] order): margin
+#: clearances -1 km..+5 km, segment lengths 0..20 km, turns +-pi, change of the cross current +-4 m/s.
+EXTENDED_LOW = np.array([-10.0, -10.0, 0.0, -math.pi, 0.0, -math.pi, -20.0], dtype=np.float32)
+EXTENDED_HIGH = np.array([50.0, 50.0, 20.0, math.pi, 20.0, math.pi, 20.0], dtype=np.float32)
+_BOUNDS = {"paper": (OBS_LOW, OBS_HIGH),
+           "extended": (np.concatenate([OBS_LOW, EXTENDED_LOW]), np.concatenate([OBS_HIGH, EXTENDED_HIGH]))}
+
 RESET_OPTIONS = ("scenario", "mode", "start_waypoint")
 _MAX_CACHED_BATCHES = 4
 
 
-def single_observation_space(seed: int | None = None) -> spaces.Box:
-    """The ``Box(7,)`` float32 observation space of one vessel."""
-    return spaces.Box(OBS_LOW.copy(), OBS_HIGH.copy(), shape=(OBS_DIM,), dtype=np.float32, seed=seed)
+def observation_bounds(observation: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) float32 bounds of an observation set (``paper``: 7 values, ``extended``: 14)."""
+    observation_names(observation)  # a named error for an unknown set
+    return _BOUNDS[observation]
+
+
+def single_observation_space(seed: int | None = None, observation: str = "paper") -> spaces.Box:
+    """The ``Box(7,)`` (``Box(14,)`` for the extended set) float32 observation space of one vessel."""
+    low, high = observation_bounds(observation)
+    return spaces.Box(low.copy(), high.copy(), shape=low.shape, dtype=np.float32, seed=seed)
 
 
 def single_action_space(seed: int | None = None) -> spaces.Discrete:
@@ -76,9 +90,10 @@ def single_action_space(seed: int | None = None) -> spaces.Discrete:
     return spaces.Discrete(N_ACTIONS, seed=seed)
 
 
-def clip_obs(obs: np.ndarray) -> np.ndarray:
-    """Observations (..., 7) clipped into [OBS_LOW, OBS_HIGH], in place; returns ``obs``."""
-    return np.minimum(np.maximum(obs, OBS_LOW, out=obs), OBS_HIGH, out=obs)  # np.clip's wrapper costs 1 us more
+def clip_obs(obs: np.ndarray, observation: str = "paper") -> np.ndarray:
+    """Observations (..., 7) (or (..., 14)) clipped into their set's bounds, in place; returns ``obs``."""
+    low, high = _BOUNDS[observation]
+    return np.minimum(np.maximum(obs, low, out=obs), high, out=obs)  # np.clip's wrapper costs 1 us more
 
 
 def episode_stats(episode: dict[str, np.ndarray], i: int) -> dict[str, Any]:
@@ -142,7 +157,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.scenario = resolve_scenario(given.scenario)
         self.mode = check_mode(given.mode)
         self.start_waypoint = int(given.start_waypoint)
-        self.observation_space = single_observation_space()
+        self.observation_space = single_observation_space(observation=self.settings.observation)
         self.action_space = single_action_space()
         self._render_size = tuple(given.render_size)
         self._render_view_m = given.render_view_m
@@ -181,7 +196,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         k = int(self._batch.segment_index[0])
         geometry = self._batch.geometry
         info = {"progress": float(geometry.stations[k] / geometry.total_length), "start_waypoint": k}
-        return clip_obs(obs[0]), info
+        return clip_obs(obs[0], self.settings.observation), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold one rudder level for 10 s; returns obs, reward, terminated, truncated, info."""
@@ -198,7 +213,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         if terminated or truncated:
             self._running = False
             info["episode_stats"] = episode_stats(binfo["episode"], 0)
-        return clip_obs(obs[0]), float(reward[0]), terminated, truncated, info
+        return clip_obs(obs[0], self.settings.observation), float(reward[0]), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame of the channel and the hull (``render_mode="rgb_array"``), else None."""

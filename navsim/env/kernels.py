@@ -19,7 +19,10 @@ from functools import cache
 from types import SimpleNamespace
 
 from navsim.env.spec import (
-    DIVIDING_FACTORS,
+    CURRENT_PREVIEW_M,
+    EXTENDED_DIVIDING_FACTORS,
+    MAX_OBS_DIM,
+    OBS_DIM,
     REASON_CHANNEL_END,
     REASON_COLLISION,
     REASON_INVALID,
@@ -29,7 +32,7 @@ from navsim.env.spec import (
     RUDDER_LEVELS,
     SEGMENTS_PER_EPISODE,
 )
-from navsim.geometry import H_N_SEG, H_WP, geometry_funcs
+from navsim.geometry import H_DIFF, H_N_SEG, H_WP, geometry_funcs
 from navsim.physics.kernels import VALID, physics_kernels
 from navsim.physics.params import P
 from navsim.runtime import ti
@@ -53,16 +56,17 @@ ENV_F_WIDTH = 8
 I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N = range(9)
 ENV_I_WIDTH = 9
 MODE_SEGMENT, MODE_FULL = 0, 1
-# out columns
+# out columns: the observation (MAX_OBS_DIM wide; a batch of the paper's set uses the first OBS_DIM), reward,
+# flags, the final observation (as wide), the episode statistics
 O_OBS = 0
-O_REWARD = 7
-O_TERMINATED = 8
-O_TRUNCATED = 9
-O_FINAL_OBS = 10
+O_REWARD = MAX_OBS_DIM
+O_TERMINATED = O_REWARD + 1
+O_TRUNCATED = O_REWARD + 2
+O_FINAL_OBS = O_REWARD + 3
 O_RETURN, O_LENGTH, O_FRACTION, O_MIN_MARGIN, O_COLLIDED, O_REASON, O_MAX_DRIFT, O_CHANGES, O_PROGRESS = \
-    range(17, 26)
-O_MIN_MARGIN_AT = 26
-OUT_WIDTH = 27
+    range(O_FINAL_OBS + MAX_OBS_DIM, O_FINAL_OBS + MAX_OBS_DIM + 9)
+O_MIN_MARGIN_AT = O_PROGRESS + 1
+OUT_WIDTH = O_MIN_MARGIN_AT + 1
 # record columns (one row per check: every control step in training, every second in evaluation)
 R_T, R_X, R_Y, R_PSI, R_COG, R_SOG, R_DRIFT, R_DELTA_CMD, R_DELTA, R_ACTION, R_LEFT, R_RIGHT, R_CROSS, \
     R_PROGRESS, R_SEG, R_U, R_V, R_R = range(18)
@@ -70,8 +74,11 @@ REC_WIDTH = 18
 
 
 @cache
-def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleNamespace:
-    """Build (once per dtype and action mode) the environment kernels.
+def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: int = OBS_DIM) -> SimpleNamespace:
+    """Build (once per dtype, action mode and observation width) the environment kernels.
+
+    ``obs_dim``: 7 for the paper's observation, ``len(EXTENDED_OBS_NAMES)`` for the extended set
+    (:mod:`navsim.env.spec`); the extra columns are computed only in a kernel built for them.
 
     ``continuous=False``: ``actions`` are int32 indices into RUDDER_LEVELS (paper III-C); a rudder change is
     an action different from the previous one. ``continuous=True``: ``actions`` are real fractions in [-1, 1]
@@ -84,7 +91,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
     real = phys.real
     PI = math.pi
     levels = tuple(float(x) for x in RUDDER_LEVELS)
-    scale = tuple(float(x) for x in DIVIDING_FACTORS)
+    scale = tuple(float(x) for x in EXTENDED_DIVIDING_FACTORS)
+    extended = obs_dim > OBS_DIM
 
     @ti.func
     def wrap(a: real) -> real:
@@ -110,9 +118,9 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
 
     @ti.func
     def observe(i: ti.i32, k: ti.i32, state: ti.template(), field_ids: ti.template(), grids: ti.template(),
-                meta: ti.template(), gf: ti.template(), gi: ti.template(), hb: ti.i32, out: ti.template(),
-                col: ti.i32):
-        """Write the scaled observation of vessel i relative to path segment k into out[i, col:col+7]."""
+                meta: ti.template(), gf: ti.template(), gi: ti.template(), hb: ti.i32, env_f: ti.template(),
+                out: ti.template(), col: ti.i32):
+        """Write the scaled observation of vessel i relative to path segment k into out[i, col:col+obs_dim]."""
         x = state[i, 0]
         y = state[i, 1]
         psi = state[i, 2]
@@ -136,6 +144,29 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
         out[i, col + 4] = (cur[0] * cs - cur[1] * sn) / scale[4]
         out[i, col + 5] = dist_end / scale[5]
         out[i, col + 6] = geo.next_segment_diff(gf, gi, hb, k) / scale[6]
+        if ti.static(extended):
+            dl, dr, _col = geo.margin_clearance(gf, gi, hb, k, x, y, psi, env_f[F_LOA], env_f[F_BEAM])
+            n_seg = gi[hb + H_N_SEG]
+            len1 = ti.cast(0.0, real)
+            turn1 = ti.cast(0.0, real)
+            len2 = ti.cast(0.0, real)
+            turn2 = ti.cast(0.0, real)
+            if k + 1 < n_seg:
+                len1 = geo.segment_length(gf, gi, hb, k + 1)
+                turn1 = gf[gi[hb + H_DIFF] + k + 1]
+            if k + 2 < n_seg:
+                len2 = geo.segment_length(gf, gi, hb, k + 2)
+                turn2 = gf[gi[hb + H_DIFF] + k + 2]
+            h = geo.segment_heading(gf, gi, hb, k)
+            ahead, _ga = phys.sample_field(grids, meta, field_ids[i, 0], x + CURRENT_PREVIEW_M * ti.sin(h),
+                                           y + CURRENT_PREVIEW_M * ti.cos(h))
+            out[i, col + 7] = dl / scale[7]
+            out[i, col + 8] = dr / scale[8]
+            out[i, col + 9] = len1 / scale[9]
+            out[i, col + 10] = turn1 / scale[10]
+            out[i, col + 11] = len2 / scale[11]
+            out[i, col + 12] = turn2 / scale[12]
+            out[i, col + 13] = ((ahead[0] - cur[0]) * cs - (ahead[1] - cur[1]) * sn) / scale[13]
 
     @ti.func
     def start_episode(i: ti.i32, state: ti.template(), command: ti.template(), gf: ti.template(),
@@ -263,7 +294,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
             ep_i[i, EI_SEG] = k
             ep_i[i, EI_STEPS] += 1
             kk = ti.min(k, n_seg - 1)
-            observe(i, kk, state, field_ids, grids, meta, gf, gi, hb, out, O_OBS)
+            observe(i, kk, state, field_ids, grids, meta, gf, gi, hb, env_f, out, O_OBS)
             reward = (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 1])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 0])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 2])))
@@ -271,7 +302,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
             if invalid == 1:
                 reason = REASON_INVALID
                 reward = env_f[F_PENALTY]
-                for m in ti.static(range(7)):
+                for m in ti.static(range(obs_dim)):
                     out[i, O_OBS + m] = 0.0
             elif collided == 1:
                 reason = REASON_COLLISION
@@ -288,7 +319,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
                 terminated = reason == REASON_COLLISION or reason == REASON_CHANNEL_END or reason == REASON_INVALID
                 out[i, O_TERMINATED] = ti.cast(terminated, real)
                 out[i, O_TRUNCATED] = ti.cast(not terminated, real)
-                for m in ti.static(range(7)):
+                for m in ti.static(range(obs_dim)):
                     out[i, O_FINAL_OBS + m] = out[i, O_OBS + m]
                 out[i, O_RETURN] = ep_f[i, EF_RETURN]
                 out[i, O_LENGTH] = ti.cast(ep_i[i, EI_STEPS], real)
@@ -305,7 +336,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
                     if reason == REASON_SEGMENT_DONE:
                         teleport = 0  # the same ship sails on: the next episode starts where this one ended
                     start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, teleport)
-                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, out, O_OBS)
+                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, env_f, out, O_OBS)
                 else:
                     ep_i[i, EI_ACTIVE] = 0
         out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
@@ -333,7 +364,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False) -> SimpleN
             if mask[i] == 1:
                 start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, 1)
             observe(i, ti.min(ep_i[i, EI_SEG], gi[hb + H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, hb,
-                    out, O_OBS)
+                    env_f, out, O_OBS)
             out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
 
     return SimpleNamespace(step=step, reset=reset, real=real)

@@ -17,7 +17,7 @@ from channels.loader import load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env.batch import BatchChannelEnv
-from navsim.env.spec import COLLISION_PENALTY, REWARD_K
+from navsim.env.spec import COLLISION_PENALTY, DEFAULT_OBSERVATION, REWARD_K
 from navsim.errors import SimulationInputError
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
@@ -43,6 +43,8 @@ class ChannelEnvSettings:
         precision: ``"float32"`` or ``"float64"``.
         render_size: (width, height) of rendered frames in pixels.
         render_view_m: width (m) of the rendered window that follows the vessel; None shows the whole channel.
+        observation: the observation set, ``"paper"`` (Box(7,), the default) or ``"extended"`` (Box(14,),
+            :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
     """
 
     channel: str | Channel = "porto-sudeste"
@@ -59,6 +61,7 @@ class ChannelEnvSettings:
     precision: str = "float32"
     render_size: tuple[int, int] = (480, 480)
     render_view_m: float | None = 3000.0
+    observation: str = DEFAULT_OBSERVATION
 
     @classmethod
     def build(cls, settings: ChannelEnvSettings | None = None, **overrides: Any) -> ChannelEnvSettings:
@@ -92,4 +95,4 @@ class ChannelEnvSettings:
                                collision_penalty=self.collision_penalty, max_episode_steps=self.max_episode_steps,
                                autoreset=autoreset,
                                start_waypoint=self.start_waypoint if start_waypoint is None else start_waypoint,
-                               precision=self.precision)
+                               precision=self.precision, observation=self.observation)

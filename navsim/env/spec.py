@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 
+from navsim.errors import SimulationInputError
 from navsim.timing import CONTROL_INTERVAL_S
 
 OBS_NAMES = (
@@ -35,6 +36,39 @@ OBS_NAMES = (
 #: Table 2 dividing factors, in OBS_NAMES order (the context variable is not scaled: factor 1).
 DIVIDING_FACTORS = (100.0, 0.15 * math.pi, 0.0015 * math.pi, 4.0, 0.2, 1000.0, 1.0)
 OBS_DIM = len(OBS_NAMES)
+
+#: The extended observation of a pilot for any channel (not in the paper): the paper's seven first, then
+#: what a pilot reads from the chart and the ship's position ahead of the next way-point:
+#:
+#: * ``margin_left`` / ``margin_right`` (m / 100): hull-to-margin clearance on each side (as the collision
+#:   check measures it), which tells the channel's width and where the ship sits in it;
+#: * ``next_seg_length`` (m / 1000) and ``next_seg_turn`` (rad): the segment after the next way-point and the
+#:   turn at its end; ``third_seg_length`` / ``third_seg_turn`` one segment further (0 past the channel end):
+#:   with ``next_seg_diff_angle`` they preview a bend's sharpness and length;
+#: * ``lat_curr_change_ahead`` (m/s / 0.2): the cross-ship current component :data:`CURRENT_PREVIEW_M` ahead on
+#:   the path segment's heading minus the one at midship (a cross-current the ship is about to meet).
+EXTENDED_OBS_NAMES = OBS_NAMES + (
+    "margin_left", "margin_right", "next_seg_length", "next_seg_turn", "third_seg_length", "third_seg_turn",
+    "lat_curr_change_ahead",
+)
+EXTENDED_DIVIDING_FACTORS = DIVIDING_FACTORS + (100.0, 100.0, 1000.0, 1.0, 1000.0, 1.0, 0.2)
+#: How far ahead of midship (m, along the path segment's heading) the extended set samples the current
+CURRENT_PREVIEW_M = 500.0
+#: The named observation sets: ``paper`` (Tables 1/2 + context variable; the default, and the reproduction's)
+#: and ``extended`` (the general pilot's).
+OBSERVATION_SETS = {"paper": OBS_NAMES, "extended": EXTENDED_OBS_NAMES}
+OBSERVATION_FACTORS = {"paper": DIVIDING_FACTORS, "extended": EXTENDED_DIVIDING_FACTORS}
+DEFAULT_OBSERVATION = "paper"
+#: The widest observation (the width of the kernels' observation columns)
+MAX_OBS_DIM = max(len(names) for names in OBSERVATION_SETS.values())
+
+
+def observation_names(observation: str) -> tuple[str, ...]:
+    """The names of an observation set (``paper`` or ``extended``); a named error for any other."""
+    if not isinstance(observation, str) or observation not in OBSERVATION_SETS:
+        raise SimulationInputError(f"observation set must be one of {', '.join(OBSERVATION_SETS)}, "
+                                   f"got {observation!r}")
+    return OBSERVATION_SETS[observation]
 
 #: Rudder levels of paper III-C as a fraction of the maximum angle (35 deg): -50, -20, 0, +20, +50 %.
 RUDDER_LEVELS = (-0.5, -0.2, 0.0, 0.2, 0.5)

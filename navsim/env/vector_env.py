@@ -105,6 +105,7 @@ class BatchCore:
         self.batch = self.settings.batch_env(self.n, self.scenarios, autoreset=autoreset,
                                              mode=check_mode(settings.mode))
         self._stations = self.batch.geometry.stations / self.batch.geometry.total_length
+        self.observation = self.settings.observation
 
     # ---------------------------------------------------------------- checks
     def check_actions(self, actions: Any) -> np.ndarray:
@@ -156,7 +157,7 @@ class BatchCore:
     def reset(self, batch_seed: int | None, mask: np.ndarray | None) -> np.ndarray:
         """Reset all vessels (or those in ``mask``); returns the clipped (N, 7) observations."""
         obs = self.batch.reset(seed=batch_seed, mask=mask)
-        return clip_obs(obs)
+        return clip_obs(obs, self.observation)
 
     def start_progress(self) -> tuple[np.ndarray, np.ndarray]:
         """Each vessel's current path segment (int64) and that segment's start as a channel fraction."""
@@ -166,7 +167,8 @@ class BatchCore:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, ...]:
         """One batch step: clipped obs, reward, terminated, truncated, clipped final obs, episode dict, progress."""
         obs, reward, term, trunc, info = self.batch.step(actions)
-        return (clip_obs(obs), reward, term, trunc, clip_obs(info["final_obs"]), info["episode"],
+        return (clip_obs(obs, self.observation), reward, term, trunc, clip_obs(info["final_obs"], self.observation),
+                info["episode"],
                 info["progress"])
 
     def poses(self) -> np.ndarray:
@@ -203,7 +205,7 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
         self.render_mode = check_render_mode(given.render_mode, self.metadata["render_modes"])
         self._core = BatchCore(num_envs, given, autoreset=self.autoreset_mode == AutoresetMode.SAME_STEP)
         self.num_envs = self._core.n
-        self.single_observation_space = single_observation_space()
+        self.single_observation_space = single_observation_space(observation=given.observation)
         self.single_action_space = single_action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
