@@ -10,6 +10,7 @@ learner only knows the environment interface (``make_env``) and never the physic
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -20,6 +21,7 @@ import numpy as np
 
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
+from navsim.env.spec import DEFAULT_OBSERVATION
 from navsim.timing import EVAL_DT_S, TRAIN_DT_S
 
 #: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
@@ -30,6 +32,10 @@ DEFAULT_GAMMA = 0.99
 
 class ConfigError(NavsimError):
     """A bad configuration key or value (``--set``, ``--config``)."""
+
+
+class NoPolicyExportError(NavsimError):
+    """The learner's greedy policy cannot be exported on its own (a shipped pilot's weights)."""
 
 
 class NoContinuousPolicyError(NavsimError):
@@ -66,6 +72,29 @@ class RunConfig:
     eval_dt: float = EVAL_DT_S  # Delta T_eval, paper IV-C
     checkpoint_every_iterations: int = 50
     gamma: float = DEFAULT_GAMMA
+    #: the observation set: "paper" (Tables 1/2 + context variable) or "extended" (navsim.env.spec)
+    observation: str = DEFAULT_OBSERVATION
+    # channel = "generated" (navsim.env.pool): the training pool, the condition ranges, the validation channels
+    pool_size: int = 64  # generated channels in the pool; vessel i sails channel i % pool_size
+    pool_seed: int = 1  # generator seed of the pool (never the benchmark's 900001)
+    pool_navigable_only: bool = True  # only channels the feasibility rule of channels.generate passes
+    current_kn: tuple[float, float] = (0.0, 1.5)  # current at the reference station, kn, either tide
+    wind_kn: tuple[float, float] = (0.0, 30.0)  # wind, kn, from any direction
+    start_lateral_m: float = 20.0  # largest lateral start offset from the path, m
+    validation_seed: int = 2  # generator seed of the channels of the periodic evaluation
+    validation_count: int = 8
+
+    def pool_settings(self, vessel: str = "suezmax"):
+        """The :class:`navsim.env.pool.PoolSettings` of a generated-channel run (None for a named channel)."""
+        from navsim.env.pool import GENERATED, PoolSettings
+
+        if self.channel != GENERATED:
+            return None
+        return PoolSettings(pool_size=self.pool_size, pool_seed=self.pool_seed,
+                            navigable_only=self.pool_navigable_only, current_kn=tuple(self.current_kn),
+                            wind_kn=tuple(self.wind_kn), start_lateral_m=self.start_lateral_m,
+                            condition_seed=self.seed, validation_seed=self.validation_seed,
+                            validation_count=self.validation_count, vessel=vessel)
 
 
 @dataclass
@@ -84,6 +113,15 @@ class IterationResult:
 
 
 MakeEnv = Callable[..., Any]
+
+
+def vessel_slice_env(make_env: MakeEnv, vessels: Any) -> MakeEnv:
+    """``make_env`` for the worker process that holds ``vessels`` (consecutive indices) of the run: a factory
+    that knows vessels apart (a generated-channel run gives each its own channel and condition) is told the
+    first; any other is returned as it is."""
+    if not getattr(make_env, "accepts_first_vessel", False) or len(vessels) == 0:
+        return make_env
+    return functools.partial(make_env, first_vessel=int(vessels[0]))
 
 
 def episode_seed(seed: int, env_steps: int) -> int:
@@ -150,6 +188,14 @@ class Learner(ABC):
     @abstractmethod
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from :meth:`state_dict`."""
+
+    def policy_state(self) -> dict[str, Any]:
+        """What greedy acting needs and nothing else (no replay, optimiser, counters): a shipped pilot's weights."""
+        raise NoPolicyExportError(f"the {self.name!r} learner cannot export its policy alone (Ape-X DQN and PPO can)")
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`policy_state`, ready to ``act(obs, explore=False)``."""
+        raise NoPolicyExportError(f"the {self.name!r} learner cannot load a policy alone (Ape-X DQN and PPO can)")
 
     def continuous_policy(self) -> ContinuousPolicy:
         """The learner's continuous-rudder policy; learners with discrete actions only raise

@@ -70,7 +70,15 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
 
 def _validate_run(run: RunConfig) -> None:
     from channels.scenarios import get_scenario
+    from navsim.env.spec import observation_names
 
+    observation_names(run.observation)  # a named error for an unknown set
+    if len(run.current_kn) != 2 or len(run.wind_kn) != 2:
+        raise ConfigError(f"settings 'current_kn' and 'wind_kn' are (low, high) pairs, got {run.current_kn} and "
+                          f"{run.wind_kn}")
+    pool = run.pool_settings()
+    if pool is not None:
+        pool.check()
     for name in (*run.scenarios, run.eval_scenario):
         get_scenario(name)  # raises ScenarioError listing the known ones
     checks = {"steps": run.steps, "n_vessels": run.n_vessels, "steps_per_iteration": run.steps_per_iteration,

@@ -22,8 +22,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, ClassVar
 
-from algorithms.base import Learner
+from algorithms.base import Learner, RunConfig
 from algorithms.checkpoints import (
     CHECKPOINT_VERSION,
     CONVERT_COMMAND,
@@ -54,26 +55,47 @@ __all__ = ["ADOPTION_FRACTION", "BASE_COLUMNS", "CHECKPOINT_VERSION", "CONVERT_C
 
 @dataclass
 class EnvFactory:
-    """Builds the training environment (picklable, so worker processes can build their own)."""
+    """Builds the training environment (picklable, so worker processes can build their own).
+
+    With ``pool`` (a run on generated channels, :mod:`navsim.env.pool`) the batch mixes the pool's channels
+    and conditions; ``first_vessel`` tells a worker process which vessels of the run it holds.
+    """
 
     channel: str
     scenarios: tuple[str, ...]
     dt: float
     n_vessels: int
     seed: int
+    observation: str = "paper"
+    pool: Any = None
+    #: the actor backends that split the vessels over processes pass ``first_vessel``
+    accepts_first_vessel: ClassVar[bool] = True
 
-    def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, **kwargs):
+    @classmethod
+    def for_run(cls, run: RunConfig) -> EnvFactory:
+        return cls(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed, run.observation,
+                   run.pool_settings())
+
+    def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, first_vessel: int = 0,
+                 **kwargs):
         from navsim.env.batch import BatchChannelEnv
+        from navsim.env.pool import pool_env
 
-        return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n_vessels or self.n_vessels,
-                               dt=self.dt, seed=self.seed if seed is None else seed, **kwargs)
+        n = n_vessels or self.n_vessels
+        seed = self.seed if seed is None else seed
+        if self.pool is not None:
+            return pool_env(self.pool, n, first_vessel=first_vessel, dt=self.dt, seed=seed,
+                            observation=self.observation, **kwargs)
+        return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n, dt=self.dt, seed=seed,
+                               observation=self.observation, **kwargs)
 
 
 def build_learner(resolved: ResolvedConfig) -> Learner:
-    from navsim.env.batch import LearnerEnvInfo as EnvSpec
+    from navsim.env.batch import LearnerEnvInfo
 
     cls = get_learner_class(resolved.algo)
-    return cls(EnvSpec(), resolved.algo_config, resolved.run.seed, resolved.run)
+    return cls(LearnerEnvInfo.for_observation(resolved.run.observation), resolved.algo_config, resolved.run.seed,
+               resolved.run)
 
 
 def load_policy(run_dir: str | Path, checkpoint: str | Path | None = None) -> tuple[Learner, ResolvedConfig]:
@@ -90,12 +112,13 @@ def load_policy(run_dir: str | Path, checkpoint: str | Path | None = None) -> tu
 
 
 def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, resume: bool = False,
-          quiet: bool = False, stop_after_iterations: int | None = None) -> TrainResult:
+          quiet: bool = False, stop_after_iterations: int | None = None, command: str | None = None) -> TrainResult:
     """Train ``resolved.algo`` into run directory ``out`` (or continue it with ``resume=True``).
 
     One writer per run directory: a second ``train`` on a directory that a live process holds raises
     :class:`navsim.files.DirectoryLockedError`. ``stop_after_iterations`` stops (with a checkpoint) after
-    that many iterations in this call: used by tests to interrupt a run deterministically.
+    that many iterations in this call: used by tests to interrupt a run deterministically. ``command``: the
+    command line that started the run, recorded in meta.json (shipped pilots cite it).
     """
     out = Path(out)
     if resume and not (out / "config.toml").is_file():
@@ -103,6 +126,7 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
     with DirectoryLock(out, what="run directory"):
         run = resolved.run
         learner = build_learner(resolved)
-        factory = EnvFactory(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed)
-        trainer = Trainer(resolved, out, learner, factory, quiet=quiet, stop_after_iterations=stop_after_iterations)
+        factory = EnvFactory.for_run(run)
+        trainer = Trainer(resolved, out, learner, factory, quiet=quiet, stop_after_iterations=stop_after_iterations,
+                          command=command)
         return trainer.run(force=force, resume=resume)

@@ -107,12 +107,25 @@ _EVAL_ENVS: dict[tuple, Any] = {}  # one full-channel evaluation batch per (chan
 
 
 def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
-    """Greedy policy, full channel, the run's eval scenario (E10), dt = 0.1 s: the fraction reached (Fig. 15)."""
-    from navsim.evaluation import evaluate_policy, evaluation_env
+    """Greedy policy, full channel, the run's eval scenario (E10), dt = 0.1 s: the fraction reached (Fig. 15).
 
-    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed)
+    A run on generated channels: the mean fraction over its validation channels (never training channels).
+    """
+    from navsim.env.pool import mean_fraction_reached, validation_env
+    from navsim.evaluation import evaluate_policy, evaluation_env, sail_full_channel
+
+    pool = run.pool_settings()
+    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, pool)
+    if pool is not None:
+        if key not in _EVAL_ENVS:
+            _EVAL_ENVS[key] = validation_env(pool, run.eval_scenario, dt=run.eval_dt, observation=run.observation,
+                                             seed=run.seed)
+        final, _ = sail_full_channel(_EVAL_ENVS[key], lambda obs: learner.act(obs, explore=False), record=False,
+                                     seed=run.seed)
+        return mean_fraction_reached(final)
     if key not in _EVAL_ENVS:
-        _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed)
+        _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed,
+                                         observation=run.observation)
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
                              dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
     return float(result.summaries[0].fraction_reached)
@@ -146,8 +159,9 @@ class Trainer:
     """
 
     def __init__(self, resolved: ResolvedConfig, out: Path, learner: Learner, factory: Callable, *,
-                 quiet: bool = False, stop_after_iterations: int | None = None) -> None:
+                 quiet: bool = False, stop_after_iterations: int | None = None, command: str | None = None) -> None:
         self.resolved = resolved
+        self.command = command
         self.run_cfg = resolved.run
         self.out = out
         self.learner = learner
@@ -218,7 +232,7 @@ class Trainer:
         """A new run: prepare the directory, write config.toml and meta.json."""
         prepare_run_dir(self.out, force=force)
         write_config(self.out, self.resolved)
-        write_meta(self.out)
+        write_meta(self.out, self.command)
 
     def resume(self) -> None:
         """Restore the learner and the state from checkpoints/latest.pt; drop the metrics rows after it."""

@@ -35,6 +35,13 @@ class GeneratorError(NavsimError):
     """Bad generator settings (ranges, counts)."""
 
 
+#: Current grid of a generated channel: 100 m spacing, 500 m beyond the channel's bounding box. Coarser than a
+#: surveyed channel's 50 m / 1 km (the synthetic pattern varies over its 2.5 km decay length and 1 km fade), so
+#: a training batch of hundreds of (channel, condition) grids stays small: a 30 km channel has ~0.1 M nodes.
+GRID_RESOLUTION_M = 100.0
+GRID_MARGIN_M = 500.0
+
+
 @dataclass(frozen=True)
 class GeneratorSettings:
     """Ranges of the random layouts (uniform draws) and the ship they are sized for."""
@@ -163,8 +170,8 @@ def _one(seed: int, index: int, settings: GeneratorSettings) -> GeneratedChannel
                "site.",
         tidal_current={"flood_towards_deg": round(flood % 360.0, 3), "ebb_towards_deg": round(ebb % 360.0, 3),
                        "reference_station_m": round(_bend_station(vertices, pis, bend), 3),
-                       "decay_length_m": 2500.0, "min_speed_ratio": 0.4, "grid_resolution_m": 50.0,
-                       "grid_margin_m": 1000.0},
+                       "decay_length_m": 2500.0, "min_speed_ratio": 0.4, "grid_resolution_m": GRID_RESOLUTION_M,
+                       "grid_margin_m": GRID_MARGIN_M},
     )
     return GeneratedChannel(name, render(spec), int(seed), int(index), pis, tuple(radii),
                             tuple(math.degrees(d) for d in deflections), width,

@@ -21,6 +21,7 @@ from channels.generate import GeneratorSettings, generate_channels
 from channels.loader import channel_from_document, load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
+from navsim.env.pool import RESERVED_SEED
 from navsim.evaluation import evaluate_policy
 from navsim.timing import EVAL_DT_S
 from navsim.vessels import load_vessel
@@ -30,8 +31,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: Generator seed of the test channels; no training pool may draw from it.
-SUITE_SEED = 900_001
+#: Generator seed of the test channels; no training pool may draw from it (navsim.env.pool refuses it).
+SUITE_SEED = RESERVED_SEED
 SUITE_COUNT = 20
 BUILT_IN_CHANNELS = ("porto-sudeste", "s-curve")
 #: Paper Tables 3/4: ebb with a north wind, flood with a west wind, 20 kn; currents at the reference station.
@@ -89,8 +90,10 @@ def suite_channels(turning_radius_m: float, vessel: str = "suezmax") -> tuple[li
 
 def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, reset: Callable[[], None] | None = None,
               vessel: str = "suezmax", dt: float = EVAL_DT_S, suites: dict[str, Sequence[Scenario]] | None = None,
-              action_mode: str = "discrete", action_interval_s: float | None = None) -> list[Transit]:
-    """Every channel x every condition of every suite, one batch per channel and suite."""
+              action_mode: str = "discrete", action_interval_s: float | None = None,
+              observation: str = "paper") -> list[Transit]:
+    """Every channel x every condition of every suite, one batch per channel and suite (``observation``: the
+    pilot's observation set)."""
     transits = []
     extra = {} if action_interval_s is None else {"action_interval_s": action_interval_s}
     for suite, scenarios in (suites or SUITES).items():
@@ -98,7 +101,7 @@ def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, r
             if reset is not None:
                 reset()
             result = evaluate_policy(policy, item.channel, list(scenarios), dt=dt, vessel=vessel, record=False,
-                                     action_mode=action_mode, **extra)
+                                     action_mode=action_mode, observation=observation, **extra)
             for s in result.summaries:
                 transits.append(Transit(pilot, suite, item.channel.name, s.scenario, s.reason == "channel_end"
                                         and not s.collided, bool(s.collided), float(s.min_margin_distance_m),

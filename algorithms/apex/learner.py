@@ -24,7 +24,7 @@ import numpy as np
 
 from algorithms.apex.actor import ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig
+from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, vessel_slice_env
 from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
@@ -208,6 +208,13 @@ class ApexDQN(Learner):
             "actors": self._backend.state_dict() if isinstance(self._backend, _InProcessActors) else None,
         }
 
+    def policy_state(self) -> dict[str, Any]:
+        return {"online": self.online.state_dict()}
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        self.online.load_state_dict(state["online"])
+        self.target.load_state_dict(state["online"])
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
@@ -306,7 +313,8 @@ class _ProcessActors:
         actors = np.array_split(np.arange(config.n_actors), n_proc)
         self._spawn_args = []
         for p in range(n_proc):
-            args = (make_env, config, len(vessels[p]), run.seed + 1000 * p, run.gamma, weights,
+            args = (vessel_slice_env(make_env, vessels[p]), config, len(vessels[p]), run.seed + 1000 * p, run.gamma,
+                    weights,
                     int(actors[p][0]) if len(actors[p]) else 0, config.n_actors, max(1, len(actors[p])),
                     self.shared, self.version, self.global_steps, self.queue, self.stop)
             self._spawn_args.append(args)

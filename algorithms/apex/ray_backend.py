@@ -26,7 +26,7 @@ import numpy as np
 
 from algorithms.apex.actor import ActorMessage
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
-from algorithms.base import RunConfig
+from algorithms.base import RunConfig, vessel_slice_env
 from channels.errors import NavsimError
 
 SAMPLE_BATCHES_PER_CALL = 8  # prioritized batches fetched per replay RPC (amortises ~2-4 ms per call)
@@ -243,7 +243,8 @@ class RayActors:
         actors = np.array_split(np.arange(config.n_actors), n_proc)
         self.actors = []
         for p in range(n_proc):
-            self.actors.append(Actor.remote(make_env, config, len(vessels[p]), run.seed + 1000 * p, run.gamma,
+            self.actors.append(Actor.remote(vessel_slice_env(make_env, vessels[p]), config, len(vessels[p]),
+                                            run.seed + 1000 * p, run.gamma,
                                             weights, int(actors[p][0]) if len(actors[p]) else 0, config.n_actors,
                                             max(1, len(actors[p]))))
         # messages per call: about actor_sync_every experiences, so weights are refreshed between calls

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 
 from algorithms.autopilot.config import GAIN_NAMES, AutopilotConfig, Gains, _validate
-from algorithms.autopilot.law import TrackKeepingController
+from algorithms.autopilot.law import TrackKeepingController, paper_columns
 from algorithms.autopilot.search import CrossEntropySearch, GainSpace, transit_objective
 from algorithms.base import ConfigError, ContinuousPolicy, IterationResult, Learner, MakeEnv, RunConfig
-from navsim.env.spec import AMIDSHIPS, OBS_DIM
+from navsim.env.spec import AMIDSHIPS
 
 
 # ------------------------------------------------------------------ the learner
@@ -50,7 +50,7 @@ class Autopilot(Learner):
             episode_starts: np.ndarray | None = None) -> np.ndarray:
         """Discrete actions with the best gains; ``explore`` is ignored (the autopilot is deterministic; its
         exploration is the gains search). ``episode_starts`` (N,) bool resets those rows' state."""
-        controller = self._controller_for(len(np.asarray(observations).reshape(-1, OBS_DIM)))
+        controller = self._controller_for(len(paper_columns(observations)))
         if episode_starts is not None:
             controller.reset(episode_starts)
         return controller.discrete_action(observations)
@@ -58,7 +58,7 @@ class Autopilot(Learner):
     def rudder_command(self, observations: np.ndarray, interval_s: float,
                        episode_starts: np.ndarray | None = None) -> np.ndarray:
         """Continuous mode: commanded rudder angles (rad, within +- the maximum angle) with the best gains."""
-        controller = self._controller_for(len(np.asarray(observations).reshape(-1, OBS_DIM)))
+        controller = self._controller_for(len(paper_columns(observations)))
         if episode_starts is not None:
             controller.reset(episode_starts)
         return controller.rudder_command(observations, interval_s)
@@ -71,7 +71,7 @@ class Autopilot(Learner):
         controllers: list[TrackKeepingController] = []
 
         def act(observations: np.ndarray) -> np.ndarray:
-            n = len(np.asarray(observations).reshape(-1, OBS_DIM))
+            n = len(paper_columns(observations))
             if not controllers or controllers[0].n != n:
                 controllers[:] = [self._new_controller(self.gains, n)]
             return np.clip(controllers[0].rudder_command(observations, interval) / controllers[0].max_rudder_rad,
@@ -92,12 +92,22 @@ class Autopilot(Learner):
         return self._act_controller
 
     # ---- the search
+    @property
+    def cases(self) -> int:
+        """Transits each candidate's score averages: one per training scenario, or on generated channels one per
+        pool channel (each in its own condition drawn from the run's ranges)."""
+        pool = self.run.pool_settings()
+        return pool.pool_size if pool is not None else len(self.run.scenarios)
+
     def setup(self, make_env: MakeEnv) -> None:
         scenarios = list(self.run.scenarios)
-        n = self.config.population * len(scenarios)
+        n = self.config.population * self.cases
+        if self.run.pool_settings() is not None:
+            layout = {"cases": self.cases}  # vessel i sails pool case i % cases
+        else:
+            layout = {"vessel_scenarios": [scenarios[i % len(scenarios)] for i in range(n)]}
         self._env = make_env(n_vessels=n, mode="full", checks_per_action=self.config.search_checks_per_action,
-                             autoreset=False, max_episode_steps=self.config.search_max_steps,
-                             vessel_scenarios=[scenarios[i % len(scenarios)] for i in range(n)])
+                             autoreset=False, max_episode_steps=self.config.search_max_steps, **layout)
         saved, self._saved_generation = self._saved_generation, None
         if saved is not None:  # resume the generation the checkpoint cut, exactly where it was
             self._start_generation()
@@ -110,7 +120,7 @@ class Autopilot(Learner):
     def _start_generation(self) -> None:
         if self._population is None:
             self._population = self.search.ask()
-        gains = np.repeat(self.space.to_gains(self._population), len(self.run.scenarios), axis=0)
+        gains = np.repeat(self.space.to_gains(self._population), self.cases, axis=0)
         self._search_controller = self._new_controller(gains, self._env.num_envs)
         self._obs = self._env.reset()
         nan = np.full(self._env.num_envs, np.nan)
@@ -120,7 +130,7 @@ class Autopilot(Learner):
         r = self._results
         per_vessel = transit_objective(self.config, r["fraction"], r["min_margin_m"], r["rudder_changes"],
                                        r["length"])
-        scores = per_vessel.reshape(self.config.population, len(self.run.scenarios)).mean(axis=1)
+        scores = per_vessel.reshape(self.config.population, self.cases).mean(axis=1)
         k = int(np.argmax(scores))
         if scores[k] > self.best_score:
             self.best_score = float(scores[k])

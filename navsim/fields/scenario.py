@@ -33,11 +33,21 @@ class ScenarioFields:
         return pairs[:, 0], pairs[:, 1]
 
 
-def current_field(channel: Channel, scenario: Scenario) -> FieldGrid:
-    """The scenario's current on the channel: the channel's synthetic tidal pattern, scaled (or calm)."""
+def current_field(channel: Channel, scenario: Scenario, unit_grids: dict | None = None) -> FieldGrid:
+    """The scenario's current on the channel: the channel's synthetic tidal pattern, scaled (or calm).
+
+    The pattern is linear in the reference speed, so with a ``unit_grids`` dict (one per channel, filled on
+    use) each tide's pattern is computed once, at 1 kn, and scaled for every other speed.
+    """
     speed = scenario.effective_current_speed_kn
     if scenario.tide == "none" or speed == 0.0:
         return FieldGrid.uniform(0.0, 0.0, name=f"{scenario.name}:current")
+    if unit_grids is not None:
+        if scenario.tide not in unit_grids:
+            unit = Scenario(f"unit-{scenario.tide}", scenario.tide, 1.0, 0.0, 0.0)
+            unit_grids[scenario.tide] = current_field(channel, unit)
+        g = unit_grids[scenario.tide]
+        return FieldGrid(g.x0, g.y0, g.dx, g.dy, g.values * speed, name=f"{scenario.name}:current")
     tc = channel.tidal_current
     if tc is None:
         raise SimulationInputError(
@@ -104,6 +114,7 @@ def build_channel_scenario_fields(channels: list[Channel] | tuple[Channel, ...],
         unique.setdefault(s.name, s)
     grids: list[FieldGrid] = []
     current_ids: dict[tuple[int | None, str], int] = {}
+    unit_grids: dict[int, dict] = {}
     wind_ids: dict[str, int] = {}
     ids: dict[tuple[int, str], tuple[int, int]] = {}
     for c, name in pairs:
@@ -116,7 +127,7 @@ def build_channel_scenario_fields(channels: list[Channel] | tuple[Channel, ...],
         calm = s.tide == "none" or s.effective_current_speed_kn == 0.0
         ckey = (None if calm else key[0], name)
         if ckey not in current_ids:
-            grids.append(current_field(channels[key[0]], s))
+            grids.append(current_field(channels[key[0]], s, unit_grids.setdefault(key[0], {})))
             current_ids[ckey] = len(grids) - 1
         if name not in wind_ids:
             grids.append(uniform_wind(s.wind_speed_kn, s.wind_from_deg, name=f"{s.name}:wind"))
