@@ -355,6 +355,12 @@ class PPO(Learner):
                 "iterations": self.iterations, "gradient_steps": self.gradient_steps,
                 "rng": self.rng.bit_generator.state, "environment": environment_state(self.env, self.obs)}
 
+    def policy_state(self) -> dict[str, Any]:
+        return {"actor": self.actor.state_dict()}
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])

@@ -42,8 +42,9 @@ def write_config(out: Path, resolved: ResolvedConfig) -> None:
     atomic_write_text(out / "config.toml", tomli_w.dumps(resolved.to_toml_dict()))
 
 
-def write_meta(out: Path) -> None:
-    """``out/meta.json``: package versions, Python version, host and start time (Unix s)."""
+def write_meta(out: Path, command: str | None = None) -> None:
+    """``out/meta.json``: package versions, Python version, host, start time (Unix s) and the command that
+    started the run (``navsim train ...``, when it came from the command line)."""
     import importlib.metadata as md
 
     versions = {}
@@ -53,7 +54,7 @@ def write_meta(out: Path) -> None:
         except md.PackageNotFoundError:
             versions[pkg] = None
     meta = {"versions": versions, "python": platform.python_version(), "host": platform.node(),
-            "started_unix": time.time()}
+            "started_unix": time.time(), "command": command}
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2))
 
 

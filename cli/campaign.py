@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from pathlib import Path
@@ -14,27 +13,31 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 
 
 @click.command("campaign")
-@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.argument("run_dir", required=False, type=click.Path(file_okay=False))
+@click.option("--pilot", default=None, help="a shipped pilot instead of RUN_DIR (see `navsim pilots list`)")
 @click.option("--grid", "grid_file", required=True, type=click.Path(dir_okay=False),
               help="campaign TOML: condition grid, randomisation, acceptance criteria")
 @click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
 @click.option("--vessels-per-case", "vessels_per_case", type=int, default=None,
               help="randomised runs per condition [the campaign file's vessels_per_case]")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="output directory [RUN_DIR/campaign-NAME]")
+              help="output directory [RUN_DIR/campaign-NAME, or campaign-NAME with --pilot]")
 @click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="a checkpoint file [latest]")
 @click.option("--force", is_flag=True, help="replace another campaign's results in the output directory")
 @click.option("--no-report", is_flag=True, help="write the tables and tracks but not the report figures")
 @click.option("--json", "as_json", is_flag=True, help="print the per-condition summary as JSON")
 @reports_errors
-def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint, force, no_report, as_json) -> None:
-    """Sail every grid condition x N randomised runs through the channel (batched, dt = 0.1 s) and report
-    swept paths, margin distances, success rates, rudder use and drift against acceptance criteria.
+def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, checkpoint, force, no_report,
+             as_json) -> None:
+    """Sail every grid condition x N randomised runs of a policy (RUN_DIR or --pilot NAME) through the channel
+    (batched, dt = 0.1 s) and report swept paths, margin distances, success rates, rudder use and drift against
+    acceptance criteria.
 
     An interrupted campaign resumes: rerun the same command and finished chunks are skipped."""
-    from algorithms.runner import load_policy
     from channels.campaign import load_campaign
+    from cli.pilots import policy_source
     from navsim.campaign import run_campaign
+    from navsim.env.pool import GENERATED
     from paper_figures.campaign_report import write_report
 
     spec = load_campaign(grid_file)
@@ -42,17 +45,20 @@ def campaign(run_dir, grid_file, channel, vessels_per_case, out_dir, checkpoint,
         if vessels_per_case < 1:
             raise NavsimError(f"--vessels-per-case must be >= 1, got {vessels_per_case}")
         spec = spec.with_vessels_per_case(vessels_per_case)
-    learner, resolved = load_policy(run_dir, checkpoint)
-    ckpt = Path(checkpoint) if checkpoint else Path(run_dir) / "checkpoints" / "latest.pt"
-    policy_id = f"{Path(run_dir).resolve()}#{hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]}"
-    out = Path(out_dir) if out_dir else Path(run_dir) / f"campaign-{spec.name}"
+    source = policy_source(run_dir, pilot, checkpoint)
+    learner, resolved = source.learner, source.resolved
+    if channel is None and resolved.run.channel == GENERATED:
+        raise NavsimError("this policy was trained on generated channels: name the channel to study with --channel "
+                          "NAME|FILE")
+    default_out = Path(run_dir) / f"campaign-{spec.name}" if run_dir else Path(f"campaign-{spec.name}")
+    out = Path(out_dir) if out_dir else default_out
     reset = getattr(learner, "reset_state", None)
     try:
         with interrupts_as_keyboard_interrupt():
             result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
-                                  channel=channel or resolved.run.channel, out_dir=out, policy_id=policy_id,
-                                  policy_label=f"{run_dir} ({resolved.algo})", reset_policy=reset, force=force,
-                                  report=None if no_report else write_report)
+                                  channel=channel or resolved.run.channel, out_dir=out, policy_id=source.policy_id,
+                                  policy_label=source.label, reset_policy=reset, force=force,
+                                  report=None if no_report else write_report, observation=source.observation)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)

@@ -167,6 +167,8 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 
 @bench.command("generalization")
 @click.argument("run_dir", required=False, type=click.Path(file_okay=False))
+@click.option("--pilot", default=None, help="a shipped pilot instead of RUN_DIR (see `navsim pilots list`)")
+@click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="RUN_DIR's checkpoint file [latest]")
 @click.option("--autopilot-run", type=click.Path(file_okay=False), default=None,
               help="an autopilot run whose searched gains are the baseline [the autopilot's default gains]")
 @click.option("--vessel", default="suezmax", show_default=True)
@@ -176,11 +178,12 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="draw safe success against bend sharpness and width per pilot (PNG, data beside it as CSV)")
 @reports_errors
-def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_path, plot_path):
-    """A pilot (RUN_DIR) and the LOS autopilot on a fixed, seeded suite of unseen channels (20 generated, Porto
-    Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s."""
+def bench_generalization_cmd(run_dir, pilot, checkpoint, autopilot_run, vessel, as_json, transits_path, plot_path):
+    """A pilot (RUN_DIR or --pilot NAME) and the LOS autopilot on a fixed, seeded suite of unseen channels (20
+    generated, Porto Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s."""
     from algorithms.autopilot import Autopilot, AutopilotConfig
     from algorithms.runner import load_policy
+    from cli.pilots import policy_source
     from navsim.env.batch import LearnerEnvInfo
     from navsim.files import atomic_write_text
     from navsim.generalization import run_suite, suite_channels, summarize, transit_rows
@@ -188,22 +191,22 @@ def bench_generalization_cmd(run_dir, autopilot_run, vessel, as_json, transits_p
     from navsim.vessels import load_vessel
 
     pilots = []
-    if run_dir:
-        learner, resolved = load_policy(run_dir)
-        pilots.append((f"{resolved.algo} ({run_dir})", learner))
+    if run_dir or pilot:
+        source = policy_source(run_dir, pilot, checkpoint)
+        pilots.append((source.label, source.learner, source.observation))
     if autopilot_run:
-        autopilot, _ = load_policy(autopilot_run)
+        autopilot, resolved = load_policy(autopilot_run)
         if not isinstance(autopilot, Autopilot):
             raise NavsimError(f"--autopilot-run {autopilot_run} is not an autopilot run")
-        pilots.append((f"autopilot ({autopilot_run})", autopilot))
+        pilots.append((f"autopilot ({autopilot_run})", autopilot, resolved.run.observation))
     else:
-        pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)))
+        pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0), "paper"))
     channels, rejected = suite_channels(steady_turning_radius_m(vessel), vessel)
     transits = []
-    for label, learner in pilots:
+    for label, learner, observation in pilots:
         reset = getattr(learner, "reset_state", None)
         transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), channels, reset=reset,
-                              vessel=vessel)
+                              vessel=vessel, observation=observation)
     rows = summarize(transits, load_vessel(vessel).beam_m)
     if transits_path:
         atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))
@@ -265,6 +268,7 @@ def _register_optional_commands() -> None:
     from cli import campaign as campaign_commands
     from cli import channels as channel_commands
     from cli import figures as figure_commands
+    from cli import pilots as pilot_commands
     from cli import train as train_commands
 
     cli.add_command(channel_commands.channels)
@@ -274,6 +278,7 @@ def _register_optional_commands() -> None:
     cli.add_command(train_commands.algos)
     cli.add_command(figure_commands.figures)
     cli.add_command(campaign_commands.campaign)
+    cli.add_command(pilot_commands.pilots)
 
 
 _register_optional_commands()

@@ -23,6 +23,25 @@ def _parse_sets(values: tuple[str, ...]) -> dict[str, str]:
     return out
 
 
+def _command_line(ctx: click.Context) -> str:
+    """The `navsim train` command as given (options in a fixed order; --out as given), for meta.json."""
+    import shlex
+
+    words = ["navsim", "train"]
+    flags = {"algo": "--algo", "scenarios": "--scenarios", "channel": "--channel", "steps": "--steps",
+             "seed": "--seed", "config_file": "--config", "backend": "--backend", "ray_address": "--ray-address",
+             "actors": "--actors", "out": "--out"}
+    for key, flag in flags.items():
+        value = ctx.params.get(key)
+        if value is not None:
+            words += [flag, str(value)]
+    for item in ctx.params.get("sets") or ():
+        words += ["--set", item]
+    if ctx.params.get("force"):
+        words.append("--force")
+    return shlex.join(words)
+
+
 @click.command("algos")
 def algos() -> None:
     """List the registered learners."""
@@ -84,7 +103,8 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
         resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
         target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     with interrupts_as_keyboard_interrupt():
-        result = run_training(resolved, target, force=force, resume=bool(resume_dir))
+        result = run_training(resolved, target, force=force, resume=bool(resume_dir),
+                              command=None if resume_dir else _command_line(click.get_current_context()))
     if result.interrupted:
         click.echo(f"interrupted after {result.iterations} iterations, {result.env_steps:,} env steps: checkpoint "
                    f"saved in {result.run_dir}; resume with: navsim train --resume {result.run_dir}", err=True)
@@ -94,34 +114,45 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
 
 
 @click.command("evaluate")
-@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.argument("run_dir", required=False, type=click.Path(file_okay=False))
+@click.option("--pilot", default=None, help="a shipped pilot instead of RUN_DIR (see `navsim pilots list`)")
 @click.option("--scenarios", default=None, help="comma-separated scenarios [the run's eval scenario]")
 @click.option("--dt", type=float, default=0.1, show_default=True, help="integration step (s)")
 @click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="a checkpoint file [latest]")
 @click.option("--json", "as_json", is_flag=True)
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="draw the tracks")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="series dir [RUN/eval]")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="series dir [RUN/eval, or eval-PILOT with --pilot]")
 @click.option("--continuous", is_flag=True, help="continuous rudder (the autopilot only) instead of the 5 levels")
 @click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
 @reports_errors
-def evaluate(run_dir, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel) -> None:
-    """Run a trained policy through the full channel and report per-scenario results."""
-    from algorithms.runner import load_policy
+def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel) -> None:
+    """Run a trained policy (RUN_DIR or --pilot NAME) through the full channel and report per-scenario results."""
     from channels.loader import load_channel
+    from cli.pilots import policy_source
+    from navsim.env.pool import GENERATED
     from navsim.evaluation import evaluate_policy
 
-    learner, resolved = load_policy(run_dir, checkpoint)
-    channel = load_channel(channel) if channel else resolved.run.channel  # any channel file: a named error if bad
+    source = policy_source(run_dir, pilot, checkpoint)
+    learner, resolved = source.learner, source.resolved
+    if channel:
+        channel = load_channel(channel)  # any channel file: a named error if bad
+    elif resolved.run.channel == GENERATED:
+        raise NavsimError("this policy was trained on generated channels: name the channel to sail with --channel "
+                          "NAME|FILE")
+    else:
+        channel = resolved.run.channel
     names = [s.strip() for s in scenarios.split(",")] if scenarios else [resolved.run.eval_scenario]
     if continuous:
         policy = learner.continuous_policy()  # NoContinuousPolicyError for the learners with levels only
         result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed,
                                  action_mode="continuous", action_interval_s=policy.interval_s,
-                                 rudder_change_deg=policy.rudder_change_deg)
+                                 rudder_change_deg=policy.rudder_change_deg, observation=source.observation)
     else:
         result = evaluate_policy(lambda obs: learner.act(obs, explore=False), channel, names, dt=dt,
-                                 seed=resolved.run.seed)
-    result.save(Path(out_dir) if out_dir else Path(run_dir) / "eval")
+                                 seed=resolved.run.seed, observation=source.observation)
+    default_out = Path(run_dir) / "eval" if run_dir else Path(f"eval-{pilot}")
+    result.save(Path(out_dir) if out_dir else default_out)
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")
     report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,
                                                                "rudder_changes_per_min": s.rudder_changes_per_min,

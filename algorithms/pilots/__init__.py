@@ -1,0 +1,186 @@
+"""Shipped pretrained pilots: a policy's weights with the run settings and the command that trained it.
+
+Each pilot is a folder of this package::
+
+    algorithms/pilots/NAME/pilot.toml   name, description, the training command, what it was trained on, the
+                                        checkpoint it came from and its benchmark figures
+    algorithms/pilots/NAME/config.toml  the training run's resolved settings (as RUN/config.toml)
+    algorithms/pilots/NAME/policy.pt    the greedy policy's weights only (no replay, optimiser or counters),
+                                        read with ``torch.load(weights_only=True)``
+
+``navsim pilots list`` shows them; ``navsim evaluate --pilot NAME``, ``navsim campaign --pilot NAME`` and
+``navsim bench generalization --pilot NAME`` use one without training. ``navsim pilots export RUN_DIR`` makes
+one from a training run. Retraining: run the recorded command on the same machine kind (same versions) and
+export the same checkpoint; the weights come out bit-for-bit the same (deterministic ``mode = "sync"`` runs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from algorithms.base import Learner
+from algorithms.run_config import ResolvedConfig, load_run_config
+from channels.errors import NavsimError
+from channels.files import describe, read_toml
+from navsim.files import atomic_path, atomic_write_text
+
+PILOTS_DIR = Path(__file__).resolve().parent
+PILOT_FILE = "pilot.toml"
+CONFIG_FILE = "config.toml"
+WEIGHTS_FILE = "policy.pt"
+#: the weights file's format (a dict with these keys, tensors and plain data only)
+WEIGHTS_FORMAT = "navsim-pilot-weights"
+WEIGHTS_VERSION = 1
+
+
+class PilotError(NavsimError):
+    """An unknown pilot, or a pilot folder or weights file that is missing or damaged."""
+
+
+@dataclass(frozen=True)
+class PilotInfo:
+    """A shipped pilot as ``pilot.toml`` describes it."""
+
+    name: str
+    description: str
+    algo: str
+    observation: str
+    command: str
+    directory: Path
+    details: dict[str, Any]
+
+    @property
+    def weights_bytes(self) -> int:
+        path = self.directory / WEIGHTS_FILE
+        return path.stat().st_size if path.is_file() else 0
+
+
+def _read_info(directory: Path) -> PilotInfo:
+    doc = read_toml(directory / PILOT_FILE, PilotError, "pilot file")
+    for key in ("name", "description", "algo", "observation", "command"):
+        if not isinstance(doc.get(key), str):
+            raise PilotError(f"{directory / PILOT_FILE}: {key}: must be a string, got {describe(doc.get(key))}")
+    known = ("name", "description", "algo", "observation", "command")
+    return PilotInfo(doc["name"], doc["description"], doc["algo"], doc["observation"], doc["command"], directory,
+                     {k: v for k, v in doc.items() if k not in known})
+
+
+def available(root: Path = PILOTS_DIR) -> dict[str, PilotInfo]:
+    """The pilots under ``root`` (default: the shipped ones), by name."""
+    out = {}
+    for directory in sorted(p for p in Path(root).iterdir() if (p / PILOT_FILE).is_file()):
+        info = _read_info(directory)
+        out[info.name] = info
+    return out
+
+
+def get_pilot(name: str, root: Path = PILOTS_DIR) -> PilotInfo:
+    pilots = available(root)
+    if name not in pilots:
+        known = ", ".join(pilots) or "none"
+        raise PilotError(f"unknown pilot {name!r}; shipped pilots: {known} (see `navsim pilots list`)")
+    return pilots[name]
+
+
+def load_pilot(name: str, root: Path = PILOTS_DIR) -> tuple[Learner, ResolvedConfig, PilotInfo]:
+    """A shipped pilot's learner (ready to ``act(obs, explore=False)``), its run settings and its description."""
+    import torch
+
+    from algorithms.runner import build_learner
+
+    info = get_pilot(name, root)
+    try:
+        resolved = load_run_config(info.directory)
+    except NavsimError as exc:
+        raise PilotError(f"pilot {name!r}: {exc}") from None
+    path = info.directory / WEIGHTS_FILE
+    if not path.is_file():
+        raise PilotError(f"pilot {name!r}: its weights file {path} is missing")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - weights_only refused it or it is damaged: never loaded unsafely
+        raise PilotError(f"pilot {name!r}: {path} is damaged or holds more than tensors ({type(exc).__name__}); "
+                         f"nothing in it was run") from None
+    if not (isinstance(data, dict) and data.get("format") == WEIGHTS_FORMAT):
+        raise PilotError(f"pilot {name!r}: {path} is not a navsim pilot weights file")
+    if data.get("version") != WEIGHTS_VERSION:
+        raise PilotError(f"pilot {name!r}: {path} has version {data.get('version')!r}; this navsim reads "
+                         f"{WEIGHTS_VERSION}")
+    if data.get("algo") != resolved.algo:
+        raise PilotError(f"pilot {name!r}: weights are for {data.get('algo')!r}, its config for {resolved.algo!r}")
+    learner = build_learner(resolved)
+    try:
+        learner.load_policy_state(data["policy"])
+    except NavsimError:
+        raise
+    except Exception as exc:  # noqa: BLE001
+        raise PilotError(f"pilot {name!r}: the weights do not fit its config ({type(exc).__name__}: {exc})") from None
+    return learner, resolved, info
+
+
+def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, description: str,
+                 checkpoint: str = "best", command: str | None = None, extra: dict[str, Any] | None = None,
+                 force: bool = False) -> Path:
+    """Write a pilot folder from a training run: its config, the checkpoint's policy weights and pilot.toml.
+
+    ``checkpoint``: latest, best, adopted or a checkpoint file. ``command``: the training command (default:
+    the one recorded in RUN/meta.json). An existing folder is replaced only with ``force``.
+    """
+    import torch
+
+    from algorithms.runner import load_policy
+
+    run_dir, out = Path(run_dir), Path(out_dir)
+    if not name or not all(c.isalnum() or c in "-_" for c in name):
+        raise PilotError(f"pilot name {name!r}: use letters, digits, '-' and '_'")
+    path = Path(checkpoint) if Path(checkpoint).suffix == ".pt" else run_dir / "checkpoints" / f"{checkpoint}.pt"
+    learner, resolved = load_policy(run_dir, path)
+    state = learner.policy_state()
+    if out.exists() and any(out.iterdir()) and not force:
+        raise PilotError(f"{out} exists and is not empty; pass --force to replace the pilot there")
+    if command is None:
+        meta_path = run_dir / "meta.json"
+        try:
+            command = json.loads(meta_path.read_text()).get("command") if meta_path.is_file() else None
+        except (OSError, ValueError):
+            command = None
+        if not command:
+            raise PilotError(f"{run_dir}/meta.json records no training command; give it with --command")
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / WEIGHTS_FILE) as tmp:
+        torch.save({"format": WEIGHTS_FORMAT, "version": WEIGHTS_VERSION, "algo": resolved.algo, "policy": state},
+                   tmp)
+    shutil.copyfile(run_dir / CONFIG_FILE, out / CONFIG_FILE)
+    from algorithms.checkpoints import load_checkpoint
+
+    driver = load_checkpoint(path)["driver"]
+    digest = hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()
+    fields = {"name": name, "description": description, "algo": resolved.algo,
+              "observation": resolved.run.observation, "command": command,
+              "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
+              "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
+              **(extra or {})}
+    atomic_write_text(out / PILOT_FILE, _to_toml(fields))
+    return out
+
+
+def _to_toml(fields: dict[str, Any]) -> str:
+    """A flat TOML document of strings, numbers and booleans (json's string escapes are TOML's basic strings)."""
+    lines = []
+    for key, value in fields.items():
+        if isinstance(value, bool):
+            text = "true" if value else "false"
+        elif isinstance(value, (int, float)):
+            text = repr(value)
+        else:
+            text = json.dumps(str(value))
+        lines.append(f"{key} = {text}")
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["PILOTS_DIR", "PilotError", "PilotInfo", "available", "export_pilot", "get_pilot", "load_pilot"]

@@ -1,0 +1,110 @@
+"""``navsim pilots``: the shipped pretrained pilots (list, show, export); and the one rule every command that
+sails a policy uses to pick it: a training run directory or ``--pilot NAME``, not both."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import click
+
+from channels.errors import NavsimError
+from cli.errors import reports_errors
+
+
+@dataclass
+class PolicySource:
+    """The learner a command sails, its run settings, a label and an identity for resume keys."""
+
+    learner: Any
+    resolved: Any
+    label: str
+    policy_id: str
+    run_dir: Path | None  # None for a shipped pilot
+
+    @property
+    def observation(self) -> str:
+        return self.resolved.run.observation
+
+
+def policy_source(run_dir: str | None, pilot: str | None, checkpoint: str | None = None) -> PolicySource:
+    """``RUN_DIR`` (its latest or the given checkpoint) or the shipped pilot ``--pilot NAME``: exactly one."""
+    from algorithms.pilots import WEIGHTS_FILE, load_pilot
+    from algorithms.runner import load_policy
+
+    if bool(run_dir) == bool(pilot):
+        raise NavsimError("give a training run directory (RUN_DIR) or --pilot NAME (see `navsim pilots list`), "
+                          "not both" if run_dir else "give a training run directory (RUN_DIR) or --pilot NAME "
+                          "(see `navsim pilots list`)")
+    if pilot:
+        if checkpoint:
+            raise NavsimError("--checkpoint picks a checkpoint of a training run; a pilot has one set of weights")
+        learner, resolved, info = load_pilot(pilot)
+        digest = hashlib.sha256((info.directory / WEIGHTS_FILE).read_bytes()).hexdigest()[:16]
+        return PolicySource(learner, resolved, f"pilot {pilot} ({resolved.algo})", f"pilot:{pilot}#{digest}", None)
+    learner, resolved = load_policy(run_dir, checkpoint)
+    ckpt = Path(checkpoint) if checkpoint else Path(run_dir) / "checkpoints" / "latest.pt"
+    policy_id = f"{Path(run_dir).resolve()}#{hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]}"
+    return PolicySource(learner, resolved, f"{run_dir} ({resolved.algo})", policy_id, Path(run_dir))
+
+
+@click.group("pilots")
+def pilots() -> None:
+    """Shipped pretrained pilots: use one with --pilot NAME in evaluate, campaign and bench generalization."""
+
+
+@pilots.command("list")
+@click.option("--json", "as_json", is_flag=True)
+@reports_errors
+def list_pilots(as_json) -> None:
+    """The shipped pilots: name, learner, observation set, weights size, description."""
+    from algorithms.pilots import available
+
+    found = available()
+    if as_json:
+        click.echo(json.dumps([{"name": p.name, "algo": p.algo, "observation": p.observation,
+                                "weights_bytes": p.weights_bytes, "description": p.description,
+                                "command": p.command, **p.details} for p in found.values()], indent=2))
+        return
+    if not found:
+        click.echo("no pilots shipped")
+        return
+    click.echo(f"{'name':<12} {'algo':<10} {'observation':<11} {'weights':>8}  description")
+    for p in found.values():
+        click.echo(f"{p.name:<12} {p.algo:<10} {p.observation:<11} {p.weights_bytes / 1024:>6.1f} kB  {p.description}")
+
+
+@pilots.command("show")
+@click.argument("name")
+@reports_errors
+def show_pilot(name) -> None:
+    """A pilot's description, training command and recorded figures."""
+    from algorithms.pilots import get_pilot
+
+    p = get_pilot(name)
+    click.echo(f"{p.name}: {p.description}")
+    click.echo(f"learner {p.algo}, observation set {p.observation}, weights {p.weights_bytes:,} bytes in {p.directory}")
+    click.echo(f"trained with: {p.command}")
+    for key, value in p.details.items():
+        click.echo(f"  {key}: {value}")
+
+
+@pilots.command("export")
+@click.argument("run_dir", type=click.Path(file_okay=False, exists=True))
+@click.option("--name", required=True, help="the pilot's name")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="the pilot folder to write")
+@click.option("--checkpoint", default="best", show_default=True, help="latest, best, adopted or a checkpoint file")
+@click.option("--description", default="", help="one line on what the pilot is for")
+@click.option("--command", "command", default=None, help="the training command [the run's meta.json]")
+@click.option("--force", is_flag=True, help="replace a pilot folder that exists")
+@reports_errors
+def export(run_dir, name, out_dir, checkpoint, description, command, force) -> None:
+    """Make a pilot folder (weights only, config, training command) from a training run."""
+    from algorithms.pilots import export_pilot
+
+    out = export_pilot(run_dir, out_dir, name=name, description=description or f"exported from {run_dir}",
+                       checkpoint=checkpoint, command=command, force=force)
+    click.echo(f"pilot {name!r} written to {out}")
