@@ -21,7 +21,7 @@ import numpy as np
 
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
-from navsim.env.spec import DEFAULT_OBSERVATION
+from navsim.env.spec import DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET
 from navsim.timing import EVAL_DT_S, TRAIN_DT_S
 
 #: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
@@ -74,6 +74,8 @@ class RunConfig:
     gamma: float = DEFAULT_GAMMA
     #: the observation set: "paper" (Tables 1/2 + context variable) or "extended" (navsim.env.spec)
     observation: str = DEFAULT_OBSERVATION
+    #: the discrete rudder levels: "paper" (the five of III-C) or "hard-over" (those and +-100 %; navsim.env.spec)
+    rudder_set: str = DEFAULT_RUDDER_SET
     # channel = "generated" (navsim.env.pool): the training pool, the condition ranges, the validation channels
     pool_size: int = 64  # generated channels in the pool; vessel i sails channel i % pool_size
     pool_seed: int = 1  # generator seed of the pool (never the benchmark's 900001)

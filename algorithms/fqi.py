@@ -52,6 +52,7 @@ from algorithms.base import (
 )
 from algorithms.common.array_forest import ArrayForest
 from algorithms.common.collect import step_batch
+from navsim.env.spec import N_ACTIONS
 
 log = logging.getLogger(__name__)
 
@@ -185,6 +186,9 @@ class FittedQIteration(Learner):
             if not 0.0 <= getattr(config, key) <= 1.0:
                 raise ConfigError(f"setting {key!r} must be in [0, 1], got {getattr(config, key)}")
         self.n_actions = int(spec.n_actions)
+        if getattr(spec, "rudder_set", "paper") != "paper":  # its tie-break towards amidships assumes the middle index
+            raise ConfigError(f"{self.name} uses the paper's {N_ACTIONS} rudder levels only (rudder_set = \"paper\"), "
+                              f"got rudder set {spec.rudder_set!r}")
         self.regressor_factory = regressor_factory or self._extra_trees
         self.models: list[Regressor] | None = None  # one (input) or n_actions (per_action) fitted regressors
         self.data = Dataset(int(spec.obs_dim))

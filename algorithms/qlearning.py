@@ -47,6 +47,7 @@ from algorithms.common.schedules import (
     linear_schedule,
 )
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from navsim.env.spec import N_ACTIONS
 
 EDGE_FIELDS = ("edges_dist_to_path", "edges_cog_error", "edges_rate_of_turn", "edges_lat_wind_vel",
                "edges_lat_curr_vel", "edges_dist_to_waypoint", "edges_next_seg_diff_angle")
@@ -205,6 +206,9 @@ class TabularQLearning(Learner):
     def __init__(self, spec: Any, config: Config, seed: int, run: RunConfig | None = None):
         super().__init__(spec, config, seed, run)
         self.n_actions = int(spec.n_actions)
+        if getattr(spec, "rudder_set", "paper") != "paper":  # its tie-break towards amidships assumes the middle index
+            raise ConfigError(f"{self.name} uses the paper's {N_ACTIONS} rudder levels only (rudder_set = \"paper\"), "
+                              f"got rudder set {spec.rudder_set!r}")
         edges = [tuple(getattr(config, f)) for f in EDGE_FIELDS]
         if len(edges) != int(spec.obs_dim):
             raise ConfigError(f"q-learning has bin edges for {len(edges)} inputs, the environment has {spec.obs_dim}")

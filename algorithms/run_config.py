@@ -70,9 +70,10 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
 
 def _validate_run(run: RunConfig) -> None:
     from channels.scenarios import get_scenario
-    from navsim.env.spec import observation_names
+    from navsim.env.spec import observation_names, rudder_set_levels
 
     observation_names(run.observation)  # a named error for an unknown set
+    rudder_set_levels(run.rudder_set)
     if len(run.current_kn) != 2 or len(run.wind_kn) != 2:
         raise ConfigError(f"settings 'current_kn' and 'wind_kn' are (low, high) pairs, got {run.current_kn} and "
                           f"{run.wind_kn}")

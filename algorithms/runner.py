@@ -68,13 +68,14 @@ class EnvFactory:
     seed: int
     observation: str = "paper"
     pool: Any = None
+    rudder_set: str = "paper"
     #: the actor backends that split the vessels over processes pass ``first_vessel``
     accepts_first_vessel: ClassVar[bool] = True
 
     @classmethod
     def for_run(cls, run: RunConfig) -> EnvFactory:
         return cls(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed, run.observation,
-                   run.pool_settings())
+                   run.pool_settings(), run.rudder_set)
 
     def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, first_vessel: int = 0,
                  **kwargs):
@@ -85,17 +86,17 @@ class EnvFactory:
         seed = self.seed if seed is None else seed
         if self.pool is not None:
             return pool_env(self.pool, n, first_vessel=first_vessel, dt=self.dt, seed=seed,
-                            observation=self.observation, **kwargs)
+                            observation=self.observation, rudder_set=self.rudder_set, **kwargs)
         return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n, dt=self.dt, seed=seed,
-                               observation=self.observation, **kwargs)
+                               observation=self.observation, rudder_set=self.rudder_set, **kwargs)
 
 
 def build_learner(resolved: ResolvedConfig) -> Learner:
     from navsim.env.batch import LearnerEnvInfo
 
     cls = get_learner_class(resolved.algo)
-    return cls(LearnerEnvInfo.for_observation(resolved.run.observation), resolved.algo_config, resolved.run.seed,
-               resolved.run)
+    info = LearnerEnvInfo.for_observation(resolved.run.observation, resolved.run.rudder_set)
+    return cls(info, resolved.algo_config, resolved.run.seed, resolved.run)
 
 
 def load_policy(run_dir: str | Path, checkpoint: str | Path | None = None) -> tuple[Learner, ResolvedConfig]:

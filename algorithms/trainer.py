@@ -115,17 +115,17 @@ def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
     from navsim.evaluation import evaluate_policy, evaluation_env, sail_full_channel
 
     pool = run.pool_settings()
-    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, pool)
+    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, run.rudder_set, pool)
     if pool is not None:
         if key not in _EVAL_ENVS:
             _EVAL_ENVS[key] = validation_env(pool, run.eval_scenario, dt=run.eval_dt, observation=run.observation,
-                                             seed=run.seed)
+                                             seed=run.seed, rudder_set=run.rudder_set)
         final, _ = sail_full_channel(_EVAL_ENVS[key], lambda obs: learner.act(obs, explore=False), record=False,
                                      seed=run.seed)
         return mean_fraction_reached(final)
     if key not in _EVAL_ENVS:
         _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed,
-                                         observation=run.observation)
+                                         observation=run.observation, rudder_set=run.rudder_set)
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
                              dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
     return float(result.summaries[0].fraction_reached)

@@ -58,7 +58,8 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
             result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
                                   channel=channel or resolved.run.channel, out_dir=out, policy_id=source.policy_id,
                                   policy_label=source.label, reset_policy=reset, force=force,
-                                  report=None if no_report else write_report, observation=source.observation)
+                                  report=None if no_report else write_report, observation=source.observation,
+                                  rudder_set=source.rudder_set)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)

@@ -166,11 +166,10 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 
 
 @bench.command("generalization")
-@click.argument("run_dir", required=False, type=click.Path(file_okay=False))
-@click.option("--pilot", default=None, help="a shipped pilot instead of RUN_DIR (see `navsim pilots list`)")
-@click.option("--checkpoint", type=click.Path(dir_okay=False), default=None, help="RUN_DIR's checkpoint file [latest]")
+@click.argument("run_dirs", nargs=-1, type=click.Path(file_okay=False))
+@click.option("--pilot", "pilot_names", multiple=True, help="a shipped pilot (repeatable; see `navsim pilots list`)")
 @click.option("--autopilot-run", type=click.Path(file_okay=False), default=None,
-              help="an autopilot run whose searched gains are the baseline [the autopilot's default gains]")
+              help="an autopilot run whose searched gains are a further baseline (besides the default gains)")
 @click.option("--vessel", default="suezmax", show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="one JSON row per (pilot, suite)")
 @click.option("--transits", "transits_path", type=click.Path(dir_okay=False), default=None,
@@ -178,9 +177,10 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="draw safe success against bend sharpness and width per pilot (PNG, data beside it as CSV)")
 @reports_errors
-def bench_generalization_cmd(run_dir, pilot, checkpoint, autopilot_run, vessel, as_json, transits_path, plot_path):
-    """A pilot (RUN_DIR or --pilot NAME) and the LOS autopilot on a fixed, seeded suite of unseen channels (20
-    generated, Porto Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s."""
+def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_json, transits_path, plot_path):
+    """Pilots (training runs RUN_DIR... and shipped --pilot NAME...; their latest checkpoints) and the LOS autopilot
+    on a fixed, seeded suite of unseen channels (20 generated, Porto Sudeste, the s-curve) in and beyond the paper's
+    conditions; full channel, dt = 0.1 s."""
     from algorithms.autopilot import Autopilot, AutopilotConfig
     from algorithms.runner import load_policy
     from cli.pilots import policy_source
@@ -191,22 +191,22 @@ def bench_generalization_cmd(run_dir, pilot, checkpoint, autopilot_run, vessel, 
     from navsim.vessels import load_vessel
 
     pilots = []
-    if run_dir or pilot:
-        source = policy_source(run_dir, pilot, checkpoint)
-        pilots.append((source.label, source.learner, source.observation))
+    sources = [policy_source(run_dir, None) for run_dir in run_dirs]
+    sources += [policy_source(None, name) for name in pilot_names]
+    for source in sources:
+        pilots.append((source.label, source.learner, source.observation, source.rudder_set))
+    pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0), "paper", "paper"))
     if autopilot_run:
         autopilot, resolved = load_policy(autopilot_run)
         if not isinstance(autopilot, Autopilot):
             raise NavsimError(f"--autopilot-run {autopilot_run} is not an autopilot run")
-        pilots.append((f"autopilot ({autopilot_run})", autopilot, resolved.run.observation))
-    else:
-        pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0), "paper"))
+        pilots.append((f"autopilot ({autopilot_run})", autopilot, resolved.run.observation, resolved.run.rudder_set))
     channels, rejected = suite_channels(steady_turning_radius_m(vessel), vessel)
     transits = []
-    for label, learner, observation in pilots:
+    for label, learner, observation, rudder_set in pilots:
         reset = getattr(learner, "reset_state", None)
         transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), channels, reset=reset,
-                              vessel=vessel, observation=observation)
+                              vessel=vessel, observation=observation, rudder_set=rudder_set)
     rows = summarize(transits, load_vessel(vessel).beam_m)
     if transits_path:
         atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))

@@ -29,6 +29,10 @@ class PolicySource:
     def observation(self) -> str:
         return self.resolved.run.observation
 
+    @property
+    def rudder_set(self) -> str:
+        return self.resolved.run.rudder_set
+
 
 def policy_source(run_dir: str | None, pilot: str | None, checkpoint: str | None = None) -> PolicySource:
     """``RUN_DIR`` (its latest or the given checkpoint) or the shipped pilot ``--pilot NAME``: exactly one."""

@@ -147,10 +147,11 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
         policy = learner.continuous_policy()  # NoContinuousPolicyError for the learners with levels only
         result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed,
                                  action_mode="continuous", action_interval_s=policy.interval_s,
-                                 rudder_change_deg=policy.rudder_change_deg, observation=source.observation)
+                                 rudder_change_deg=policy.rudder_change_deg, observation=source.observation,
+                                 rudder_set=source.rudder_set)
     else:
         result = evaluate_policy(lambda obs: learner.act(obs, explore=False), channel, names, dt=dt,
-                                 seed=resolved.run.seed, observation=source.observation)
+                                 seed=resolved.run.seed, observation=source.observation, rudder_set=source.rudder_set)
     default_out = Path(run_dir) / "eval" if run_dir else Path(f"eval-{pilot}")
     result.save(Path(out_dir) if out_dir else default_out)
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")

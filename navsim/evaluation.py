@@ -25,7 +25,7 @@ from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
 from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, BatchChannelEnv
-from navsim.env.spec import DEFAULT_OBSERVATION, REASON_NAMES, T_TRANSITION_S
+from navsim.env.spec import AMIDSHIPS, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REASON_NAMES, T_TRANSITION_S
 from navsim.files import atomic_path
 from navsim.timing import EVAL_DT_S
 
@@ -103,6 +103,7 @@ def evaluate_policy(
     action_interval_s: float = T_TRANSITION_S,
     rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
     observation: str = DEFAULT_OBSERVATION,
+    rudder_set: str = DEFAULT_RUDDER_SET,
 ) -> EvaluationResult:
     """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
 
@@ -113,7 +114,8 @@ def evaluate_policy(
     ``action_mode``, ``action_interval_s`` (s per policy call) and ``rudder_change_deg``: the environment's
     action settings (:class:`BatchChannelEnv`); e.g. ``action_mode="continuous", action_interval_s=1.0``
     for a continuous-rudder controller commanding every second. ``observation``: the policy's observation set
-    (``paper`` or ``extended``, :mod:`navsim.env.spec`).
+    (``paper`` or ``extended``) and ``rudder_set`` its discrete levels (``paper`` or ``hard-over``; see
+    :mod:`navsim.env.spec`).
     """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
@@ -121,7 +123,7 @@ def evaluate_policy(
         env = evaluation_env(channel, scenarios, dt=dt, vessel=vessel, record_every_s=record_every_s,
                              max_steps=max_steps, record=record, seed=seed, action_mode=action_mode,
                              action_interval_s=action_interval_s, rudder_change_deg=rudder_change_deg,
-                             observation=observation)
+                             observation=observation, rudder_set=rudder_set)
     if start_offsets is not None:
         env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
@@ -161,7 +163,7 @@ def sail_full_channel(
             actions = np.where(done, 0.0, np.asarray(policy(obs), dtype=np.float64).reshape(n))
         else:
             actions = np.asarray(policy(obs)).astype(np.int64).reshape(n)
-            actions = np.where(done, 2, actions)
+            actions = np.where(done, AMIDSHIPS, actions)
         obs, _, terminated, truncated, _ = env.step(actions)
         if record:
             steps.append(env.last_records)
@@ -210,14 +212,15 @@ def evaluation_env(channel: Channel | str, scenarios: Sequence[str | Scenario], 
                    record: bool = True, seed: int = 0, action_mode: str = "discrete",
                    action_interval_s: float = T_TRANSITION_S,
                    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
-                   observation: str = DEFAULT_OBSERVATION) -> BatchChannelEnv:
+                   observation: str = DEFAULT_OBSERVATION,
+                   rudder_set: str = DEFAULT_RUDDER_SET) -> BatchChannelEnv:
     """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs:
     a geometry check (and a recorded row) every ``record_every_s`` within each ``action_interval_s``."""
     checks = max(1, int(round(action_interval_s / record_every_s)))
     return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
                            checks_per_action=checks, autoreset=False, record=record, max_episode_steps=max_steps,
                            seed=seed, action_mode=action_mode, action_interval_s=action_interval_s,
-                           rudder_change_deg=rudder_change_deg, observation=observation)
+                           rudder_change_deg=rudder_change_deg, observation=observation, rudder_set=rudder_set)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:

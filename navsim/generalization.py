@@ -91,9 +91,9 @@ def suite_channels(turning_radius_m: float, vessel: str = "suezmax") -> tuple[li
 def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, reset: Callable[[], None] | None = None,
               vessel: str = "suezmax", dt: float = EVAL_DT_S, suites: dict[str, Sequence[Scenario]] | None = None,
               action_mode: str = "discrete", action_interval_s: float | None = None,
-              observation: str = "paper") -> list[Transit]:
-    """Every channel x every condition of every suite, one batch per channel and suite (``observation``: the
-    pilot's observation set)."""
+              observation: str = "paper", rudder_set: str = "paper") -> list[Transit]:
+    """Every channel x every condition of every suite, one batch per channel and suite (``observation`` and
+    ``rudder_set``: the pilot's observation and rudder sets)."""
     transits = []
     extra = {} if action_interval_s is None else {"action_interval_s": action_interval_s}
     for suite, scenarios in (suites or SUITES).items():
@@ -101,7 +101,8 @@ def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, r
             if reset is not None:
                 reset()
             result = evaluate_policy(policy, item.channel, list(scenarios), dt=dt, vessel=vessel, record=False,
-                                     action_mode=action_mode, observation=observation, **extra)
+                                     action_mode=action_mode, observation=observation,
+                                     rudder_set=rudder_set, **extra)
             for s in result.summaries:
                 transits.append(Transit(pilot, suite, item.channel.name, s.scenario, s.reason == "channel_end"
                                         and not s.collided, bool(s.collided), float(s.min_margin_distance_m),

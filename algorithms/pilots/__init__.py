@@ -161,7 +161,7 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     driver = load_checkpoint(path)["driver"]
     digest = hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()
     fields = {"name": name, "description": description, "algo": resolved.algo,
-              "observation": resolved.run.observation, "command": command,
+              "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set, "command": command,
               "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
               **(extra or {})}

@@ -73,6 +73,7 @@ def run_campaign(
     max_chunks: int | None = None,
     report: ReportWriter | None = None,
     observation: str = "paper",
+    rudder_set: str = "paper",
 ) -> CampaignResult:
     """Sail every condition x ``spec.vessels_per_case`` randomised runs and write the outputs to ``out_dir``.
 
@@ -83,7 +84,8 @@ def run_campaign(
     ``out_dir``'s manifest under the same key are skipped; a manifest with another key is an error unless
     ``force`` (which removes the previous campaign's outputs). ``max_chunks`` stops after that many chunks
     in this call (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None =
-    only on a TTY outside CI. ``observation``: the policy's observation set (``paper`` or ``extended``).
+    only on a TTY outside CI. ``observation`` / ``rudder_set``: the policy's observation set (``paper`` or
+    ``extended``) and rudder set (``paper`` or ``hard-over``).
     """
     t_start = time.perf_counter()
     channel = channel if isinstance(channel, Channel) else load_channel(channel)
@@ -92,13 +94,14 @@ def run_campaign(
     out = Path(out_dir)
     with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
         return _run_campaign_locked(spec, policy, channel, vessel, out, policy_id, policy_label, reset_policy,
-                                    force, show_progress, max_chunks, report, t_start, observation)
+                                    force, show_progress, max_chunks, report, t_start, observation,
+                                    rudder_set)
 
 
 def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
                          policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
                          show_progress: bool | None, max_chunks: int | None, report: ReportWriter | None,
-                         t_start: float, observation: str = "paper") -> CampaignResult:
+                         t_start: float, observation: str = "paper", rudder_set: str = "paper") -> CampaignResult:
     key = campaign_key(spec, channel, policy_id)
     manifest = _open_manifest(out, key, spec, channel, policy_id, force)
     chunks = chunk_conditions(spec)
@@ -122,7 +125,7 @@ def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, v
             if reset_policy is not None:
                 reset_policy()
             result = _run_chunk(spec, channel, vessel, frame, bins, acceptance_m, policy, indices,
-                                None if bar is None else bar.update, observation)
+                                None if bar is None else bar.update, observation, rudder_set)
             _write_chunk(out, c, result)
             manifest["chunks"][str(c)] = {"conditions": [spec.conditions[i].label for i in indices],
                                           "runs": len(result.rows), "sim_wall_s": result.sim_wall_s,

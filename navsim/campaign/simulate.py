@@ -39,12 +39,13 @@ CHECKS_PER_ACTION = 10
 
 def _run_chunk(spec: CampaignSpec, channel: Channel, vessel: Vessel, frame: StationFrame, bins: np.ndarray,
                acceptance_m: float, policy: Policy, indices: list[int],
-               on_finished: Callable[[int], None] | None, observation: str = "paper") -> _ChunkOutput:
+               on_finished: Callable[[int], None] | None, observation: str = "paper",
+               rudder_set: str = "paper") -> _ChunkOutput:
     """One batched simulation of the runs of the conditions ``indices``, and their statistics (``observation``:
-    the policy's observation set)."""
+    and ``rudder_set``: the policy's observation and rudder sets)."""
     t0 = time.perf_counter()
     plans = [p for i in indices for p in plan_runs(spec, i)]
-    env = build_campaign_env(spec, channel, vessel, plans, observation)
+    env = build_campaign_env(spec, channel, vessel, plans, observation, rudder_set)
     env.set_start_offsets(np.array([p.lateral_offset_m for p in plans]),
                           np.radians([p.heading_offset_deg for p in plans]),
                           np.array([p.speed_offset_kn for p in plans]) * KNOT_MPS)
@@ -57,7 +58,8 @@ def _run_chunk(spec: CampaignSpec, channel: Channel, vessel: Vessel, frame: Stat
 
 
 def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
-                       plans: Sequence[RunPlan], observation: str = "paper") -> BatchChannelEnv:
+                       plans: Sequence[RunPlan], observation: str = "paper",
+                       rudder_set: str = "paper") -> BatchChannelEnv:
     """The batched full-channel environment of a chunk, one vessel per run.
 
     The environment is built on the chunk's condition scenarios (one current grid each); its simulator is
@@ -68,7 +70,8 @@ def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
     base = {i: condition_scenario(spec.conditions[i]) for i in conditions}
     env = BatchChannelEnv(channel, list(base.values()), n_vessels=len(plans), vessel=vessel, mode="full",
                           dt=spec.dt_s, checks_per_action=CHECKS_PER_ACTION, autoreset=False, record=True,
-                          vessel_scenarios=[base[p.condition_index].name for p in plans], observation=observation)
+                          vessel_scenarios=[base[p.condition_index].name for p in plans], observation=observation,
+                          rudder_set=rudder_set)
     built = env.scenario_fields
     grids: list[FieldGrid] = []
     current_id: dict[int, int] = {}

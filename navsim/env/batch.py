@@ -30,6 +30,7 @@ from navsim.env.spec import (
     COLLISION_PENALTY,
     DEFAULT_FULL_MAX_STEPS,
     DEFAULT_OBSERVATION,
+    DEFAULT_RUDDER_SET,
     DEFAULT_SEGMENT_MAX_STEPS,
     N_ACTIONS,
     OBS_DIM,
@@ -39,6 +40,7 @@ from navsim.env.spec import (
     SEGMENTS_PER_EPISODE,
     T_TRANSITION_S,
     observation_names,
+    rudder_set_levels,
 )
 from navsim.errors import SimulationInputError
 from navsim.fields.scenario import build_channel_scenario_fields, build_scenario_fields
@@ -67,12 +69,17 @@ class LearnerEnvInfo:
     max_rudder_angle_rad: float = field(default_factory=lambda: load_vessel().max_angle_rad)
     #: the observation set's name (:data:`navsim.env.spec.OBSERVATION_SETS`)
     observation: str = DEFAULT_OBSERVATION
+    #: the rudder set's name (:data:`navsim.env.spec.RUDDER_SETS`); ``n_actions`` is its number of levels
+    rudder_set: str = DEFAULT_RUDDER_SET
 
     @classmethod
-    def for_observation(cls, observation: str = DEFAULT_OBSERVATION, **kwargs: Any) -> LearnerEnvInfo:
-        """The info of a batch with the named observation set (``paper`` or ``extended``)."""
+    def for_observation(cls, observation: str = DEFAULT_OBSERVATION, rudder_set: str = DEFAULT_RUDDER_SET,
+                        **kwargs: Any) -> LearnerEnvInfo:
+        """The info of a batch with the named observation set (``paper`` or ``extended``) and rudder set
+        (``paper`` or ``hard-over``)."""
         names = observation_names(observation)
-        return cls(obs_dim=len(names), obs_names=names, observation=observation, **kwargs)
+        return cls(obs_dim=len(names), obs_names=names, observation=observation,
+                   n_actions=len(rudder_set_levels(rudder_set)), rudder_set=rudder_set, **kwargs)
 
 
 EPISODE_KEYS = ("return", "length", "fraction", "min_margin_m", "min_margin_at_fraction", "collided", "reason",
@@ -119,6 +126,8 @@ class BatchChannelEnv:
             default. Each (channel, scenario) pair in use gets its own current grid.
         observation: the observation set, ``"paper"`` (Tables 1/2 + context variable, 7 values) or
             ``"extended"`` (14 values; :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
+        rudder_set: the discrete rudder levels, ``"paper"`` (the five of III-C) or ``"hard-over"`` (those five,
+            then -100 % and +100 % as actions 5 and 6; :data:`navsim.env.spec.RUDDER_SETS`).
 
     ``channel`` and ``geometry`` are the first channel's; ``channels``, ``geometries`` and ``vessel_channels``
     describe them all.
@@ -151,6 +160,7 @@ class BatchChannelEnv:
         rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
         vessel_channels: Sequence[int] | np.ndarray | None = None,
         observation: str = DEFAULT_OBSERVATION,
+        rudder_set: str = DEFAULT_RUDDER_SET,
     ):
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
@@ -193,7 +203,10 @@ class BatchChannelEnv:
         self.observation = observation
         self.obs_names = observation_names(observation)
         self.obs_dim = len(self.obs_names)
-        self.spec = LearnerEnvInfo.for_observation(observation, control_interval_s=self.action_interval_s,
+        self.rudder_set = rudder_set
+        self.rudder_levels = rudder_set_levels(rudder_set)
+        self.n_actions = len(self.rudder_levels)
+        self.spec = LearnerEnvInfo.for_observation(observation, rudder_set, control_interval_s=self.action_interval_s,
                                                    max_rudder_angle_rad=self.vessel.max_angle_rad)
         if vessel_scenarios is None:
             names = [self.scenarios[i % len(self.scenarios)].name for i in range(self.n)]
@@ -252,7 +265,7 @@ class BatchChannelEnv:
         self._out = np.zeros((self.n, K.OUT_WIDTH), dtype=self.dtype)
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
         self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
-        self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim)
+        self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim, self.rudder_levels)
         self.record = record
         self.step_count = 0
         self._reset_done = False
@@ -394,10 +407,11 @@ class BatchChannelEnv:
             if np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
                 a = a.astype(np.int64)
             else:
-                raise SimulationInputError(f"actions must be integers in [0, {N_ACTIONS}), got dtype {a.dtype}")
-        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
-            bad = int(np.flatnonzero((a < 0) | (a >= N_ACTIONS))[0])
-            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {N_ACTIONS})")
+                raise SimulationInputError(f"actions must be integers in [0, {self.n_actions}), got dtype {a.dtype}")
+        if a.size and (a.min() < 0 or a.max() >= self.n_actions):
+            bad = int(np.flatnonzero((a < 0) | (a >= self.n_actions))[0])
+            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {self.n_actions}) "
+                                       f"(rudder set {self.rudder_set!r})")
         return a.astype(np.int32)
 
     def _check_rudder_fractions(self, a: np.ndarray) -> np.ndarray:

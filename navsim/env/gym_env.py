@@ -43,6 +43,7 @@ from navsim.env.spec import (
     OBS_NAMES,
     REASON_NAMES,
     observation_names,
+    rudder_set_levels,
 )
 from navsim.errors import SimulationInputError
 
@@ -85,9 +86,9 @@ def single_observation_space(seed: int | None = None, observation: str = "paper"
     return spaces.Box(low.copy(), high.copy(), shape=low.shape, dtype=np.float32, seed=seed)
 
 
-def single_action_space(seed: int | None = None) -> spaces.Discrete:
-    """The ``Discrete(5)`` rudder-level action space of one vessel."""
-    return spaces.Discrete(N_ACTIONS, seed=seed)
+def single_action_space(seed: int | None = None, rudder_set: str = "paper") -> spaces.Discrete:
+    """The ``Discrete(5)`` rudder-level action space of one vessel (``Discrete(7)`` for the hard-over set)."""
+    return spaces.Discrete(len(rudder_set_levels(rudder_set)), seed=seed)
 
 
 def clip_obs(obs: np.ndarray, observation: str = "paper") -> np.ndarray:
@@ -158,7 +159,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.mode = check_mode(given.mode)
         self.start_waypoint = int(given.start_waypoint)
         self.observation_space = single_observation_space(observation=self.settings.observation)
-        self.action_space = single_action_space()
+        self.action_space = single_action_space(rudder_set=self.settings.rudder_set)
         self._render_size = tuple(given.render_size)
         self._render_view_m = given.render_view_m
         self._batches: OrderedDict[tuple, BatchChannelEnv] = OrderedDict()
@@ -205,7 +206,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
             if not self._reset_done:
                 raise SimulationInputError("call reset() before step()")
             raise SimulationInputError("the episode has ended (terminated or truncated); call reset()")
-        self._action[0] = self._action_index(action)
+        self._action[0] = self._action_index(action, self._batch.n_actions)
         obs, reward, term, trunc, binfo = self._batch.step(self._action)
         terminated = bool(term[0])
         truncated = bool(trunc[0])
@@ -265,7 +266,7 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         return batch
 
     @staticmethod
-    def _action_index(action: Any) -> int:
+    def _action_index(action: Any, n_actions: int = N_ACTIONS) -> int:
         if isinstance(action, (int, np.integer)) and not isinstance(action, bool):
             a = int(action)
         elif isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
@@ -273,8 +274,8 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
         else:
             kind = f"array of shape {action.shape} and dtype {action.dtype}" if isinstance(action, np.ndarray) \
                 else type(action).__name__
-            raise SimulationInputError(f"action must be one integer in [0, {N_ACTIONS}) (Discrete({N_ACTIONS})), "
+            raise SimulationInputError(f"action must be one integer in [0, {n_actions}) (Discrete({n_actions})), "
                                        f"got {kind}")
-        if not 0 <= a < N_ACTIONS:
-            raise SimulationInputError(f"action {a} is outside [0, {N_ACTIONS})")
+        if not 0 <= a < n_actions:
+            raise SimulationInputError(f"action {a} is outside [0, {n_actions})")
         return a

@@ -19,6 +19,7 @@ from functools import cache
 from types import SimpleNamespace
 
 from navsim.env.spec import (
+    AMIDSHIPS,
     CURRENT_PREVIEW_M,
     EXTENDED_DIVIDING_FACTORS,
     MAX_OBS_DIM,
@@ -74,8 +75,9 @@ REC_WIDTH = 18
 
 
 @cache
-def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: int = OBS_DIM) -> SimpleNamespace:
-    """Build (once per dtype, action mode and observation width) the environment kernels.
+def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: int = OBS_DIM,
+                rudder_levels: tuple[float, ...] = RUDDER_LEVELS) -> SimpleNamespace:
+    """Build (once per dtype, action mode, observation width and rudder set) the environment kernels.
 
     ``obs_dim``: 7 for the paper's observation, ``len(EXTENDED_OBS_NAMES)`` for the extended set
     (:mod:`navsim.env.spec`); the extra columns are computed only in a kernel built for them.
@@ -90,7 +92,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
     geo = geometry_funcs(real_name)
     real = phys.real
     PI = math.pi
-    levels = tuple(float(x) for x in RUDDER_LEVELS)
+    levels = tuple(float(x) for x in rudder_levels)
     scale = tuple(float(x) for x in EXTENDED_DIVIDING_FACTORS)
     extended = obs_dim > OBS_DIM
 
@@ -193,7 +195,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             state[i, 6] = 0.0
             state[i, VALID] = 1.0
             command[i, 0] = 0.0
-            ep_i[i, EI_PREV_ACTION] = 2  # rudder amidships
+            ep_i[i, EI_PREV_ACTION] = AMIDSHIPS
         ep_i[i, EI_SEG] = k
         ep_i[i, EI_START] = k
         ep_i[i, EI_STEPS] = 0
@@ -224,7 +226,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                 command[i, 0] = commanded
             else:
                 level = ti.cast(0.0, real)
-                for m in ti.static(range(5)):
+                for m in ti.static(range(len(levels))):
                     if a == m:
                         level = levels[m]
                 command[i, 0] = level * params[P["delta_max"]]

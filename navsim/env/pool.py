@@ -164,11 +164,12 @@ def pool_env(settings: PoolSettings, n_vessels: int, *, first_vessel: int = 0, c
 
 
 def validation_env(settings: PoolSettings, scenario: str | Scenario, *, dt: float, observation: str,
-                   seed: int = 0) -> BatchChannelEnv:
+                   seed: int = 0, rudder_set: str = "paper") -> BatchChannelEnv:
     """One vessel per validation channel in ``scenario``, full channel, a geometry check every second."""
     channels = validation_channels(settings)
     return BatchChannelEnv(list(channels), [scenario], len(channels), vessel=settings.vessel, mode="full", dt=dt,
                            checks_per_action=10, autoreset=False, record=False, seed=seed, observation=observation,
+                           rudder_set=rudder_set,
                            vessel_channels=np.arange(len(channels)))
 
 

@@ -80,7 +80,8 @@ class NavsimVecEnv(VecEnv):
         self._shared: dict[str, Any] = {"render_mode": self._render_mode, "mode": mode, "dt": dt,
                                         "channel": self._core.channel, "vessel": self._core.vessel,
                                         "max_episode_steps": self._core.batch.max_episode_steps}
-        super().__init__(self._core.n, single_observation_space(observation=given.observation), single_action_space())
+        super().__init__(self._core.n, single_observation_space(observation=given.observation),
+                         single_action_space(rudder_set=given.rudder_set))
         self._shared.update(observation_space=self.observation_space, action_space=self.action_space)
         self._render_size = tuple(render_size)
         self._render_view_m = render_view_m

@@ -17,7 +17,7 @@ from channels.loader import load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env.batch import BatchChannelEnv
-from navsim.env.spec import COLLISION_PENALTY, DEFAULT_OBSERVATION, REWARD_K
+from navsim.env.spec import COLLISION_PENALTY, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REWARD_K
 from navsim.errors import SimulationInputError
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
@@ -45,6 +45,8 @@ class ChannelEnvSettings:
         render_view_m: width (m) of the rendered window that follows the vessel; None shows the whole channel.
         observation: the observation set, ``"paper"`` (Box(7,), the default) or ``"extended"`` (Box(14,),
             :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
+        rudder_set: the discrete rudder levels, ``"paper"`` (Discrete(5), the default) or ``"hard-over"``
+            (Discrete(7): the paper's five, then -100 % and +100 %).
     """
 
     channel: str | Channel = "porto-sudeste"
@@ -62,6 +64,7 @@ class ChannelEnvSettings:
     render_size: tuple[int, int] = (480, 480)
     render_view_m: float | None = 3000.0
     observation: str = DEFAULT_OBSERVATION
+    rudder_set: str = DEFAULT_RUDDER_SET
 
     @classmethod
     def build(cls, settings: ChannelEnvSettings | None = None, **overrides: Any) -> ChannelEnvSettings:
@@ -95,4 +98,5 @@ class ChannelEnvSettings:
                                collision_penalty=self.collision_penalty, max_episode_steps=self.max_episode_steps,
                                autoreset=autoreset,
                                start_waypoint=self.start_waypoint if start_waypoint is None else start_waypoint,
-                               precision=self.precision, observation=self.observation)
+                               precision=self.precision, observation=self.observation,
+                               rudder_set=self.rudder_set)

@@ -63,6 +63,13 @@ DEFAULT_OBSERVATION = "paper"
 MAX_OBS_DIM = max(len(names) for names in OBSERVATION_SETS.values())
 
 
+def rudder_set_levels(rudder_set: str) -> tuple[float, ...]:
+    """The levels (fractions of the maximum angle, + = starboard) of a rudder set (``paper`` or ``hard-over``)."""
+    if not isinstance(rudder_set, str) or rudder_set not in RUDDER_SETS:
+        raise SimulationInputError(f"rudder set must be one of {', '.join(RUDDER_SETS)}, got {rudder_set!r}")
+    return RUDDER_SETS[rudder_set]
+
+
 def observation_names(observation: str) -> tuple[str, ...]:
     """The names of an observation set (``paper`` or ``extended``); a named error for any other."""
     if not isinstance(observation, str) or observation not in OBSERVATION_SETS:
@@ -77,6 +84,12 @@ N_ACTIONS = len(RUDDER_LEVELS)
 T_TRANSITION_S = CONTROL_INTERVAL_S
 #: Index of the amidships (0 %) rudder level
 AMIDSHIPS = RUDDER_LEVELS.index(0.0)
+#: The hard-over rudder set (not in the paper; pilots use hard-over in tight bends): the paper's five levels, then
+#: -100 % and +100 % of the maximum angle as indices 5 and 6, so amidships and the paper's indices are unchanged.
+HARD_OVER_LEVELS = RUDDER_LEVELS + (-1.0, 1.0)
+#: The named rudder sets; ``paper`` is the default and the reproduction's.
+RUDDER_SETS = {"paper": RUDDER_LEVELS, "hard-over": HARD_OVER_LEVELS}
+DEFAULT_RUDDER_SET = "paper"
 
 REWARD_K = 10.0  # paper III-D (Fig. 6: K = 10 adopted)
 COLLISION_PENALTY = -10.0  # Eq. 10

@@ -55,7 +55,7 @@ from navsim.env.gym_env import (
 )
 from navsim.env.render import ChannelRenderer
 from navsim.env.settings import ChannelEnvSettings
-from navsim.env.spec import N_ACTIONS, REASON_NAMES
+from navsim.env.spec import REASON_NAMES
 from navsim.errors import SimulationInputError
 
 _REASONS = np.array(REASON_NAMES, dtype=object)
@@ -110,6 +110,7 @@ class BatchCore:
     # ---------------------------------------------------------------- checks
     def check_actions(self, actions: Any) -> np.ndarray:
         """Actions as an (N,) int64 array of rudder-level indices; raises a clear error otherwise."""
+        n = self.batch.n_actions
         if hasattr(actions, "detach"):  # a torch tensor
             actions = actions.detach().cpu().numpy()
         a = np.asarray(actions)
@@ -117,10 +118,10 @@ class BatchCore:
             raise SimulationInputError(f"actions: expected shape ({self.n},) (one rudder level per vessel), "
                                        f"got {a.shape}")
         if a.dtype.kind not in "iu":
-            raise SimulationInputError(f"actions must be integers in [0, {N_ACTIONS}), got dtype {a.dtype}")
-        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
-            bad = int(np.flatnonzero((a < 0) | (a >= N_ACTIONS))[0])
-            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {N_ACTIONS})")
+            raise SimulationInputError(f"actions must be integers in [0, {n}), got dtype {a.dtype}")
+        if a.size and (a.min() < 0 or a.max() >= n):
+            bad = int(np.flatnonzero((a < 0) | (a >= n))[0])
+            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {n})")
         return a.astype(np.int64, copy=False)
 
     def mask(self, mask: Any, name: str = "reset_mask") -> np.ndarray:
@@ -206,7 +207,7 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
         self._core = BatchCore(num_envs, given, autoreset=self.autoreset_mode == AutoresetMode.SAME_STEP)
         self.num_envs = self._core.n
         self.single_observation_space = single_observation_space(observation=given.observation)
-        self.single_action_space = single_action_space()
+        self.single_action_space = single_action_space(rudder_set=given.rudder_set)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._render_size = tuple(given.render_size)
