@@ -76,9 +76,10 @@ def list_pilots(as_json) -> None:
     if not found:
         click.echo("no pilots shipped")
         return
-    click.echo(f"{'name':<12} {'algo':<10} {'observation':<11} {'weights':>8}  description")
+    click.echo(f"{'name':<12} {'algo':<10} {'observation':<11} {'rudder set':<10} {'weights':>8}  description")
     for p in found.values():
-        click.echo(f"{p.name:<12} {p.algo:<10} {p.observation:<11} {p.weights_bytes / 1024:>6.1f} kB  {p.description}")
+        click.echo(f"{p.name:<12} {p.algo:<10} {p.observation:<11} {p.details.get('rudder_set', 'paper'):<10} "
+                   f"{p.weights_bytes / 1024:>6.1f} kB  {p.description}")
 
 
 @pilots.command("show")

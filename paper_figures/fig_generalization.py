@@ -35,11 +35,13 @@ def _rates(values: np.ndarray, ok: np.ndarray, edges: Sequence[float]) -> tuple[
 def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Path) -> Path:
     """Two panels (bend sharpness, width) of safe-success rate; one line per (pilot, suite)."""
     path = Path(path)
-    fig, (left, right) = figure_grid(10.0, 4.0, 1, 2)
+    fig, (left, right) = figure_grid(11.0, 5.0, 1, 2)
     columns: dict[str, list] = {"pilot": [], "suite": [], "axis": [], "bin_low": [], "bin_high": [], "transits": [],
                                 "safe_success_rate": []}
     keys = sorted({(t["pilot"], t["suite"]) for t in transits})
+    pilots = list(dict.fromkeys(t["pilot"] for t in transits))  # one colour per pilot, in order of appearance
     for pilot, suite in keys:
+        colour = f"C{pilots.index(pilot) % 10}"
         mine = [t for t in transits if t["pilot"] == pilot and t["suite"] == suite]
         ok = np.array([t["reached_end"] and t["min_margin_m"] >= 0.5 * beam_m for t in mine])
         for ax, axis, values, edges in (
@@ -48,7 +50,8 @@ def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Pat
         ):
             rate, count = _rates(values, ok, edges)
             centres = 0.5 * (np.asarray(edges[:-1]) + np.asarray(edges[1:]))
-            ax.plot(centres, rate, marker="o", ls="-" if suite == "in_range" else "--", label=f"{pilot}, {suite}")
+            ax.plot(centres, rate, marker="o", ls="-" if suite == "in_range" else "--", color=colour,
+                    label=f"{pilot}, {suite}")
             for b in range(len(edges) - 1):
                 for key, value in (("pilot", pilot), ("suite", suite), ("axis", axis), ("bin_low", edges[b]),
                                    ("bin_high", edges[b + 1]), ("transits", int(count[b])),
@@ -57,7 +60,7 @@ def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Pat
     left.set(xlabel="sharpest bend of the channel (deg)", ylabel="safe success rate (end reached, margin >= 0.5 B)",
              ylim=(-0.05, 1.05))
     right.set(xlabel="channel width (beams)", ylim=(-0.05, 1.05))
-    left.legend(fontsize=7)
+    left.legend(fontsize=6)
     for ax in (left, right):
         ax.grid(alpha=0.3)
     write_table(path.with_suffix(".csv"), columns, {"source": "navsim bench generalization --transits",

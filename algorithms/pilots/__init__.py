@@ -159,14 +159,34 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     from algorithms.checkpoints import load_checkpoint
 
     driver = load_checkpoint(path)["driver"]
-    digest = hashlib.sha256((out / WEIGHTS_FILE).read_bytes()).hexdigest()
+    digest = weights_digest(state)
     fields = {"name": name, "description": description, "algo": resolved.algo,
               "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set, "command": command,
+              "exported_with": f"navsim pilots export {run_dir} --name {name} --checkpoint {checkpoint}",
               "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
               **(extra or {})}
     atomic_write_text(out / PILOT_FILE, _to_toml(fields))
     return out
+
+
+def weights_digest(state: dict[str, Any]) -> str:
+    """SHA-256 of a policy state's tensors (names, shapes, dtypes and values in key order): equal for equal weights,
+    whatever file they were saved to (a torch file's bytes also hold its archive name)."""
+    digest = hashlib.sha256()
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for key in sorted(value):
+                walk(f"{prefix}/{key}", value[key])
+            return
+        array = value.detach().cpu().numpy() if hasattr(value, "detach") else value
+        kind = getattr(array, "dtype", type(array).__name__)
+        digest.update(f"{prefix}:{getattr(array, 'shape', '')}:{kind}".encode())
+        digest.update(array.tobytes() if hasattr(array, "tobytes") else repr(array).encode())
+
+    walk("", state)
+    return digest.hexdigest()
 
 
 def _to_toml(fields: dict[str, Any]) -> str:
