@@ -76,6 +76,8 @@ class RunConfig:
     observation: str = DEFAULT_OBSERVATION
     #: the discrete rudder levels: "paper" (the five of III-C) or "hard-over" (those and +-100 %; navsim.env.spec)
     rudder_set: str = DEFAULT_RUDDER_SET
+    #: weight of the safe-distance term of the training reward (not in the paper; 0 = Eqs. 6-10; navsim.env.spec)
+    margin_penalty: float = 0.0
     # channel = "generated" (navsim.env.pool): the training pool, the condition ranges, the validation channels
     pool_size: int = 64  # generated channels in the pool; vessel i sails channel i % pool_size
     pool_seed: int = 1  # generator seed of the pool (never the benchmark's 900001)

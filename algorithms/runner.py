@@ -69,13 +69,14 @@ class EnvFactory:
     observation: str = "paper"
     pool: Any = None
     rudder_set: str = "paper"
+    margin_penalty: float = 0.0
     #: the actor backends that split the vessels over processes pass ``first_vessel``
     accepts_first_vessel: ClassVar[bool] = True
 
     @classmethod
     def for_run(cls, run: RunConfig) -> EnvFactory:
         return cls(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed, run.observation,
-                   run.pool_settings(), run.rudder_set)
+                   run.pool_settings(), run.rudder_set, run.margin_penalty)
 
     def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, first_vessel: int = 0,
                  **kwargs):
@@ -86,9 +87,11 @@ class EnvFactory:
         seed = self.seed if seed is None else seed
         if self.pool is not None:
             return pool_env(self.pool, n, first_vessel=first_vessel, dt=self.dt, seed=seed,
-                            observation=self.observation, rudder_set=self.rudder_set, **kwargs)
+                            observation=self.observation, rudder_set=self.rudder_set,
+                            margin_penalty=self.margin_penalty, **kwargs)
         return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n, dt=self.dt, seed=seed,
-                               observation=self.observation, rudder_set=self.rudder_set, **kwargs)
+                               observation=self.observation, rudder_set=self.rudder_set,
+                               margin_penalty=self.margin_penalty, **kwargs)
 
 
 def build_learner(resolved: ResolvedConfig) -> Learner:

@@ -22,6 +22,7 @@ from channels.loader import channel_from_document, load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env.pool import RESERVED_SEED
+from navsim.env.spec import SAFE_DISTANCE_BEAMS
 from navsim.evaluation import evaluate_policy
 from navsim.timing import EVAL_DT_S
 from navsim.vessels import load_vessel
@@ -42,7 +43,7 @@ BEYOND_RANGE = (Scenario("out-E12", "ebb", 1.2, 25.0, 0.0), Scenario("out-E15", 
                 Scenario("out-F12", "flood", 1.2, 25.0, 270.0), Scenario("out-F15", "flood", 1.5, 30.0, 270.0))
 SUITES = {"in_range": IN_RANGE, "beyond_range": BEYOND_RANGE}
 #: The paper's safe distance to the margins, in beams (IV-D)
-SAFE_MARGIN_BEAMS = 0.5
+SAFE_MARGIN_BEAMS = SAFE_DISTANCE_BEAMS
 
 Policy = Callable[[np.ndarray], np.ndarray]
 

@@ -117,6 +117,24 @@ def test_hard_over_set_extends_the_paper_levels():
         BatchChannelEnv("straight", ["calm"], 1, rudder_set="full")
 
 
+def test_margin_penalty_only_lowers_the_reward_near_the_banks():
+    rng = np.random.default_rng(0)
+    paper = BatchChannelEnv("s-curve", ["calm"], 8, seed=1)
+    shaped = BatchChannelEnv("s-curve", ["calm"], 8, seed=1, margin_penalty=1.0)
+    paper.reset(seed=1), shaped.reset(seed=1)
+    lowered = 0
+    for _ in range(60):
+        actions = rng.integers(0, 5, 8)
+        o1, r1, *_ = paper.step(actions)
+        o2, r2, *_ = shaped.step(actions)
+        np.testing.assert_array_equal(o1, o2)  # the same ships: only the reward differs
+        assert np.all(r2 <= r1) and np.all(r1 - r2 <= 1.0 + 1e-6)
+        lowered += int((r2 < r1).sum())
+    assert lowered > 0  # random rudder reaches the banks of the s-curve
+    with pytest.raises(SimulationInputError, match="margin_penalty must be a finite number >= 0"):
+        BatchChannelEnv("straight", ["calm"], 1, margin_penalty=-1.0)
+
+
 def test_paper_baselines_refuse_the_hard_over_set():
     from algorithms.registry import get_learner_class
     from navsim.env.batch import LearnerEnvInfo

@@ -37,6 +37,7 @@ from navsim.env.spec import (
     OBS_NAMES,
     REASON_NAMES,
     REWARD_K,
+    SAFE_DISTANCE_BEAMS,
     SEGMENTS_PER_EPISODE,
     T_TRANSITION_S,
     observation_names,
@@ -128,6 +129,9 @@ class BatchChannelEnv:
             ``"extended"`` (14 values; :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
         rudder_set: the discrete rudder levels, ``"paper"`` (the five of III-C) or ``"hard-over"`` (those five,
             then -100 % and +100 % as actions 5 and 6; :data:`navsim.env.spec.RUDDER_SETS`).
+        margin_penalty: weight w of the safe-distance term of the reward (not in the paper; 0 = the paper's
+            reward): each step loses w x clip(1 - d / d_safe, 0, 1), d its smallest hull-to-margin distance (m),
+            d_safe half a beam (paper IV-D).
 
     ``channel`` and ``geometry`` are the first channel's; ``channels``, ``geometries`` and ``vessel_channels``
     describe them all.
@@ -161,6 +165,7 @@ class BatchChannelEnv:
         vessel_channels: Sequence[int] | np.ndarray | None = None,
         observation: str = DEFAULT_OBSERVATION,
         rudder_set: str = DEFAULT_RUDDER_SET,
+        margin_penalty: float = 0.0,
     ):
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
@@ -253,8 +258,11 @@ class BatchChannelEnv:
             raise SimulationInputError(f"max_episode_steps must be a positive integer, got {limit!r}")
         self.max_episode_steps = limit
         self.dtype = self.sim.dtype
+        if not (isinstance(margin_penalty, (int, float)) and np.isfinite(margin_penalty) and margin_penalty >= 0):
+            raise SimulationInputError(f"margin_penalty must be a finite number >= 0, got {margin_penalty!r}")
         self._env_f = np.array([reward_k, collision_penalty, APPROACH_SPEED_MPS, self.vessel.loa_m,
-                                self.vessel.beam_m, check_s, h, np.radians(rudder_change_deg)], dtype=self.dtype)
+                                self.vessel.beam_m, check_s, h, np.radians(rudder_change_deg), margin_penalty,
+                                SAFE_DISTANCE_BEAMS * self.vessel.beam_m], dtype=self.dtype)
         self._env_i = np.zeros(K.ENV_I_WIDTH, dtype=np.int32)
         self._env_i[[K.I_MODE, K.I_AUTORESET, K.I_MAX_STEPS, K.I_CHECKS, K.I_SUBSTEPS, K.I_SEED, K.I_RECORD,
                      K.I_START_LO, K.I_START_N]] = [

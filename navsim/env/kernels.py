@@ -48,9 +48,10 @@ EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS, EF_
 EF_WIDTH = 8
 # env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s),
 #        RK4 step (s), smallest change of the commanded rudder angle (rad) counted as a rudder change (continuous
-#        action mode only)
-F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H, F_CHANGE_RAD = range(8)
-ENV_F_WIDTH = 8
+#        action mode only), weight of the safe-distance term of the reward (0: the paper's reward), the safe
+#        distance (m)
+F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H, F_CHANGE_RAD, F_MARGIN_W, F_SAFE_M = range(10)
+ENV_F_WIDTH = 10
 # env_i: mode (0 segment, 1 full), autoreset, max steps, checks per action, substeps per check, seed, record,
 #        first start way-point, number of start way-points (of the first channel: in segment mode the kernel
 #        uses each vessel's own channel's count, the same number for a one-channel batch)
@@ -236,6 +237,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             k = ep_i[i, EI_SEG]
             collided = 0
             invalid = 0
+            step_min = ti.cast(1e9, real)  # the smallest hull-to-margin distance of this step's checks, m
             for c in range(env_i[I_CHECKS]):
                 if collided == 0 and invalid == 0:
                     phys.advance_one(i, state, command, field_ids, params, grids, meta, env_i[I_SUBSTEPS],
@@ -260,6 +262,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                     if k >= n_seg:
                         prog = 1.0
                     dmin = ti.min(dl, dr)
+                    step_min = ti.min(step_min, dmin)
                     if dmin < ep_f[i, EF_MIN_MARGIN]:
                         ep_f[i, EF_MIN_MARGIN] = dmin
                         ep_f[i, EF_MIN_MARGIN_PROGRESS] = prog
@@ -300,6 +303,9 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             reward = (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 1])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 0])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 2])))
+            if env_f[F_MARGIN_W] > 0.0:  # not in the paper: minus w x the shortfall below the safe distance (0-1)
+                shortfall = ti.min(ti.max(1.0 - step_min / env_f[F_SAFE_M], 0.0), 1.0)
+                reward -= env_f[F_MARGIN_W] * shortfall
             reason = REASON_NONE
             if invalid == 1:
                 reason = REASON_INVALID

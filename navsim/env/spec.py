@@ -19,7 +19,9 @@ Actions: index 0..4 into :data:`RUDDER_LEVELS` (fraction of the 35 deg maximum; 
 T_transition = 10 s; the propeller stays at the vessel's fixed 60 % power setting (III-C).
 
 Reward (Eqs. 6-10): R = R_cog R_dist R_rot + R_collision with R_x = 1 / (1 + K |scaled x|) on the scaled
-cog_error, dist_to_path and rate_of_turn, K = 10, and R_collision = -10 on collision.
+cog_error, dist_to_path and rate_of_turn, K = 10, and R_collision = -10 on collision. Not in the paper, off by
+default: ``margin_penalty`` w subtracts w x clip(1 - d / d_safe, 0, 1) per step, d the step's smallest
+hull-to-margin distance and d_safe = SAFE_DISTANCE_BEAMS beams.
 """
 
 from __future__ import annotations
@@ -92,6 +94,8 @@ RUDDER_SETS = {"paper": RUDDER_LEVELS, "hard-over": HARD_OVER_LEVELS}
 DEFAULT_RUDDER_SET = "paper"
 
 REWARD_K = 10.0  # paper III-D (Fig. 6: K = 10 adopted)
+#: The paper's safe distance from the margins, in beams (IV-D: a transit is safe with at least half a beam)
+SAFE_DISTANCE_BEAMS = 0.5
 COLLISION_PENALTY = -10.0  # Eq. 10
 APPROACH_SPEED_MPS = 4.0  # paper IV-C: the navigation speed of 4 m/s; start speed of every episode
 
