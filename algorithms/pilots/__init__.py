@@ -17,6 +17,7 @@ export the same checkpoint; the weights come out bit-for-bit the same (determini
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import shutil
 from dataclasses import dataclass
@@ -152,9 +153,10 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
         if not command:
             raise PilotError(f"{run_dir}/meta.json records no training command; give it with --command")
     out.mkdir(parents=True, exist_ok=True)
+    buffer = io.BytesIO()  # saved in memory first: a file's own name would enter its bytes (its archive name)
+    torch.save({"format": WEIGHTS_FORMAT, "version": WEIGHTS_VERSION, "algo": resolved.algo, "policy": state}, buffer)
     with atomic_path(out / WEIGHTS_FILE) as tmp:
-        torch.save({"format": WEIGHTS_FORMAT, "version": WEIGHTS_VERSION, "algo": resolved.algo, "policy": state},
-                   tmp)
+        Path(tmp).write_bytes(buffer.getvalue())
     shutil.copyfile(run_dir / CONFIG_FILE, out / CONFIG_FILE)
     from algorithms.checkpoints import load_checkpoint
 
@@ -162,7 +164,7 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     digest = weights_digest(state)
     fields = {"name": name, "description": description, "algo": resolved.algo,
               "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set, "command": command,
-              "exported_with": f"navsim pilots export {run_dir} --name {name} --checkpoint {checkpoint}",
+              "exported_with": f"navsim pilots export {run_dir} --name {name} --out {out} --checkpoint {checkpoint}",
               "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
               **(extra or {})}
