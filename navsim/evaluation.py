@@ -207,14 +207,16 @@ def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray,
         mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan)
 
 
-def evaluation_env(channel: Channel | str, scenarios: Sequence[str | Scenario], *, dt: float = EVAL_DT_S,
+def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: Sequence[str | Scenario], *,
+                   dt: float = EVAL_DT_S,
                    vessel: str = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
                    record: bool = True, seed: int = 0, action_mode: str = "discrete",
                    action_interval_s: float = T_TRANSITION_S,
                    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
                    observation: str = DEFAULT_OBSERVATION,
                    rudder_set: str = DEFAULT_RUDDER_SET) -> BatchChannelEnv:
-    """The full-channel batch (one vessel per scenario, no auto-reset) that :func:`evaluate_policy` runs:
+    """The full-channel batch (one vessel per scenario, no auto-reset; with a list of channels vessel i sails
+    channel ``i % len(channel)``) that :func:`evaluate_policy` runs:
     a geometry check (and a recorded row) every ``record_every_s`` within each ``action_interval_s``."""
     checks = max(1, int(round(action_interval_s / record_every_s)))
     return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,

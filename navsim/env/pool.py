@@ -165,12 +165,13 @@ def pool_env(settings: PoolSettings, n_vessels: int, *, first_vessel: int = 0, c
 
 def validation_env(settings: PoolSettings, scenario: str | Scenario, *, dt: float, observation: str,
                    seed: int = 0, rudder_set: str = "paper") -> BatchChannelEnv:
-    """One vessel per validation channel in ``scenario``, full channel, a geometry check every second."""
+    """The evaluation batch (:func:`navsim.evaluation.evaluation_env`) of one vessel per validation channel, all
+    in ``scenario``: vessel i sails validation channel i."""
+    from navsim.evaluation import evaluation_env
+
     channels = validation_channels(settings)
-    return BatchChannelEnv(list(channels), [scenario], len(channels), vessel=settings.vessel, mode="full", dt=dt,
-                           checks_per_action=10, autoreset=False, record=False, seed=seed, observation=observation,
-                           rudder_set=rudder_set,
-                           vessel_channels=np.arange(len(channels)))
+    return evaluation_env(list(channels), [scenario] * len(channels), dt=dt, vessel=settings.vessel, record=False,
+                          seed=seed, observation=observation, rudder_set=rudder_set)
 
 
 def mean_fraction_reached(final_rows: Sequence[np.ndarray] | np.ndarray) -> float:
