@@ -35,7 +35,7 @@ def _rates(values: np.ndarray, ok: np.ndarray, edges: Sequence[float]) -> tuple[
 def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Path) -> Path:
     """Two panels (bend sharpness, width) of safe-success rate; one line per (pilot, suite)."""
     path = Path(path)
-    fig, (left, right) = figure_grid(11.0, 5.0, 1, 2)
+    fig, (left, right) = figure_grid(11.0, 6.5, 1, 2)
     columns: dict[str, list] = {"pilot": [], "suite": [], "axis": [], "bin_low": [], "bin_high": [], "transits": [],
                                 "safe_success_rate": []}
     keys = sorted({(t["pilot"], t["suite"]) for t in transits})
@@ -60,7 +60,7 @@ def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Pat
     left.set(xlabel="sharpest bend of the channel (deg)", ylabel="safe success rate (end reached, margin >= 0.5 B)",
              ylim=(-0.05, 1.05))
     right.set(xlabel="channel width (beams)", ylim=(-0.05, 1.05))
-    left.legend(fontsize=6)
+    fig.legend(*left.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7)
     for ax in (left, right):
         ax.grid(alpha=0.3)
     write_table(path.with_suffix(".csv"), columns, {"source": "navsim bench generalization --transits",
