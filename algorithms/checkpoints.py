@@ -6,6 +6,7 @@ driver's state (:class:`algorithms.trainer.TrainerState`) and the run's resolved
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from algorithms.base import Learner
@@ -101,9 +102,16 @@ def load_checkpoint(path: Path) -> dict:
 
 def restore_learner(learner: Learner, data: dict, path: Path) -> None:
     """Load checkpoint ``data``'s learner state into ``learner``; a state that does not fit raises CheckpointError."""
+    load_fitting(lambda: learner.load_state_dict(data["learner"]), CheckpointError,
+                 f"checkpoint {path} does not fit this learner")
+
+
+def load_fitting(load: Callable[[], None], error_cls: type[NavsimError], message: str) -> None:
+    """Run ``load`` (a learner's state loader); a navsim error passes through, any other failure (a state of other
+    shapes or keys) becomes ``error_cls(message (TYPE: detail))``."""
     try:
-        learner.load_state_dict(data["learner"])
+        load()
     except NavsimError:
         raise
-    except Exception as exc:  # noqa: BLE001
-        raise CheckpointError(f"checkpoint {path} does not fit this learner ({type(exc).__name__}: {exc})") from None
+    except Exception as exc:  # noqa: BLE001 - the state does not fit: report it, never a traceback
+        raise error_cls(f"{message} ({type(exc).__name__}: {exc})") from None

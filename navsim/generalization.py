@@ -17,15 +17,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from channels.generate import GeneratorSettings, generate_channels
+from channels.generate import generate_channels
 from channels.loader import channel_from_document, load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
-from navsim.env.pool import RESERVED_SEED
+from navsim.env.pool import RESERVED_SEED, generator_settings
 from navsim.env.spec import SAFE_DISTANCE_BEAMS
 from navsim.evaluation import evaluate_policy
 from navsim.timing import EVAL_DT_S
-from navsim.vessels import load_vessel
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -75,9 +74,7 @@ class Transit:
 
 def suite_channels(turning_radius_m: float, vessel: str = "suezmax") -> tuple[list[SuiteChannel], int]:
     """The suite's channels (generated first, then the built-ins) and how many candidates were rejected."""
-    ship = load_vessel(vessel)
-    settings = GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=turning_radius_m)
-    made, rejected = generate_channels(SUITE_SEED, SUITE_COUNT, settings)
+    made, rejected = generate_channels(SUITE_SEED, SUITE_COUNT, generator_settings(vessel, turning_radius_m))
     out = [SuiteChannel(channel_from_document(tomllib.loads(g.toml)), g.sharpest_bend_deg, g.min_radius_m, g.width_m)
            for g in made]
     for name in BUILT_IN_CHANNELS:

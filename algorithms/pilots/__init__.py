@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.base import Learner
+from algorithms.checkpoints import load_fitting
 from algorithms.run_config import ResolvedConfig, load_run_config
 from channels.errors import NavsimError
 from channels.files import describe, read_toml
@@ -115,12 +116,8 @@ def load_pilot(name: str, root: Path = PILOTS_DIR) -> tuple[Learner, ResolvedCon
     if data.get("algo") != resolved.algo:
         raise PilotError(f"pilot {name!r}: weights are for {data.get('algo')!r}, its config for {resolved.algo!r}")
     learner = build_learner(resolved)
-    try:
-        learner.load_policy_state(data["policy"])
-    except NavsimError:
-        raise
-    except Exception as exc:  # noqa: BLE001
-        raise PilotError(f"pilot {name!r}: the weights do not fit its config ({type(exc).__name__}: {exc})") from None
+    load_fitting(lambda: learner.load_policy_state(data["policy"]), PilotError,
+                 f"pilot {name!r}: the weights do not fit its config")
     return learner, resolved, info
 
 

@@ -92,11 +92,12 @@ def _turning_radius_m(vessel: str) -> float:
     return steady_turning_radius_m(vessel)
 
 
-def generator_settings(vessel: str = "suezmax") -> GeneratorSettings:
-    """The generator's ranges sized for ``vessel``, its feasibility radius measured (largest paper rudder level)."""
+def generator_settings(vessel: str = "suezmax", turning_radius_m: float | None = None) -> GeneratorSettings:
+    """The generator's ranges sized for ``vessel``; its feasibility radius ``turning_radius_m`` (m), measured at
+    the paper's largest rudder level when not given."""
     ship = load_vessel(vessel)
-    return GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m,
-                             turning_radius_m=_turning_radius_m(vessel))
+    radius = _turning_radius_m(vessel) if turning_radius_m is None else turning_radius_m
+    return GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=radius)
 
 
 @cache
