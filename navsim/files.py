@@ -3,7 +3,8 @@
 Every file a kill could leave half-written (checkpoints, config, metrics summaries, campaign manifests and
 chunks, figure data) is written to a temporary name in the same directory and moved into place with
 ``os.replace``, which is atomic on POSIX and Windows: a reader sees the old file or the new one, never a
-part. A process killed mid-write leaves at most a ``*.tmp-PID`` file, which is ignored and overwritten.
+part. A process killed mid-write leaves at most a ``*.tmp-PID`` file; the next writer that takes the
+directory's lock removes such leftovers (:func:`remove_stale_temporaries`).
 
 A :class:`DirectoryLock` makes a run or campaign directory single-writer: it holds an OS-level lock
 (``filelock``, i.e. ``fcntl.flock`` on POSIX) on ``DIR/.navsim.lock`` and writes the holder's pid to
@@ -15,15 +16,17 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
 from navsim.errors import NavsimError
 
 __all__ = ["DirectoryLock", "DirectoryLockedError", "atomic_path", "atomic_write_bytes", "atomic_write_text",
-           "LOCK_NAME"]
+           "remove_stale_temporaries", "temporary_name", "LOCK_NAME"]
 
 LOCK_NAME = ".navsim.lock"
+_TEMPORARY_NAME = re.compile(r"\.tmp-(\d+)(\.[^.]*)?$")
 
 
 class DirectoryLockedError(NavsimError):
@@ -40,13 +43,36 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    tmp = temporary_name(path)
     try:
         yield tmp
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+def temporary_name(path: Path, pid: int | None = None) -> Path:
+    """The temporary name :func:`atomic_path` writes ``path`` under: ``stem.tmp-PID.suffix``."""
+    return path.with_name(f"{path.stem}.tmp-{os.getpid() if pid is None else pid}{path.suffix}")
+
+
+def remove_stale_temporaries(directory: str | os.PathLike[str]) -> list[Path]:
+    """Remove the ``*.tmp-PID`` files other processes left under ``directory``; return what was removed.
+
+    Call it only while holding the directory's :class:`DirectoryLock`: every other writer is then dead, so
+    its temporaries can never be moved into place. This process's own temporaries are kept.
+    """
+    removed: list[Path] = []
+    own = os.getpid()
+    for path in Path(directory).rglob("*.tmp-*"):
+        match = _TEMPORARY_NAME.search(path.name)
+        if match is None or int(match.group(1)) == own or not path.is_file():
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+            removed.append(path)
+    return removed
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -101,6 +127,7 @@ class DirectoryLock:
         self._lock = lock
         with contextlib.suppress(OSError):
             atomic_write_text(self.pid_path, f"{os.getpid()}\n")
+        remove_stale_temporaries(self.directory)
         return self
 
     def release(self) -> None:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from channels.errors import NavsimError
+from navsim.files import DirectoryLock
 from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.figure_runs import Log, RunPlan, estimates, load_run, plan_runs, train_missing
@@ -197,6 +198,15 @@ def make_figures(profile: Profile | str = "quick", *, runs_dir: str | Path | Non
     report.trained = train_missing(profile, report.plans, log)
     report.seconds["train"] = time.perf_counter() - t0
 
+    with DirectoryLock(out_dir, what="figures directory"):  # one writer; removes a killed writer's leftovers
+        _evaluate_and_draw(profile, report, specs, readme, wanted, runs_dir, out_dir, log)
+    report.seconds["total"] = time.perf_counter() - t0
+    return report
+
+
+def _evaluate_and_draw(profile: Profile, report: FiguresReport, specs: list[FigureSpec], readme: bool,
+                       wanted: list[tuple[str, int]], runs_dir: Path, out_dir: Path, log: Log) -> None:
+    """Load the runs, evaluate the transits and draw ``specs`` (and the README) into ``out_dir``."""
     t1 = time.perf_counter()
     ctx = FigureContext(profile=profile, out_dir=out_dir)
     for algo, seed in wanted:
@@ -237,5 +247,4 @@ def make_figures(profile: Profile | str = "quick", *, runs_dir: str | Path | Non
         report.readme = write_readme(ctx, report.outputs, FIGURES, out_dir / "README.md")
         log(f"  {report.readme}")
     report.seconds["draw"] = time.perf_counter() - t2
-    report.seconds["total"] = time.perf_counter() - t0
-    return report
+

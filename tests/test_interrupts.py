@@ -140,6 +140,18 @@ def test_atomic_path_leaves_the_old_file_on_failure(tmp_path):
     assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["data.csv"]
 
 
+def test_taking_the_lock_removes_temporaries_a_killed_writer_left(tmp_path):
+    (tmp_path / "chunks").mkdir()
+    leftovers = [tmp_path / "campaign_success.tmp-22113.png", tmp_path / "chunks" / "chunk-0003.tmp-7.json"]
+    own = tmp_path / f"tracks.tmp-{os.getpid()}.npz"
+    keep = [tmp_path / "runs.csv", tmp_path / "notes.tmp-draft.txt", own]
+    for path in leftovers + keep:
+        path.write_text("x")
+    with DirectoryLock(tmp_path):
+        pass
+    assert not any(p.exists() for p in leftovers) and all(p.exists() for p in keep)
+
+
 # ------------------------------------------------------------------ signals in real subprocesses
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_train_stops_on_a_signal_keeps_a_checkpoint_and_says_how_to_resume(tmp_path, sig):
@@ -294,6 +306,7 @@ def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_pa
 
     differ = [name for name, path in ref_files.items() if not same(path, got_files[name])]
     assert not differ
+    assert not list((tmp_path / "killed" / "figures").rglob("*.tmp-*"))
     for name in ("metrics.csv",):
         for run in sorted((tmp_path / "reference" / "runs").iterdir()):
             other = tmp_path / "killed" / "runs" / run.name / name

@@ -20,11 +20,12 @@ Instead of allow-listing numpy, :func:`encode` rewrites a learner's state before
 from __future__ import annotations
 
 import collections
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from navsim.files import atomic_path
 
 #: marks a dict that stands for a numpy array (a state dict's own keys never look like this)
 ARRAY_TAG = "__navsim_ndarray__"
@@ -151,11 +152,5 @@ def save(path: str | Path, payload: Any) -> None:
     torch = _torch()
     path = Path(path)
     encoded = encode(payload)  # refuses before anything is written
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
+    with atomic_path(path) as tmp:
         torch.save(encoded, tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
