@@ -87,6 +87,21 @@ class RunConfig:
     start_lateral_m: float = 20.0  # largest lateral start offset from the path, m
     validation_seed: int = 2  # generator seed of the channels of the periodic evaluation
     validation_count: int = 8
+    # restricted-water physics (navsim.physics.confined.PhysicsTerms; not in the paper: all false = its model)
+    depth_field: bool = True  # the channel's bathymetry at every RK4 stage (false: one nominal depth)
+    very_shallow_factors: bool = True  # shallow-water factors continued below h/T 1.2 (false: clamped at 1.2)
+    bank_effect: bool = True  # Lataire et al. (2009) bank sway force and yaw moment
+    squat: bool = True  # ICORELS / Tuck sinkage in the under-keel clearance
+    shallow_resistance: bool = True  # Lackenby's resistance increase in shallow water
+    grounding: bool = True  # an under-keel clearance <= 0 ends the episode (terminated, collision penalty)
+
+    def physics_terms(self):
+        """The :class:`navsim.physics.confined.PhysicsTerms` of these settings."""
+        from navsim.physics.confined import PhysicsTerms
+
+        return PhysicsTerms(depth_field=self.depth_field, very_shallow_factors=self.very_shallow_factors,
+                            bank_effect=self.bank_effect, squat=self.squat,
+                            shallow_resistance=self.shallow_resistance)
 
     def pool_settings(self, vessel: str = "suezmax"):
         """The :class:`navsim.env.pool.PoolSettings` of a generated-channel run (None for a named channel)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -112,8 +113,15 @@ def load_run_config(run_dir: Path) -> ResolvedConfig:
     except NavsimError as exc:
         raise RunDirectoryError(f"{path}: algo: {exc}") from None
     run = _config_table(RunConfig(), doc, "run", path, RunDirectoryError)
+    if isinstance(doc.get("run"), dict) and not set(doc["run"]) & set(PHYSICS_SETTINGS):
+        # a run from before the restricted-water physics was trained in the paper's model: keep it there
+        run = dataclasses.replace(run, **dict.fromkeys(PHYSICS_SETTINGS, False))
     algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
     return ResolvedConfig(algo, run, algo_cfg)
+
+
+#: the RunConfig settings of the restricted-water physics (a run directory without any of them is a paper-model run)
+PHYSICS_SETTINGS = ("depth_field", "very_shallow_factors", "bank_effect", "squat", "shallow_resistance", "grounding")
 
 
 def _config_table(obj: Any, doc: dict, table: str, path: str | Path, error_cls: type[NavsimError]) -> Any:

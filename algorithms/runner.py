@@ -70,13 +70,15 @@ class EnvFactory:
     pool: Any = None
     rudder_set: str = "paper"
     margin_penalty: float = 0.0
+    physics: Any = None  # navsim.physics.confined.PhysicsTerms; None: all terms on
+    grounding: bool = True
     #: the actor backends that split the vessels over processes pass ``first_vessel``
     accepts_first_vessel: ClassVar[bool] = True
 
     @classmethod
     def for_run(cls, run: RunConfig) -> EnvFactory:
         return cls(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed, run.observation,
-                   run.pool_settings(), run.rudder_set, run.margin_penalty)
+                   run.pool_settings(), run.rudder_set, run.margin_penalty, run.physics_terms(), run.grounding)
 
     def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, first_vessel: int = 0,
                  **kwargs):
@@ -85,6 +87,9 @@ class EnvFactory:
 
         n = n_vessels or self.n_vessels
         seed = self.seed if seed is None else seed
+        if self.physics is not None:
+            kwargs.setdefault("physics", self.physics)
+        kwargs.setdefault("grounding", self.grounding)
         if self.pool is not None:
             return pool_env(self.pool, n, first_vessel=first_vessel, dt=self.dt, seed=seed,
                             observation=self.observation, rudder_set=self.rudder_set,

@@ -115,17 +115,21 @@ def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
     from navsim.evaluation import evaluate_policy, evaluation_env, sail_full_channel
 
     pool = run.pool_settings()
-    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, run.rudder_set, pool)
+    physics = run.physics_terms()
+    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, run.rudder_set, pool, physics,
+           run.grounding)
     if pool is not None:
         if key not in _EVAL_ENVS:
             _EVAL_ENVS[key] = validation_env(pool, run.eval_scenario, dt=run.eval_dt, observation=run.observation,
-                                             seed=run.seed, rudder_set=run.rudder_set)
+                                             seed=run.seed, rudder_set=run.rudder_set, physics=physics,
+                                             grounding=run.grounding)
         final, _ = sail_full_channel(_EVAL_ENVS[key], lambda obs: learner.act(obs, explore=False), record=False,
                                      seed=run.seed)
         return mean_fraction_reached(final)
     if key not in _EVAL_ENVS:
         _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed,
-                                         observation=run.observation, rudder_set=run.rudder_set)
+                                         observation=run.observation, rudder_set=run.rudder_set, physics=physics,
+                                         grounding=run.grounding)
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
                              dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
     return float(result.summaries[0].fraction_reached)

@@ -49,6 +49,7 @@ class RouteSpec:
     header: str = ""
     frame: dict[str, object] | None = None
     tidal_current: dict[str, object] | None = None
+    bathymetry: dict[str, object] | None = None
 
 
 def _unit_left_normal(heading_rad: float) -> np.ndarray:
@@ -144,6 +145,9 @@ def render(spec: RouteSpec, arc_step_m: float = ARC_STEP_M) -> str:
     if spec.tidal_current is not None:
         lines.append("\n[tidal_current]\n")
         lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in spec.tidal_current.items())
+    if spec.bathymetry is not None:
+        lines.append("\n[bathymetry]\n")
+        lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in spec.bathymetry.items())
     lines.append("\n[geometry]\n")
     lines.append(f"min_depth_m = {spec.min_depth_m!r}\n")
     lines.append(f"waypoint_spacing_m = {spec.waypoint_spacing_m!r}\n")
@@ -192,6 +196,15 @@ PORTO_SUDESTE = RouteSpec(
         "origin_northing_m": 7456261.0,
         "origin_lat_deg": -22.99861,
         "origin_lon_deg": -43.96723,
+    },
+    bathymetry={
+        "dredged_depth_m": 19.0,
+        "outside_depth_m": 11.0,
+        "bank_slope": 5.0,
+        "grid_resolution_m": 25.0,
+        "grid_margin_m": 1000.0,
+        "notes": ("Dredged 19 m CD between the margins (paper IV-A). ASSUMED, not chart data: 11 m CD of natural "
+                  "depth outside the trench (Sepetiba Bay, 10-12 m) and 1:5 side slopes."),
     },
     tidal_current={
         "flood_towards_deg": [[0.0, 70.0], [12420.0, 75.0], [15800.0, 80.0]],

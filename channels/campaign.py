@@ -37,6 +37,7 @@ names; every key of a table is optional unless marked *required*)::
     max_commands_per_min = 4.0        # rudder orders per minute (practice 2-4)
     max_drift_straight_deg = 10.0     # drift angle in straight reaches, deg (practice 5-10)
     max_drift_bend_deg = 15.0         # drift angle in bends, deg (practice 10-15)
+    min_ukc_m = 0.5                   # under-keel clearance at bow and stern, m (restricted-water physics)
 
     [output]
     track_every_s = 5.0               # sampling of the stored tracks, s (a multiple of 1 s)
@@ -128,6 +129,8 @@ class Acceptance:
     max_commands_per_min: float = 4.0
     max_drift_straight_deg: float = 10.0
     max_drift_bend_deg: float = 15.0
+    #: the smallest under-keel clearance at bow or stern (m) a run may reach (restricted-water physics; our default)
+    min_ukc_m: float = 0.5
 
     def min_distance_for(self, beam_m: float) -> float:
         """The acceptance distance (m) for a ship of beam ``beam_m`` (m)."""

@@ -16,7 +16,7 @@ from typing import Any
 
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import describe, is_number, kind_hint, read_toml
-from channels.model import WAYPOINT_SPACING_M, Channel, Frame, TidalCurrentParams
+from channels.model import WAYPOINT_SPACING_M, Bathymetry, Channel, Frame, TidalCurrentParams
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -33,6 +33,18 @@ _TOP_KEYS = {
     "geometry": ("table", _REQUIRED),
     "frame": ("table", _OPTIONAL),
     "tidal_current": ("table", _OPTIONAL),
+    "bathymetry": ("table", _OPTIONAL),
+}
+_BATHYMETRY_KEYS = {
+    "dredged_depth_m": ("number", _OPTIONAL),
+    "outside_depth_m": ("number", _OPTIONAL),
+    "bank_slope": ("number", _OPTIONAL),
+    "grid_resolution_m": ("number", _OPTIONAL),
+    "grid_margin_m": ("number", _OPTIONAL),
+    "grid": ("str", _OPTIONAL),
+    "variable": ("str", _OPTIONAL),
+    "coords": ("strpair", _OPTIONAL),
+    "notes": ("str", _OPTIONAL),
 }
 _GEOMETRY_KEYS = {
     "min_depth_m": ("number", _REQUIRED),
@@ -109,6 +121,12 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
     tidal = None
     if "tidal_current" in top:
         tidal = TidalCurrentParams(**_checked_table(top["tidal_current"], _TIDAL_KEYS, "tidal_current.", label))
+    bathymetry = None
+    if "bathymetry" in top:
+        values = _checked_table(top["bathymetry"], _BATHYMETRY_KEYS, "bathymetry.", label)
+        if "coords" in values:
+            values["coords"] = tuple(values["coords"])
+        bathymetry = Bathymetry(**values)
     return Channel(
         name=top["name"],
         title=top["title"],
@@ -122,6 +140,7 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
         waypoint_spacing_m=geometry.get("waypoint_spacing_m", WAYPOINT_SPACING_M),
         frame=frame,
         tidal_current=tidal,
+        bathymetry=bathymetry,
         path=path,
     )
 
@@ -166,6 +185,10 @@ def _checked_table(table: object, schema: dict[str, tuple[str, bool]], prefix: s
             checked[key] = value
         elif kind == "polyline":
             checked[key] = _checked_pairs(value, name, label, "[x, y]")
+        elif kind == "strpair":
+            if not (isinstance(value, list) and len(value) == 2 and all(isinstance(v, str) for v in value)):
+                raise ChannelFileError(f"{label}: {name}: must be a list of two names, got {_describe(value)}")
+            checked[key] = tuple(value)
         else:  # direction
             if _is_number(value):
                 checked[key] = _float(value, name, label)

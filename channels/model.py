@@ -82,6 +82,37 @@ class Frame:
 DirectionSpec = float | tuple[tuple[float, float], ...]
 
 
+#: the cross-section of a channel file without a [bathymetry] table (assumptions, as Porto Sudeste's): banks
+#: rising 1 m per 5 m (1:5) from the dredged depth to an overbank this many metres shallower
+DEFAULT_BANK_SLOPE = 5.0
+DEFAULT_TRENCH_HEIGHT_M = 8.0
+DEPTH_GRID_RESOLUTION_M = 25.0
+DEPTH_GRID_MARGIN_M = 1000.0
+
+
+@dataclass(frozen=True)
+class Bathymetry:
+    """The depth (m below the chart datum, + down) around a channel: a parametric cross-section or a grid file.
+
+    Parametric: ``dredged_depth_m`` between the margins (default: ``geometry.min_depth_m``), banks of slope
+    1:``bank_slope`` (horizontal metres per metre of rise; 0 = vertical walls) outside them up to the
+    ``outside_depth_m`` of the surrounding water (0: banks that pierce the surface, i.e. land), sampled on a
+    grid of ``grid_resolution_m`` reaching ``grid_margin_m`` beyond the margins. Grid file: ``grid`` (an NPZ,
+    CSV or NetCDF file, path relative to the channel file; the same readers as current grids) with the depth
+    in ``variable`` on the axes ``coords`` (channel frame, m).
+    """
+
+    dredged_depth_m: float | None = None
+    outside_depth_m: float | None = None
+    bank_slope: float = DEFAULT_BANK_SLOPE
+    grid_resolution_m: float = DEPTH_GRID_RESOLUTION_M
+    grid_margin_m: float = DEPTH_GRID_MARGIN_M
+    grid: str | None = None
+    variable: str = "depth"
+    coords: tuple[str, str] = ("x", "y")
+    notes: str = ""
+
+
 @dataclass(frozen=True)
 class TidalCurrentParams:
     """Parameters of the synthetic flood/ebb current pattern (stored here, the fields are made elsewhere).
@@ -124,6 +155,7 @@ class Channel:
     notes: str = ""
     frame: Frame | None = None
     tidal_current: TidalCurrentParams | None = None
+    bathymetry: Bathymetry | None = None
     path: Path | None = None
 
     #: Cumulative centerline length at each centerline vertex (K,), m.
@@ -245,10 +277,21 @@ class Channel:
 
         if self.tidal_current is not None:
             _check_tidal(self.tidal_current, length, fail)
+        if self.bathymetry is not None:
+            _check_bathymetry(self.bathymetry, self.min_depth_m, fail)
         if self.frame is not None:
             _check_frame(self.frame, fail)
 
     # ------------------------------------------------------------------ derived views
+    @property
+    def depth_spec(self) -> Bathymetry:
+        """The channel's bathymetry with every default filled in (a file without one gets the default trench)."""
+        b = self.bathymetry or Bathymetry(notes="default cross-section (no [bathymetry] in the channel file)")
+        dredged = self.min_depth_m if b.dredged_depth_m is None else b.dredged_depth_m
+        outside = max(dredged - DEFAULT_TRENCH_HEIGHT_M, 0.0) if b.outside_depth_m is None else b.outside_depth_m
+        return Bathymetry(dredged, outside, b.bank_slope, b.grid_resolution_m, b.grid_margin_m, b.grid, b.variable,
+                          b.coords, b.notes)
+
     @property
     def n_waypoints(self) -> int:
         return int(len(self.waypoints))
@@ -344,6 +387,25 @@ def _check_tidal(params: TidalCurrentParams, length_m: float, fail: FailFn) -> N
         raise fail("tidal_current.grid_margin_m", f"must be a finite number >= 0, got {params.grid_margin_m!r}")
     if not (math.isfinite(params.min_speed_ratio) and 0.0 <= params.min_speed_ratio <= 1.0):
         raise fail("tidal_current.min_speed_ratio", f"must be in [0, 1], got {params.min_speed_ratio!r}")
+
+
+def _check_bathymetry(b: Bathymetry, min_depth_m: float, fail: FailFn) -> None:
+    for key in ("dredged_depth_m", "grid_resolution_m"):
+        value = getattr(b, key)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise fail(f"bathymetry.{key}", f"must be a finite number > 0, got {value!r}")
+    for key in ("outside_depth_m", "bank_slope", "grid_margin_m"):
+        value = getattr(b, key)
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise fail(f"bathymetry.{key}", f"must be a finite number >= 0, got {value!r}")
+    dredged = min_depth_m if b.dredged_depth_m is None else b.dredged_depth_m
+    if b.outside_depth_m is not None and b.outside_depth_m > dredged:
+        raise fail("bathymetry.outside_depth_m", f"{b.outside_depth_m:g} m is deeper than the dredged depth "
+                   f"{dredged:g} m (a channel is dredged below its surroundings)")
+    if b.grid is not None and (not isinstance(b.grid, str) or not b.grid.strip()):
+        raise fail("bathymetry.grid", "must be a file name")
+    if len(b.coords) != 2:
+        raise fail("bathymetry.coords", f"must name two axes (east, north), got {list(b.coords)}")
 
 
 def _check_frame(frame: Frame, fail: FailFn) -> None:

@@ -26,9 +26,12 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 @click.option("--force", is_flag=True, help="replace another campaign's results in the output directory")
 @click.option("--no-report", is_flag=True, help="write the tables and tracks but not the report figures")
 @click.option("--json", "as_json", is_flag=True, help="print the per-condition summary as JSON")
+@click.option("--set", "sets", multiple=True,
+              help="a physics setting, e.g. bank_effect=false [the run's]: depth_field, very_shallow_factors, "
+                   "bank_effect, squat, shallow_resistance, grounding")
 @reports_errors
 def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, checkpoint, force, no_report,
-             as_json) -> None:
+             as_json, sets) -> None:
     """Sail every grid condition x N randomised runs of a policy (RUN_DIR or --pilot NAME) through the channel
     (batched, dt = 0.1 s) and report swept paths, margin distances, success rates, rudder use and drift against
     acceptance criteria.
@@ -47,6 +50,7 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
         spec = spec.with_vessels_per_case(vessels_per_case)
     source = policy_source(run_dir, pilot, checkpoint)
     learner, resolved = source.learner, source.resolved
+    physics = source.physics(sets)
     if channel is None and resolved.run.channel == GENERATED:
         raise NavsimError("this policy was trained on generated channels: name the channel to study with --channel "
                           "NAME|FILE")
@@ -59,7 +63,7 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
                                   channel=channel or resolved.run.channel, out_dir=out, policy_id=source.policy_id,
                                   policy_label=source.label, reset_policy=reset, force=force,
                                   report=None if no_report else write_report, observation=source.observation,
-                                  rudder_set=source.rudder_set)
+                                  rudder_set=source.rudder_set, **physics)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)

@@ -119,9 +119,11 @@ def bench_physics_cmd(sizes, arch, min_time, as_json):
     if as_json:
         click.echo(json.dumps([asdict(r) for r in rows], indent=2))
         return
-    click.echo(f"{'n':>7} {'taichi trans/s':>16} {'numpy trans/s':>15} {'ratio':>7}   (arch={arch})")
+    click.echo(f"{'n':>7} {'taichi trans/s':>16} {'numpy trans/s':>15} {'ratio':>7} {'restricted trans/s':>19} "
+               f"{'of paper':>8}   (arch={arch}; restricted: all terms on, in a dredged trench)")
     for r in rows:
-        click.echo(f"{r.n:>7} {r.taichi_transitions_per_s:>16,.0f} {r.numpy_transitions_per_s:>15,.0f} {r.ratio:>7.1f}")
+        click.echo(f"{r.n:>7} {r.taichi_transitions_per_s:>16,.0f} {r.numpy_transitions_per_s:>15,.0f} {r.ratio:>7.1f} "
+                   f"{r.restricted_transitions_per_s:>19,.0f} {100 * r.restricted_fraction:>7.0f}%")
 
 
 @bench.command("env")
@@ -266,6 +268,7 @@ def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_
 def _register_optional_commands() -> None:
     """Command families living in their own modules."""
     from cli import campaign as campaign_commands
+    from cli import captive as captive_commands
     from cli import channels as channel_commands
     from cli import figures as figure_commands
     from cli import pilots as pilot_commands
@@ -279,6 +282,7 @@ def _register_optional_commands() -> None:
     cli.add_command(figure_commands.figures)
     cli.add_command(campaign_commands.campaign)
     cli.add_command(pilot_commands.pilots)
+    cli.add_command(captive_commands.captive)
 
 
 _register_optional_commands()

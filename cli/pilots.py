@@ -33,6 +33,26 @@ class PolicySource:
     def rudder_set(self) -> str:
         return self.resolved.run.rudder_set
 
+    def physics(self, sets: tuple[str, ...] = ()) -> dict[str, Any]:
+        """``physics=`` and ``grounding=`` for the environment: the policy's training run's restricted-water
+        settings (a run from before them: the paper's model), each overridable with ``--set NAME=true|false``."""
+        import dataclasses
+
+        from algorithms.base import apply_settings
+        from algorithms.run_config import PHYSICS_SETTINGS
+
+        values = {}
+        for item in sets:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise NavsimError(f"--set expects key=value, got {item!r}")
+            if key.strip() not in PHYSICS_SETTINGS:
+                raise NavsimError(f"--set {key.strip()!r}: only the physics settings can be changed here: "
+                                  f"{', '.join(PHYSICS_SETTINGS)}")
+            values[key.strip()] = value.strip()
+        run = apply_settings(dataclasses.replace(self.resolved.run), values)
+        return {"physics": run.physics_terms(), "grounding": run.grounding}
+
 
 def policy_source(run_dir: str | None, pilot: str | None, checkpoint: str | None = None) -> PolicySource:
     """``RUN_DIR`` (its latest or the given checkpoint) or the shipped pilot ``--pilot NAME``: exactly one."""

@@ -125,8 +125,12 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
               help="series dir [RUN/eval, or eval-PILOT with --pilot]")
 @click.option("--continuous", is_flag=True, help="continuous rudder (the autopilot only) instead of the 5 levels")
 @click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
+@click.option("--set", "sets", multiple=True,
+              help="a physics setting, e.g. bank_effect=false [the run's]: depth_field, very_shallow_factors, "
+                   "bank_effect, squat, shallow_resistance, grounding")
 @reports_errors
-def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel) -> None:
+def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel,
+             sets) -> None:
     """Run a trained policy (RUN_DIR or --pilot NAME) through the full channel and report per-scenario results."""
     from channels.loader import load_channel
     from cli.pilots import policy_source
@@ -135,6 +139,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
 
     source = policy_source(run_dir, pilot, checkpoint)
     learner, resolved = source.learner, source.resolved
+    physics = source.physics(sets)
     if channel:
         channel = load_channel(channel)  # any channel file: a named error if bad
     elif resolved.run.channel == GENERATED:
@@ -148,13 +153,15 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
         result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed,
                                  action_mode="continuous", action_interval_s=policy.interval_s,
                                  rudder_change_deg=policy.rudder_change_deg, observation=source.observation,
-                                 rudder_set=source.rudder_set)
+                                 rudder_set=source.rudder_set, **physics)
     else:
         result = evaluate_policy(lambda obs: learner.act(obs, explore=False), channel, names, dt=dt,
-                                 seed=resolved.run.seed, observation=source.observation, rudder_set=source.rudder_set)
+                                 seed=resolved.run.seed, observation=source.observation, rudder_set=source.rudder_set,
+                                 **physics)
     default_out = Path(run_dir) / "eval" if run_dir else Path(f"eval-{pilot}")
     result.save(Path(out_dir) if out_dir else default_out)
-    keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes")
+    keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes", "min_ukc_m",
+            "limited_steps")
     report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,
                                                                "rudder_changes_per_min": s.rudder_changes_per_min,
                                                                "mean_abs_rudder_deg": s.mean_abs_rudder_deg}
@@ -167,7 +174,13 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
         click.echo(json.dumps(report, indent=2))
         return
     click.echo(f"{'scenario':<10} {'fraction':>8} {'collided':>8} {'min margin m':>12} {'max drift':>9} "
-               f"{'rudder chg':>10}")
+               f"{'rudder chg':>10} {'min UKC m':>9} {'reason':>12}")
     for name, r in report.items():
+        ukc = "-" if r["min_ukc_m"] is None else f"{r['min_ukc_m']:.2f}"
         click.echo(f"{name:<10} {r['fraction_reached']:>8.3f} {str(r['collided']):>8} "
-                   f"{r['min_margin_distance_m']:>12.1f} {r['max_drift_deg']:>9.2f} {r['rudder_changes']:>10d}")
+                   f"{r['min_margin_distance_m']:>12.1f} {r['max_drift_deg']:>9.2f} {r['rudder_changes']:>10d} "
+                   f"{ukc:>9} {r['reason']:>12}")
+    limited = {name: r["limited_steps"] for name, r in report.items() if r["limited_steps"]}
+    if limited:
+        counts = ", ".join(f"{name}: {n}" for name, n in limited.items())
+        click.echo(f"note: integration steps with a restricted-water input limited to its range of validity: {counts}")

@@ -22,16 +22,32 @@ DEFAULT_SIZES = (1, 64, 1024, 16384, 65536)
 
 @dataclass
 class PhysicsBenchRow:
+    """Transitions/s of the paper's model (Taichi and numpy) and of the restricted-water model (all terms on, in
+    a dredged trench), measured in the same run; ``restricted_fraction`` = restricted / paper (Taichi)."""
+
     n: int
     taichi_transitions_per_s: float
     numpy_transitions_per_s: float
     ratio: float
+    restricted_transitions_per_s: float = float("nan")
+    restricted_fraction: float = float("nan")
 
 
 def _bench_fields(seed: int = 0) -> FieldSet:
     rng = np.random.default_rng(seed)
     current = FieldGrid(-5000.0, -5000.0, 50.0, 50.0, rng.normal(0.0, 0.3, (201, 201, 2)), name="current")
     return FieldSet([current, FieldGrid.uniform(0.0, -10.3, name="wind-N-20kn")])
+
+
+def _bench_trench() -> FieldSet:
+    """A 206 m wide, 19 m deep trench along north with 1:5 banks to an 11 m overbank (Porto Sudeste's section)."""
+    xs = np.arange(-1500.0, 1500.1, 25.0)
+    ys = np.arange(-5000.0, 5000.1, 25.0)
+    beyond = np.abs(xs) - 103.0
+    depth = np.where(beyond <= 0, 19.0, np.maximum(11.0, 19.0 - beyond / 5.0))
+    values = np.zeros((len(ys), len(xs), 2))
+    values[:, :, 0] = depth[None, :]
+    return FieldSet([FieldGrid(xs[0], ys[0], 25.0, 25.0, values, name="trench")])
 
 
 def _start_state(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -58,23 +74,38 @@ def _timed(fn, min_time_s: float) -> float:
 def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: float = 1.0,
                   numpy_max_n: int | None = None) -> list[PhysicsBenchRow]:
     """Taichi kernel against the vectorised numpy reference, measured in the same run."""
+    from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS
     from navsim.runtime import ti
 
     fields = _bench_fields()
+    trench = _bench_trench()
     rng = np.random.default_rng(1)
     rows = []
     for n in sizes:
-        sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch)
+        sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch, terms=PAPER_TERMS)
         s0 = _start_state(n, rng)
+        levels = rng.choice(RUDDER_LEVELS, n)
         sim.set_state(s0)
-        sim.set_rudder_levels(rng.choice(RUDDER_LEVELS, n))
+        sim.set_rudder_levels(levels)
         sim.set_field_ids(np.zeros(n, np.int32), np.ones(n, np.int32))
+        confined = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch,
+                                  terms=RESTRICTED_TERMS, bathymetry=trench)
+        s1 = s0.copy()
+        s1[:, 0] = rng.uniform(-60.0, 60.0, n)  # in the trench, headings as drawn
+        confined.set_state(s1)
+        confined.set_rudder_levels(levels)
+        confined.set_field_ids(np.zeros(n, np.int32), np.ones(n, np.int32))
 
         def run_taichi(sim=sim):
             sim.step()
             ti.sync()
 
+        def run_restricted(sim=confined):
+            sim.step()
+            ti.sync()
+
         t_taichi = _timed(run_taichi, min_time_s)
+        restricted_rate = n / _timed(run_restricted, min_time_s)
         numpy_rate = float("nan")
         if numpy_max_n is None or n <= numpy_max_n:
             cmd = sim.command_numpy().astype(np.float64)
@@ -85,7 +116,8 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
 
             numpy_rate = n / _timed(run_numpy, min_time_s)
         taichi_rate = n / t_taichi
-        rows.append(PhysicsBenchRow(n, taichi_rate, numpy_rate, taichi_rate / numpy_rate))
+        rows.append(PhysicsBenchRow(n, taichi_rate, numpy_rate, taichi_rate / numpy_rate, restricted_rate,
+                                    restricted_rate / taichi_rate))
     return rows
 
 

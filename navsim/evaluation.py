@@ -24,9 +24,10 @@ from numpy.typing import ArrayLike
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
-from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, BatchChannelEnv
+from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, NO_UKC_M, BatchChannelEnv
 from navsim.env.spec import AMIDSHIPS, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REASON_NAMES, T_TRANSITION_S
 from navsim.files import atomic_path
+from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.timing import EVAL_DT_S
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -53,6 +54,10 @@ class TransitSummary:
     duration_s: float
     rudder_changes_per_min: float
     mean_abs_rudder_deg: float
+    #: the smallest under-keel clearance at bow or stern (m); None in the paper's model (no UKC computed)
+    min_ukc_m: float | None = None
+    #: RK4 steps in which a restricted-water input was limited to its range of validity (navsim.physics.confined)
+    limited_steps: int = 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -104,6 +109,8 @@ def evaluate_policy(
     rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
     observation: str = DEFAULT_OBSERVATION,
     rudder_set: str = DEFAULT_RUDDER_SET,
+    physics: PhysicsTerms = RESTRICTED_TERMS,
+    grounding: bool = True,
 ) -> EvaluationResult:
     """Run ``policy`` through the full channel for every scenario (one vessel each, in one batch).
 
@@ -115,7 +122,8 @@ def evaluate_policy(
     action settings (:class:`BatchChannelEnv`); e.g. ``action_mode="continuous", action_interval_s=1.0``
     for a continuous-rudder controller commanding every second. ``observation``: the policy's observation set
     (``paper`` or ``extended``) and ``rudder_set`` its discrete levels (``paper`` or ``hard-over``; see
-    :mod:`navsim.env.spec`).
+    :mod:`navsim.env.spec`). ``physics`` and ``grounding``: the restricted-water terms and the grounding rule
+    (:class:`BatchChannelEnv`).
     """
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
@@ -123,7 +131,7 @@ def evaluate_policy(
         env = evaluation_env(channel, scenarios, dt=dt, vessel=vessel, record_every_s=record_every_s,
                              max_steps=max_steps, record=record, seed=seed, action_mode=action_mode,
                              action_interval_s=action_interval_s, rudder_change_deg=rudder_change_deg,
-                             observation=observation, rudder_set=rudder_set)
+                             observation=observation, rudder_set=rudder_set, physics=physics, grounding=grounding)
     if start_offsets is not None:
         env.set_start_offsets(*start_offsets)
     names = [str(n) for n in env.vessel_scenarios]
@@ -204,7 +212,14 @@ def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray,
         min_margin_at_t_s=at[0], min_margin_at_x_m=at[1], min_margin_at_y_m=at[2],
         max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
         rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
-        mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan)
+        mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan,
+        min_ukc_m=min_ukc(out), limited_steps=int(out[K.O_LIMITED]))
+
+
+def min_ukc(out: np.ndarray) -> float | None:
+    """The smallest bow/stern under-keel clearance (m) of a final episode row; None without one (paper model)."""
+    value = float(out[K.O_MIN_UKC])
+    return None if value >= NO_UKC_M else value
 
 
 def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: Sequence[str | Scenario], *,
@@ -214,7 +229,8 @@ def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: 
                    action_interval_s: float = T_TRANSITION_S,
                    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
                    observation: str = DEFAULT_OBSERVATION,
-                   rudder_set: str = DEFAULT_RUDDER_SET) -> BatchChannelEnv:
+                   rudder_set: str = DEFAULT_RUDDER_SET, physics: PhysicsTerms = RESTRICTED_TERMS,
+                   grounding: bool = True) -> BatchChannelEnv:
     """The full-channel batch (one vessel per scenario, no auto-reset; with a list of channels vessel i sails
     channel ``i % len(channel)``) that :func:`evaluate_policy` runs:
     a geometry check (and a recorded row) every ``record_every_s`` within each ``action_interval_s``."""
@@ -222,7 +238,8 @@ def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: 
     return BatchChannelEnv(channel, list(scenarios), n_vessels=len(scenarios), vessel=vessel, mode="full", dt=dt,
                            checks_per_action=checks, autoreset=False, record=record, max_episode_steps=max_steps,
                            seed=seed, action_mode=action_mode, action_interval_s=action_interval_s,
-                           rudder_change_deg=rudder_change_deg, observation=observation, rudder_set=rudder_set)
+                           rudder_change_deg=rudder_change_deg, observation=observation, rudder_set=rudder_set,
+                           physics=physics, grounding=grounding)
 
 
 def _initial_row(state: np.ndarray) -> np.ndarray:

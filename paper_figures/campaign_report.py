@@ -225,6 +225,7 @@ def write_report(out_dir: str | Path, *, spec: Any, channel: Any, vessel: Any, r
         f"| rudder orders | <= {a.max_commands_per_min:g} per min |",
         f"| drift angle, straight reaches | <= {a.max_drift_straight_deg:g} deg |",
         f"| drift angle, bends | <= {a.max_drift_bend_deg:g} deg |",
+        f"| under-keel clearance at bow and stern (restricted-water physics) | >= {a.min_ukc_m:g} m |",
         "",
         "A run is **successful** when it reaches the channel end without touching a margin, **accepted** when it "
         "is successful and meets every criterion above.",
@@ -245,6 +246,19 @@ def write_report(out_dir: str | Path, *, spec: Any, channel: Any, vessel: Any, r
             f"{_fmt(c['mean_abs_rudder_p50_deg'])} | {_fmt(c['peak_abs_rudder_max_deg'])} | "
             f"{_fmt(c['commands_per_min_p50'], 2)} | {_fmt(c['max_drift_straight_max_deg'])} | "
             f"{_fmt(c['max_drift_bend_max_deg'])} |")
+    lines += [
+        "",
+        "## Under-keel clearance",
+        "",
+        "The smallest under-keel clearance of each run at the forward and aft perpendiculars (squat included; "
+        "nan: the physics had no depth terms). P(UKC < min) is the share of runs below the criterion; limited "
+        "steps count the integration steps in which a restricted-water input was limited to its range.",
+        "",
+        "| condition | runs | UKC min (m) | UKC p5 (m) | P(UKC < min) | limited steps |",
+        "|---|---|---|---|---|---|",
+        *[f"| {c['condition']} | {c['runs']} | {_fmt(c['min_ukc_min_m'], 2)} | {_fmt(c['min_ukc_p5_m'], 2)} | "
+          f"{_fmt(c['p_below_min_ukc'], 2)} | {c['limited_steps_total']} |" for c in conditions],
+    ]
     levels = ", ".join(f"{x:g}" for x in envelope["levels_pct"])
     lines += [
         "",

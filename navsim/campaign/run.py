@@ -30,6 +30,7 @@ from navsim.campaign.storage import (
 )
 from navsim.evaluation import Policy
 from navsim.files import DirectoryLock
+from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.vessels import Vessel, load_vessel
 
 #: Draws the report of a finished campaign: ``(out_dir, *, spec, channel, vessel, rows, conditions, envelope,
@@ -74,6 +75,8 @@ def run_campaign(
     report: ReportWriter | None = None,
     observation: str = "paper",
     rudder_set: str = "paper",
+    physics: PhysicsTerms = RESTRICTED_TERMS,
+    grounding: bool = True,
 ) -> CampaignResult:
     """Sail every condition x ``spec.vessels_per_case`` randomised runs and write the outputs to ``out_dir``.
 
@@ -85,7 +88,8 @@ def run_campaign(
     ``force`` (which removes the previous campaign's outputs). ``max_chunks`` stops after that many chunks
     in this call (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None =
     only on a TTY outside CI. ``observation`` / ``rudder_set``: the policy's observation set (``paper`` or
-    ``extended``) and rudder set (``paper`` or ``hard-over``).
+    ``extended``) and rudder set (``paper`` or ``hard-over``). ``physics`` / ``grounding``: the
+    restricted-water terms and the grounding rule (part of the resume key).
     """
     t_start = time.perf_counter()
     channel = channel if isinstance(channel, Channel) else load_channel(channel)
@@ -95,14 +99,16 @@ def run_campaign(
     with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
         return _run_campaign_locked(spec, policy, channel, vessel, out, policy_id, policy_label, reset_policy,
                                     force, show_progress, max_chunks, report, t_start, observation,
-                                    rudder_set)
+                                    rudder_set, physics, grounding)
 
 
 def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
                          policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
                          show_progress: bool | None, max_chunks: int | None, report: ReportWriter | None,
-                         t_start: float, observation: str = "paper", rudder_set: str = "paper") -> CampaignResult:
-    key = campaign_key(spec, channel, policy_id)
+                         t_start: float, observation: str = "paper", rudder_set: str = "paper",
+                         physics: PhysicsTerms = RESTRICTED_TERMS, grounding: bool = True) -> CampaignResult:
+    terms = ",".join(k for k, on in physics.as_dict().items() if on) + (",grounding" if grounding else "")
+    key = campaign_key(spec, channel, f"{policy_id}|physics:{terms or 'paper'}")
     manifest = _open_manifest(out, key, spec, channel, policy_id, force)
     chunks = chunk_conditions(spec)
     frame = StationFrame(channel)
@@ -125,7 +131,7 @@ def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, v
             if reset_policy is not None:
                 reset_policy()
             result = _run_chunk(spec, channel, vessel, frame, bins, acceptance_m, policy, indices,
-                                None if bar is None else bar.update, observation, rudder_set)
+                                None if bar is None else bar.update, observation, rudder_set, physics, grounding)
             _write_chunk(out, c, result)
             manifest["chunks"][str(c)] = {"conditions": [spec.conditions[i].label for i in indices],
                                           "runs": len(result.rows), "sim_wall_s": result.sim_wall_s,

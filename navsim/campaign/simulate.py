@@ -30,6 +30,7 @@ from navsim.evaluation import Policy, sail_full_channel, summarize_transit
 from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
 from navsim.fields.scenario import ScenarioFields
 from navsim.fields.tidal import uniform_wind
+from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.physics.simulator import BatchSimulator
 from navsim.vessels import Vessel
 
@@ -40,12 +41,13 @@ CHECKS_PER_ACTION = 10
 def _run_chunk(spec: CampaignSpec, channel: Channel, vessel: Vessel, frame: StationFrame, bins: np.ndarray,
                acceptance_m: float, policy: Policy, indices: list[int],
                on_finished: Callable[[int], None] | None, observation: str = "paper",
-               rudder_set: str = "paper") -> _ChunkOutput:
+               rudder_set: str = "paper", physics: PhysicsTerms = RESTRICTED_TERMS,
+               grounding: bool = True) -> _ChunkOutput:
     """One batched simulation of the runs of the conditions ``indices``, and their statistics (``observation``:
     and ``rudder_set``: the policy's observation and rudder sets)."""
     t0 = time.perf_counter()
     plans = [p for i in indices for p in plan_runs(spec, i)]
-    env = build_campaign_env(spec, channel, vessel, plans, observation, rudder_set)
+    env = build_campaign_env(spec, channel, vessel, plans, observation, rudder_set, physics, grounding)
     env.set_start_offsets(np.array([p.lateral_offset_m for p in plans]),
                           np.radians([p.heading_offset_deg for p in plans]),
                           np.array([p.speed_offset_kn for p in plans]) * KNOT_MPS)
@@ -59,7 +61,8 @@ def _run_chunk(spec: CampaignSpec, channel: Channel, vessel: Vessel, frame: Stat
 
 def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
                        plans: Sequence[RunPlan], observation: str = "paper",
-                       rudder_set: str = "paper") -> BatchChannelEnv:
+                       rudder_set: str = "paper", physics: PhysicsTerms = RESTRICTED_TERMS,
+                       grounding: bool = True) -> BatchChannelEnv:
     """The batched full-channel environment of a chunk, one vessel per run.
 
     The environment is built on the chunk's condition scenarios (one current grid each); its simulator is
@@ -71,7 +74,7 @@ def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
     env = BatchChannelEnv(channel, list(base.values()), n_vessels=len(plans), vessel=vessel, mode="full",
                           dt=spec.dt_s, checks_per_action=CHECKS_PER_ACTION, autoreset=False, record=True,
                           vessel_scenarios=[base[p.condition_index].name for p in plans], observation=observation,
-                          rudder_set=rudder_set)
+                          rudder_set=rudder_set, physics=physics, grounding=grounding)
     built = env.scenario_fields
     grids: list[FieldGrid] = []
     current_id: dict[int, int] = {}
@@ -94,7 +97,9 @@ def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
     fields = ScenarioFields(FieldSet(grids), tuple(run_scenarios.values()), ids)
     old = env.sim
     env.sim = BatchSimulator(env.n, env.vessel, depth_m=env.channel.min_depth_m, fields=fields.fields,
-                             dt=spec.dt_s, control_interval_s=T_TRANSITION_S, precision=old.precision)
+                             dt=spec.dt_s, control_interval_s=T_TRANSITION_S, precision=old.precision,
+                             terms=old.terms, bathymetry=old.bathymetry if old.terms.depth_field else None)
+    env.sim.set_depth_ids(env.vessel_channels)
     del old
     env.scenario_fields = fields
     env.vessel_scenarios = np.array(names)

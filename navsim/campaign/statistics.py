@@ -40,7 +40,7 @@ RUN_COLUMNS = (
     "max_drift_straight_deg", "max_drift_bend_deg", "mean_abs_rudder_deg", "peak_abs_rudder_deg",
     "peak_abs_rudder_cmd_deg", "rudder_changes", "commands_per_min", "min_order_interval_s",
     "extreme_starboard_offset_m", "extreme_port_offset_m", "below_acceptance_distance", "rudder_within_criteria",
-    "drift_within_criteria", "success", "accepted",
+    "drift_within_criteria", "success", "accepted", "min_ukc_m", "below_min_ukc", "limited_steps",
 )
 #: Columns of the stored tracks (``tracks.npz``: ``data`` rows, run r in ``data[offsets[r]:offsets[r+1]]``).
 TRACK_COLUMNS = ("t_s", "x_m", "y_m", "heading_deg", "drift_deg", "rudder_cmd_deg", "rudder_deg", "dist_left_m",
@@ -53,7 +53,7 @@ CONDITION_COLUMNS = (
     "wind_from_deg", "runs", "success_rate", "accepted_rate", "p_below_acceptance", "p_below_ci_low",
     "p_below_ci_high", "min_distance_p5_m", "min_distance_p50_m", "min_distance_min_m",
     "mean_abs_rudder_p50_deg", "peak_abs_rudder_max_deg", "commands_per_min_p50", "max_drift_straight_max_deg",
-    "max_drift_bend_max_deg",
+    "max_drift_bend_max_deg", "min_ukc_min_m", "min_ukc_p5_m", "p_below_min_ukc", "limited_steps_total",
 )
 
 
@@ -122,6 +122,8 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
                          and s.rudder_changes_per_min <= a.max_commands_per_min)
         drift_ok = not (straight_drift > a.max_drift_straight_deg or bend_drift > a.max_drift_bend_deg)
         below = s.min_margin_distance_m < acceptance_m
+        ukc = math.nan if s.min_ukc_m is None else s.min_ukc_m
+        below_ukc = bool(ukc < a.min_ukc_m)
         success = reached and not s.collided
         corners_port = _nanmin(extents[v, :, 0])
         corners_stbd = _nanmax(extents[v, :, 1])
@@ -146,7 +148,8 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
             "extreme_starboard_offset_m": corners_stbd, "extreme_port_offset_m": corners_port,
             "below_acceptance_distance": bool(below), "rudder_within_criteria": rudder_ok,
             "drift_within_criteria": bool(drift_ok), "success": bool(success),
-            "accepted": bool(success and not below and rudder_ok and drift_ok),
+            "accepted": bool(success and not below and rudder_ok and drift_ok and not below_ukc),
+            "min_ukc_m": ukc, "below_min_ukc": below_ukc, "limited_steps": s.limited_steps,
         })
         ks = slice(kept_start[v], kept_start[v + 1])
         kept = ser[keep[start[v]:start[v + 1]]]
@@ -214,6 +217,10 @@ def condition_summaries(spec: CampaignSpec, rows: Sequence[dict[str, Any]]) -> l
                 "commands_per_min_p50": float(np.nanmedian(col("commands_per_min"))) if n else math.nan,
                 "max_drift_straight_max_deg": float(np.nanmax(col("max_drift_straight_deg"))) if n else math.nan,
                 "max_drift_bend_max_deg": float(np.nanmax(col("max_drift_bend_deg"))) if n else math.nan,
+                "min_ukc_min_m": float(np.nanmin(col("min_ukc_m"))) if n else math.nan,
+                "min_ukc_p5_m": float(np.nanpercentile(col("min_ukc_m"), 5)) if n else math.nan,
+                "p_below_min_ukc": float(np.mean(col("below_min_ukc"))) if n else math.nan,
+                "limited_steps_total": int(col("limited_steps").sum()) if n else 0,
             })
     return out
 

@@ -44,8 +44,12 @@ from navsim.env.spec import (
     rudder_set_levels,
 )
 from navsim.errors import SimulationInputError
+from navsim.fields.bathymetry import channel_depth_field
+from navsim.fields.grid import FieldSet
 from navsim.fields.scenario import build_channel_scenario_fields, build_scenario_fields
 from navsim.geometry import ChannelGeometry, PackedGeometry
+from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
+from navsim.physics.kernels import NO_UKC
 from navsim.physics.simulator import BatchSimulator, substeps_for
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
@@ -84,9 +88,11 @@ class LearnerEnvInfo:
 
 
 EPISODE_KEYS = ("return", "length", "fraction", "min_margin_m", "min_margin_at_fraction", "collided", "reason",
-                "max_drift_rad", "rudder_changes")
+                "max_drift_rad", "rudder_changes", "min_ukc_m", "limited_steps")
 _EPISODE_COLUMNS = (K.O_RETURN, K.O_LENGTH, K.O_FRACTION, K.O_MIN_MARGIN, K.O_MIN_MARGIN_AT, K.O_COLLIDED,
-                    K.O_REASON, K.O_MAX_DRIFT, K.O_CHANGES)
+                    K.O_REASON, K.O_MAX_DRIFT, K.O_CHANGES, K.O_MIN_UKC, K.O_LIMITED)
+#: an episode's ``min_ukc_m`` at or above this is "no under-keel clearance computed" (the paper's model)
+NO_UKC_M = 0.5 * NO_UKC
 
 
 def _resolve_scenarios(scenarios: Sequence[str | Scenario]) -> list[Scenario]:
@@ -132,6 +138,10 @@ class BatchChannelEnv:
         margin_penalty: weight w of the safe-distance term of the reward (not in the paper; 0 = the paper's
             reward): each step loses w x clip(1 - d / d_safe, 0, 1), d its smallest hull-to-margin distance (m),
             d_safe half a beam (paper IV-D).
+        physics: the restricted-water terms of the physics (:class:`navsim.physics.confined.PhysicsTerms`, all
+            on by default; ``PAPER_TERMS`` is the paper's model). Each channel's bathymetry is its depth field.
+        grounding: end an episode as terminated (reason ``grounding``, the collision penalty) when the bow or
+            stern under-keel clearance reaches 0 (restricted-water physics only).
 
     ``channel`` and ``geometry`` are the first channel's; ``channels``, ``geometries`` and ``vessel_channels``
     describe them all.
@@ -166,7 +176,11 @@ class BatchChannelEnv:
         observation: str = DEFAULT_OBSERVATION,
         rudder_set: str = DEFAULT_RUDDER_SET,
         margin_penalty: float = 0.0,
+        physics: PhysicsTerms = RESTRICTED_TERMS,
+        grounding: bool = True,
     ):
+        if not isinstance(physics, PhysicsTerms):
+            raise SimulationInputError(f"physics must be a PhysicsTerms, got {type(physics).__name__}")
         if mode not in MODES:
             raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
         if action_mode not in ACTION_MODES:
@@ -224,9 +238,12 @@ class BatchChannelEnv:
         else:
             used = list(dict.fromkeys(zip(self.vessel_channels.tolist(), names, strict=True)))
             self.scenario_fields = build_channel_scenario_fields(self.channels, self.scenarios, used)
+        self.physics = physics
+        bathymetry = FieldSet([channel_depth_field(c) for c in self.channels]) if physics.depth_field else None
         self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
                                   fields=self.scenario_fields.fields, dt=dt, control_interval_s=self.action_interval_s,
-                                  precision=precision, arch=arch)
+                                  precision=precision, arch=arch, terms=physics, bathymetry=bathymetry)
+        self.sim.set_depth_ids(self.vessel_channels)
         self.geometries = [ChannelGeometry(c, precision=precision) for c in self.channels]
         self.geometry = self.geometries[0]
         self.packed_geometry = PackedGeometry(self.geometries)
@@ -265,15 +282,15 @@ class BatchChannelEnv:
                                 SAFE_DISTANCE_BEAMS * self.vessel.beam_m], dtype=self.dtype)
         self._env_i = np.zeros(K.ENV_I_WIDTH, dtype=np.int32)
         self._env_i[[K.I_MODE, K.I_AUTORESET, K.I_MAX_STEPS, K.I_CHECKS, K.I_SUBSTEPS, K.I_SEED, K.I_RECORD,
-                     K.I_START_LO, K.I_START_N]] = [
+                     K.I_START_LO, K.I_START_N, K.I_GROUNDING]] = [
             K.MODE_SEGMENT if mode == "segment" else K.MODE_FULL, int(autoreset), limit, checks_per_action,
-            substeps, seed, int(record), start_lo, start_n]
+            substeps, seed, int(record), start_lo, start_n, int(bool(grounding))]
         self._ep_i = np.zeros((self.n, K.EI_WIDTH), dtype=np.int32)
         self._ep_f = np.zeros((self.n, K.EF_WIDTH), dtype=self.dtype)
         self._out = np.zeros((self.n, K.OUT_WIDTH), dtype=self.dtype)
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
         self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
-        self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim, self.rudder_levels)
+        self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim, self.rudder_levels, physics)
         self.record = record
         self.step_count = 0
         self._reset_done = False
@@ -298,8 +315,8 @@ class BatchChannelEnv:
             raise SimulationInputError(f"reset mask: expected shape ({self.n},), got {m.shape}")
         d = self.sim.device_arrays
         g = self.packed_geometry
-        self._k.reset(d["state"], d["command"], d["field_ids"], d["grids"], d["meta"], g.geo_f, g.geo_i, self._vgeo,
-                      self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
+        self._k.reset(d["state"], d["command"], d["field_ids"], d["grids"], d["meta"], d["diag"], g.geo_f, g.geo_i,
+                      self._vgeo, self._ep_i, self._ep_f, self._env_f, self._env_i, m, self._out)
         self._reset_done = True
         self.step_count = 0
         return self._out[:, :self.obs_dim].astype(np.float32)
@@ -319,8 +336,9 @@ class BatchChannelEnv:
         d = self.sim.device_arrays
         t0 = self.step_count * self.action_interval_s
         g = self.packed_geometry
-        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"], g.geo_f,
-                     g.geo_i, self._vgeo, self._ep_i, self._ep_f, self._actions, self._env_f, self._env_i, self._out,
+        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
+                     d["depth_grids"], d["depth_meta"], d["diag"], g.geo_f, g.geo_i, self._vgeo, self._ep_i,
+                     self._ep_f, self._actions, self._env_f, self._env_i, self._out,
                      self._rec, t0)
         self.step_count += 1
         out = self._out
@@ -344,13 +362,15 @@ class BatchChannelEnv:
         as numpy copies: with :meth:`set_state` a training run resumes exactly where its checkpoint was."""
         return {"sim_state": self.sim.device_arrays["state"].to_numpy(),
                 "sim_command": self.sim.device_arrays["command"].to_numpy(),
+                "sim_diag": self.sim.device_arrays["diag"].to_numpy(),
                 "episode_int": self._ep_i.copy(), "episode_float": self._ep_f.copy(), "out": self._out.copy(),
                 "env_int": self._env_i.copy(), "actions": self._actions.copy(), "step_count": int(self.step_count),
                 "reset_done": bool(self._reset_done)}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`get_state` of a batch built with the same settings (shapes are checked)."""
-        targets = {"sim_state": self.sim.device_arrays["state"], "sim_command": self.sim.device_arrays["command"]}
+        targets = {"sim_state": self.sim.device_arrays["state"], "sim_command": self.sim.device_arrays["command"],
+                   "sim_diag": self.sim.device_arrays["diag"]}
         own = {"episode_int": self._ep_i, "episode_float": self._ep_f, "out": self._out, "env_int": self._env_i,
                "actions": self._actions}
         try:

@@ -26,6 +26,7 @@ from navsim.env.spec import (
     OBS_DIM,
     REASON_CHANNEL_END,
     REASON_COLLISION,
+    REASON_GROUNDING,
     REASON_INVALID,
     REASON_NONE,
     REASON_SEGMENT_DONE,
@@ -34,7 +35,8 @@ from navsim.env.spec import (
     SEGMENTS_PER_EPISODE,
 )
 from navsim.geometry import H_DIFF, H_N_SEG, H_WP, geometry_funcs
-from navsim.physics.kernels import VALID, physics_kernels
+from navsim.physics.confined import PAPER_TERMS, PhysicsTerms
+from navsim.physics.kernels import D_LIMITED, D_MIN_UKC, NO_UKC, VALID, physics_kernels
 from navsim.physics.params import P
 from navsim.runtime import ti
 
@@ -45,7 +47,8 @@ EI_WIDTH = 8
 # (lateral offset in m, + to starboard of the path; heading offset in rad; speed offset in m/s)
 EF_RETURN, EF_MIN_MARGIN, EF_PROGRESS, EF_MAX_DRIFT, EF_MIN_MARGIN_PROGRESS, EF_OFF_LATERAL, EF_OFF_HEADING, \
     EF_OFF_SPEED = range(8)
-EF_WIDTH = 8
+EF_MIN_UKC = 8  # the smallest bow/stern under-keel clearance of the episode (m; NO_UKC in the paper's model)
+EF_WIDTH = 9
 # env_f: reward K, collision penalty, approach speed (m/s), hull Loa (m), hull beam (m), check interval (s),
 #        RK4 step (s), smallest change of the commanded rudder angle (rad) counted as a rudder change (continuous
 #        action mode only), weight of the safe-distance term of the reward (0: the paper's reward), the safe
@@ -54,9 +57,10 @@ F_K, F_PENALTY, F_SPEED, F_LOA, F_BEAM, F_CHECK_S, F_H, F_CHANGE_RAD, F_MARGIN_W
 ENV_F_WIDTH = 10
 # env_i: mode (0 segment, 1 full), autoreset, max steps, checks per action, substeps per check, seed, record,
 #        first start way-point, number of start way-points (of the first channel: in segment mode the kernel
-#        uses each vessel's own channel's count, the same number for a one-channel batch)
-I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N = range(9)
-ENV_I_WIDTH = 9
+#        uses each vessel's own channel's count, the same number for a one-channel batch), grounding rule on (1)
+I_MODE, I_AUTORESET, I_MAX_STEPS, I_CHECKS, I_SUBSTEPS, I_SEED, I_RECORD, I_START_LO, I_START_N, I_GROUNDING = \
+    range(10)
+ENV_I_WIDTH = 10
 MODE_SEGMENT, MODE_FULL = 0, 1
 # out columns: the observation (MAX_OBS_DIM wide; a batch of the paper's set uses the first OBS_DIM), reward,
 # flags, the final observation (as wide), the episode statistics
@@ -68,17 +72,21 @@ O_FINAL_OBS = O_REWARD + 3
 O_RETURN, O_LENGTH, O_FRACTION, O_MIN_MARGIN, O_COLLIDED, O_REASON, O_MAX_DRIFT, O_CHANGES, O_PROGRESS = \
     range(O_FINAL_OBS + MAX_OBS_DIM, O_FINAL_OBS + MAX_OBS_DIM + 9)
 O_MIN_MARGIN_AT = O_PROGRESS + 1
-OUT_WIDTH = O_MIN_MARGIN_AT + 1
+O_MIN_UKC = O_MIN_MARGIN_AT + 1  # the episode's smallest under-keel clearance (m; NO_UKC: the paper's model)
+O_LIMITED = O_MIN_UKC + 1  # the episode's RK4 steps with a restricted-water input limited to its range
+OUT_WIDTH = O_LIMITED + 1
 # record columns (one row per check: every control step in training, every second in evaluation)
 R_T, R_X, R_Y, R_PSI, R_COG, R_SOG, R_DRIFT, R_DELTA_CMD, R_DELTA, R_ACTION, R_LEFT, R_RIGHT, R_CROSS, \
-    R_PROGRESS, R_SEG, R_U, R_V, R_R = range(18)
-REC_WIDTH = 18
+    R_PROGRESS, R_SEG, R_U, R_V, R_R, R_UKC = range(19)
+REC_WIDTH = 19
 
 
 @cache
 def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: int = OBS_DIM,
-                rudder_levels: tuple[float, ...] = RUDDER_LEVELS) -> SimpleNamespace:
-    """Build (once per dtype, action mode, observation width and rudder set) the environment kernels.
+                rudder_levels: tuple[float, ...] = RUDDER_LEVELS, terms: PhysicsTerms = PAPER_TERMS) -> SimpleNamespace:
+    """Build (once per dtype, action mode, observation width, rudder set and physics terms) the environment
+    kernels. With restricted-water ``terms`` a check whose bow or stern under-keel clearance is <= 0 ends the
+    episode with ``grounding`` (when ``env_i[I_GROUNDING]``).
 
     ``obs_dim``: 7 for the paper's observation, ``len(EXTENDED_OBS_NAMES)`` for the extended set
     (:mod:`navsim.env.spec`); the extra columns are computed only in a kernel built for them.
@@ -89,7 +97,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
     command moving the commanded angle by at least ``env_f[F_CHANGE_RAD]``. Either way the steering gear
     of the physics model rate-limits the actual angle.
     """
-    phys = physics_kernels(real_name)
+    phys = physics_kernels(real_name, terms)
+    restricted = terms.restricted
     geo = geometry_funcs(real_name)
     real = phys.real
     PI = math.pi
@@ -174,7 +183,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
     @ti.func
     def start_episode(i: ti.i32, state: ti.template(), command: ti.template(), gf: ti.template(),
                       gi: ti.template(), hb: ti.i32, ep_i: ti.template(), ep_f: ti.template(),
-                      env_f: ti.template(), env_i: ti.template(), teleport: ti.i32):
+                      env_f: ti.template(), env_i: ti.template(), diag: ti.template(), teleport: ti.i32):
         """Begin a new episode for vessel i: at a random way-point (segment mode) or the entrance (full mode),
         on the path at the approach speed and segment heading; or, when teleport == 0, from where it is."""
         k = ep_i[i, EI_SEG]
@@ -207,10 +216,14 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
         ep_f[i, EF_MIN_MARGIN_PROGRESS] = 0.0
         ep_f[i, EF_PROGRESS] = geo.progress_fraction(gf, gi, hb, k, 0.0)
         ep_f[i, EF_MAX_DRIFT] = 0.0
+        ep_f[i, EF_MIN_UKC] = NO_UKC
+        if ti.static(restricted):
+            diag[i, D_LIMITED] = 0.0
 
     @ti.func
     def step_one(i: ti.i32, state: ti.template(), command: ti.template(), field_ids: ti.template(),
-                 params: ti.template(), grids: ti.template(), meta: ti.template(), gf: ti.template(),
+                 params: ti.template(), grids: ti.template(), meta: ti.template(), dgrid: ti.template(),
+                 dmeta: ti.template(), diag: ti.template(), gf: ti.template(),
                  gi: ti.template(), hb: ti.i32, ep_i: ti.template(), ep_f: ti.template(),
                  actions: ti.template(), env_f: ti.template(), env_i: ti.template(), out: ti.template(),
                  rec: ti.template(), t0: real):
@@ -237,13 +250,20 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             k = ep_i[i, EI_SEG]
             collided = 0
             invalid = 0
+            grounded = 0
             step_min = ti.cast(1e9, real)  # the smallest hull-to-margin distance of this step's checks, m
             for c in range(env_i[I_CHECKS]):
-                if collided == 0 and invalid == 0:
-                    phys.advance_one(i, state, command, field_ids, params, grids, meta, env_i[I_SUBSTEPS],
-                                     env_f[F_H])
+                if collided == 0 and invalid == 0 and grounded == 0:
+                    phys.advance_one(i, state, command, field_ids, params, grids, meta, dgrid, dmeta, diag,
+                                     env_i[I_SUBSTEPS], env_f[F_H])
                     if state[i, VALID] < 0.5:
                         invalid = 1
+                    ukc = ti.cast(NO_UKC, real)
+                    if ti.static(restricted):
+                        ukc = diag[i, D_MIN_UKC]
+                        ep_f[i, EF_MIN_UKC] = ti.min(ep_f[i, EF_MIN_UKC], ukc)
+                        if env_i[I_GROUNDING] == 1 and ukc <= 0.0:
+                            grounded = 1
                     x = state[i, 0]
                     y = state[i, 1]
                     psi = state[i, 2]
@@ -294,6 +314,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                         rec[i, c, R_U] = u
                         rec[i, c, R_V] = v
                         rec[i, c, R_R] = state[i, 5]
+                        rec[i, c, R_UKC] = ukc
                 elif env_i[I_RECORD] == 1:
                     rec[i, c, R_T] = -1.0  # no sample: the vessel stopped in an earlier check
             ep_i[i, EI_SEG] = k
@@ -315,6 +336,9 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             elif collided == 1:
                 reason = REASON_COLLISION
                 reward += env_f[F_PENALTY]
+            elif grounded == 1:
+                reason = REASON_GROUNDING
+                reward += env_f[F_PENALTY]
             elif k >= n_seg:
                 reason = REASON_CHANNEL_END
             elif env_i[I_MODE] == MODE_SEGMENT and k >= ep_i[i, EI_START] + SEGMENTS_PER_EPISODE:
@@ -324,7 +348,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             out[i, O_REWARD] = reward
             ep_f[i, EF_RETURN] += reward
             if reason != REASON_NONE:
-                terminated = reason == REASON_COLLISION or reason == REASON_CHANNEL_END or reason == REASON_INVALID
+                terminated = (reason == REASON_COLLISION or reason == REASON_CHANNEL_END or reason == REASON_INVALID
+                              or reason == REASON_GROUNDING)
                 out[i, O_TERMINATED] = ti.cast(terminated, real)
                 out[i, O_TRUNCATED] = ti.cast(not terminated, real)
                 for m in ti.static(range(obs_dim)):
@@ -338,12 +363,16 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                 out[i, O_REASON] = ti.cast(reason, real)
                 out[i, O_MAX_DRIFT] = ep_f[i, EF_MAX_DRIFT]
                 out[i, O_CHANGES] = ti.cast(ep_i[i, EI_CHANGES], real)
+                out[i, O_MIN_UKC] = ep_f[i, EF_MIN_UKC]
+                out[i, O_LIMITED] = 0.0
+                if ti.static(restricted):
+                    out[i, O_LIMITED] = diag[i, D_LIMITED]
                 ep_i[i, EI_EPISODE] += 1
                 if env_i[I_AUTORESET] == 1:
                     teleport = 1
                     if reason == REASON_SEGMENT_DONE:
                         teleport = 0  # the same ship sails on: the next episode starts where this one ended
-                    start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, teleport)
+                    start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, diag, teleport)
                     observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, env_f, out, O_OBS)
                 else:
                     ep_i[i, EI_ACTIVE] = 0
@@ -352,17 +381,18 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
     @ti.kernel
     def step(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
              params: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
+             dgrid: ti.types.ndarray(), dmeta: ti.types.ndarray(), diag: ti.types.ndarray(),
              gf: ti.types.ndarray(), gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
              ep_f: ti.types.ndarray(), actions: ti.types.ndarray(), env_f: ti.types.ndarray(),
              env_i: ti.types.ndarray(), out: ti.types.ndarray(), rec: ti.types.ndarray(), t0: real):
         """One action for every vessel; vessel i sails the packed channel whose header starts at gi[vgeo[i]]."""
         for i in range(state.shape[0]):
-            step_one(i, state, command, field_ids, params, grids, meta, gf, gi, vgeo[i], ep_i, ep_f, actions,
-                     env_f, env_i, out, rec, t0)
+            step_one(i, state, command, field_ids, params, grids, meta, dgrid, dmeta, diag, gf, gi, vgeo[i], ep_i,
+                     ep_f, actions, env_f, env_i, out, rec, t0)
 
     @ti.kernel
     def reset(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
-              grids: ti.types.ndarray(), meta: ti.types.ndarray(), gf: ti.types.ndarray(),
+              grids: ti.types.ndarray(), meta: ti.types.ndarray(), diag: ti.types.ndarray(), gf: ti.types.ndarray(),
               gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
               ep_f: ti.types.ndarray(), env_f: ti.types.ndarray(), env_i: ti.types.ndarray(),
               mask: ti.types.ndarray(), out: ti.types.ndarray()):
@@ -370,7 +400,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
         for i in range(state.shape[0]):
             hb = vgeo[i]
             if mask[i] == 1:
-                start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, 1)
+                start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, diag, 1)
             observe(i, ti.min(ep_i[i, EI_SEG], gi[hb + H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, hb,
                     env_f, out, O_OBS)
             out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -165,14 +166,14 @@ def pool_env(settings: PoolSettings, n_vessels: int, *, first_vessel: int = 0, c
 
 
 def validation_env(settings: PoolSettings, scenario: str | Scenario, *, dt: float, observation: str,
-                   seed: int = 0, rudder_set: str = "paper") -> BatchChannelEnv:
+                   seed: int = 0, rudder_set: str = "paper", **physics: Any) -> BatchChannelEnv:
     """The evaluation batch (:func:`navsim.evaluation.evaluation_env`) of one vessel per validation channel, all
     in ``scenario``: vessel i sails validation channel i."""
     from navsim.evaluation import evaluation_env
 
     channels = validation_channels(settings)
     return evaluation_env(list(channels), [scenario] * len(channels), dt=dt, vessel=settings.vessel, record=False,
-                          seed=seed, observation=observation, rudder_set=rudder_set)
+                          seed=seed, observation=observation, rudder_set=rudder_set, **physics)
 
 
 def mean_fraction_reached(final_rows: Sequence[np.ndarray] | np.ndarray) -> float:

@@ -108,8 +108,11 @@ DEFAULT_FULL_MAX_STEPS = 1500  # time limit of a full-channel run (15,000 s)
 # value must be bootstrapped; only a collision or the channel end ends the return (terminated).
 
 #: Why an episode ended (episode statistics column ``reason``).
-REASON_NONE, REASON_COLLISION, REASON_CHANNEL_END, REASON_SEGMENT_DONE, REASON_TIME_LIMIT, REASON_INVALID = range(6)
-REASON_NAMES = ("running", "collision", "channel_end", "segment_done", "time_limit", "invalid_state")
+REASON_NONE, REASON_COLLISION, REASON_CHANNEL_END, REASON_SEGMENT_DONE, REASON_TIME_LIMIT, REASON_INVALID, \
+    REASON_GROUNDING = range(7)
+#: grounding: the under-keel clearance at bow or stern reached 0 (restricted-water physics; it ends the episode
+#: as terminated with the collision penalty, like a collision with a margin)
+REASON_NAMES = ("running", "collision", "channel_end", "segment_done", "time_limit", "invalid_state", "grounding")
 
 
 def reward_term(scaled_value: float, k: float = REWARD_K) -> float:

@@ -5,11 +5,13 @@ force models are ``ti.func``s inlined into the kernel, so a control interval cos
 (measured on this code's 2-core development machine: a launch costs tens of microseconds). The equations are those of
 :mod:`navsim.physics.reference` (the float64 numpy check), restated for one vessel per thread.
 
-Kernels are built per floating-point type by :func:`physics_kernels` (float32 by default, float64 for
-validation); all arrays are ``ti.ndarray``s, so one compiled kernel serves every batch size.
-Layouts: state (N, 8) = x, y, psi, u, v, r, delta, valid; command (N, 2) = delta_cmd (rad), rps;
-field_ids (N, 2) int32 = current field, wind field; params (P,) from :mod:`navsim.physics.params`;
-grids (F, NY, NX, 2) and meta (F, 6) from :class:`navsim.fields.FieldSet`.
+Kernels are built per floating-point type and set of restricted-water terms by :func:`physics_kernels`
+(float32 by default, float64 for validation; :data:`navsim.physics.confined.PAPER_TERMS` builds the paper's
+model, without the depth field and its terms); all arrays are ``ti.ndarray``s, so one compiled kernel serves
+every batch size. Layouts: state (N, 8) = x, y, psi, u, v, r, delta, valid; command (N, 2) = delta_cmd (rad),
+rps; field_ids (N, 3) int32 = current field, wind field, depth field; params from :mod:`navsim.physics.params`;
+grids (F, NY, NX, 2) and meta (F, 6) from :class:`navsim.fields.FieldSet`; depth grids (FD, NY, NX, 2) and
+meta (FD, 6) of the bathymetry set (depth in m in component 0, + down; land <= 0); diag (N, DIAG_WIDTH).
 """
 
 
@@ -17,21 +19,41 @@ import math
 from functools import cache
 from types import SimpleNamespace
 
-from navsim.physics.params import P
+from navsim.physics import confined as CW  # noqa: N812
+from navsim.physics.params import DC, DEPTH_COLUMNS, TABLE_OFFSET, P
 from navsim.runtime import ti
 
 STATE_WIDTH = 8  # x, y, psi, u, v, r, delta, valid
 VALID = 7
+#: diag columns: the smallest under-keel clearance at bow or stern during the last advance (m), the number of
+#: RK4 steps in which a restricted-water input was limited (cumulative until reset), the depth under midship (m),
+#: the bow and stern sinkage (m, + down) at the end of the last advance
+D_MIN_UKC, D_LIMITED, D_DEPTH, D_SINK_BOW, D_SINK_STERN = range(5)
+DIAG_WIDTH = 5
+NO_UKC = 1e9  # diag[D_MIN_UKC] of a model without under-keel clearance (the paper's)
 
 
 @cache
-def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
-    """Build (once per process and dtype) the Taichi functions and kernels for ``real`` = f32 or f64."""
+def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPER_TERMS) -> SimpleNamespace:
+    """Build (once per process, dtype and set of terms) the Taichi functions and kernels for ``real`` = f32/f64."""
     real = {"float32": ti.f32, "float64": ti.f64}[real_name]
     vec7 = ti.types.vector(7, real)
     vec2 = ti.types.vector(2, real)
     mat2 = ti.types.matrix(2, 2, real)
+    ncol = len(DEPTH_COLUMNS)
+    vecc = ti.types.vector(ncol, real)
     PI = math.pi
+    G = CW.GRAVITY
+    restricted = terms.restricted
+    bank = terms.bank_effect
+    squat = terms.squat
+    resistance = terms.shallow_resistance
+    n_nodes = CW.BANK_NODES_PER_SIDE
+
+    @ti.func
+    def bank_nodes_offset(p: ti.template()) -> ti.i32:
+        """Where the bank nodes (-ln(1 - s_k), w_k pairs; params.BANK_NODE_OFFSET) start in the vector."""
+        return TABLE_OFFSET + ti.cast(p[P["table_rows"]], ti.i32) * ncol
 
     @ti.func
     def sample_field(grids: ti.template(), meta: ti.template(), fid: ti.i32, px: real, py: real):
@@ -75,8 +97,118 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
         return value, grad
 
     @ti.func
-    def derivatives(s, delta_cmd: real, rps: real, p: ti.template(), cur, g, wind):
-        """State derivative of one vessel (same equations as reference.derivatives)."""
+    def sample_depth(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
+        """Bilinear depth (m) of depth field ``fid`` at (px, py), clamped at the grid's edges."""
+        tx = (px - dmeta[fid, 0]) / dmeta[fid, 2]
+        ty = (py - dmeta[fid, 1]) / dmeta[fid, 3]
+        nx = ti.cast(dmeta[fid, 4], ti.i32)
+        ny = ti.cast(dmeta[fid, 5], ti.i32)
+        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
+        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
+        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
+        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
+        fx = ti.cast(0.0, real)
+        fy = ti.cast(0.0, real)
+        if nx > 1:
+            fx = tx - ix
+        if ny > 1:
+            fy = ty - iy
+        ix1 = ti.min(ix + 1, nx - 1)
+        iy1 = ti.min(iy + 1, ny - 1)
+        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, 0] + fx * dgrid[fid, iy, ix1, 0])
+                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, 0] + fx * dgrid[fid, iy1, ix1, 0]))
+
+    @ti.func
+    def sample_columns(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
+        """Bilinear column weight (component 1 of the depth field: confined.column_weight) at (px, py)."""
+        tx = (px - dmeta[fid, 0]) / dmeta[fid, 2]
+        ty = (py - dmeta[fid, 1]) / dmeta[fid, 3]
+        nx = ti.cast(dmeta[fid, 4], ti.i32)
+        ny = ti.cast(dmeta[fid, 5], ti.i32)
+        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
+        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
+        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
+        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
+        fx = ti.cast(0.0, real)
+        fy = ti.cast(0.0, real)
+        if nx > 1:
+            fx = tx - ix
+        if ny > 1:
+            fy = ty - iy
+        ix1 = ti.min(ix + 1, nx - 1)
+        iy1 = ti.min(iy + 1, ny - 1)
+        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, 1] + fx * dgrid[fid, iy, ix1, 1])
+                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, 1] + fx * dgrid[fid, iy1, ix1, 1]))
+
+    @ti.func
+    def depth_coefficients(p: ti.template(), depth: real):
+        """The depth-dependent parameters (DEPTH_COLUMNS) at ``depth`` (m): the table row interpolated in T/h;
+        and 1 when the depth is below the factors' range (limited to it)."""
+        c = vecc(0.0)
+        limited = 0
+        if ti.static(restricted):
+            dtau = p[P["table_dtau"]]
+            rows = ti.cast(p[P["table_rows"]], ti.i32)
+            tau = p[P["draft"]] / ti.max(depth, 1e-3)
+            tau_max = dtau * (rows - 1)
+            if tau > tau_max:
+                tau = tau_max
+                limited = 1
+            t = tau / dtau
+            k = ti.min(ti.cast(ti.floor(t), ti.i32), rows - 2)
+            f = t - k
+            base = TABLE_OFFSET + k * ncol
+            for j in ti.static(range(ncol)):
+                c[j] = p[base + j] + f * (p[base + ncol + j] - p[base + j])
+        else:
+            for j in ti.static(range(ncol)):
+                c[j] = p[P[DEPTH_COLUMNS[j]]]
+        return c, limited
+
+    @ti.func
+    def bank_geometry(s, cur, p: ti.template(), dgrid: ti.template(), dmeta: ti.template(), did: ti.i32):
+        """1/d2b of the section through midship perpendicular to the heading (confined.bank_section), and 1
+        when a side was limited to its validity floor. Evaluated once per RK4 step, at the step's start."""
+        inv_d2b = ti.cast(0.0, real)
+        limited = 0
+        if ti.static(bank):
+            sn = ti.sin(s[2])
+            cs = ti.cos(s[2])
+            u_r = s[3] - (cur[0] * sn + cur[1] * cs)
+            v_r = s[4] - (cur[0] * cs - cur[1] * sn)
+            T = p[P["draft"]]
+            B = p[P["beam"]]
+            depth = sample_depth(dgrid, dmeta, did, s[0], s[1])
+            fnh = ti.min(ti.sqrt(u_r * u_r + v_r * v_r) / ti.sqrt(G * ti.max(depth, 1e-3)),
+                         CW.SQUAT_MAX_DEPTH_FROUDE)
+            reach = B * (CW.BANK_REACH_FROUDE * fnh + CW.BANK_REACH_BASE)
+            a = CW.BANK_LATERAL_DECAY / reach
+            b = 1.0 / (CW.BANK_VERTICAL_DECAY_DRAFTS * T)
+            port = ti.cast(0.0, real)
+            stbd = ti.cast(0.0, real)
+            nodes_at = bank_nodes_offset(p)
+            for k in range(n_nodes):  # a serial loop: the kernel stays small
+                off = p[nodes_at + 2 * k] / a
+                w = p[nodes_at + 2 * k + 1]
+                port += w * sample_columns(dgrid, dmeta, did, s[0] - off * cs, s[1] + off * sn)
+                stbd += w * sample_columns(dgrid, dmeta, did, s[0] + off * cs, s[1] - off * sn)
+            chi_ship = (2.0 / a) * (1.0 - ti.exp(-0.5 * a * B)) * (1.0 - ti.exp(-b * T)) / b
+            chi_ocean = 2.0 / (a * b)
+            floor = CW.BANK_MIN_SIDE_TO_SHIP * chi_ship
+            chi_p = port / (a * b) - 0.5 * chi_ship
+            chi_s = stbd / (a * b) - 0.5 * chi_ship
+            if chi_p < floor or chi_s < floor:
+                limited = 1
+            chi_p = ti.max(chi_p, floor)
+            chi_s = ti.max(chi_s, floor)
+            inv_d2b = 0.5 * (chi_ocean - chi_ship) * (1.0 / chi_p - 1.0 / chi_s)
+        return inv_d2b, limited
+
+    @ti.func
+    def derivatives(s, delta_cmd: real, rps: real, p: ti.template(), cur, g, wind, dgrid: ti.template(),
+                    dmeta: ti.template(), did: ti.i32, inv_d2b: real):
+        """State derivative of one vessel (same equations as reference.derivatives), whether a restricted-water
+        input was limited (0/1), and the bow and stern sinkage (m)."""
         psi = s[2]
         u = s[3]
         v = s[4]
@@ -102,34 +234,64 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
         r_r = r - r_c
         L = p[P["lpp"]]
         rho = p[P["rho"]]
+        T = p[P["draft"]]
         U = ti.sqrt(u_r * u_r + v_r * v_r)
         Uc = ti.max(U, p[P["u_clamp"]])
         vp = v_r / Uc
         rp = r_r * L / Uc
         beta = ti.atan2(-v_r, u_r)
 
-        q = 0.5 * rho * L * p[P["draft"]] * U * U
+        depth = ti.cast(0.0, real)
+        if ti.static(restricted):
+            depth = sample_depth(dgrid, dmeta, did, s[0], s[1])
+        c, limited = depth_coefficients(p, depth)
+        r0 = p[P["R0"]]
+        sink_bow = ti.cast(0.0, real)
+        sink_stern = ti.cast(0.0, real)
+        fnh = ti.cast(0.0, real)
+        if ti.static(restricted):
+            fnh = U / ti.sqrt(G * ti.max(depth, 1e-3))
+            if fnh > CW.SQUAT_MAX_DEPTH_FROUDE:
+                fnh = CW.SQUAT_MAX_DEPTH_FROUDE
+                if ti.static(squat):
+                    limited = 1
+        if ti.static(squat):  # ICORELS bow, Tuck mid-ship (confined.squat_m)
+            shape = p[P["volume_l2"]] * fnh * fnh / ti.sqrt(1.0 - fnh * fnh)
+            sink_bow = CW.ICORELS_BOW_COEFFICIENT * shape
+            sink_stern = 2.0 * CW.TUCK_MIDSHIP_COEFFICIENT * shape - sink_bow
+        if ti.static(resistance):  # Lackenby (confined.lackenby_resistance_factor)
+            hr = ti.max(depth, p[P["depth_floor_m"]])
+            x = G * hr / ti.max(U * U, 1e-6)
+            wave = ti.cast(0.0, real)
+            if x < CW.LACKENBY_TANH_CUTOFF:
+                wave = 1.0 - ti.sqrt(ti.tanh(x))
+            loss = CW.LACKENBY_AREA_COEFFICIENT * ti.max(p[P["midship_area"]] / (hr * hr)
+                                                         - CW.LACKENBY_AREA_OFFSET, 0.0) + wave
+            loss = ti.min(ti.max(loss, 0.0), 0.9)
+            r0 = r0 / ((1.0 - loss) * (1.0 - loss))
+
+        q = 0.5 * rho * L * T * U * U
         vp2 = vp * vp
         rp2 = rp * rp
-        X_H = q * (-p[P["R0"]] + p[P["Xvv"]] * vp2 + p[P["Xvr"]] * vp * rp + p[P["Xrr"]] * rp2
-                   + p[P["Xvvvv"]] * vp2 * vp2)
-        Y_H = q * (p[P["Yv"]] * vp + p[P["Yr"]] * rp + p[P["Yvvv"]] * vp2 * vp + p[P["Yvvr"]] * vp2 * rp
-                   + p[P["Yvrr"]] * vp * rp2 + p[P["Yrrr"]] * rp2 * rp)
-        N_H = q * L * (p[P["Nv"]] * vp + p[P["Nr"]] * rp + p[P["Nvvv"]] * vp2 * vp + p[P["Nvvr"]] * vp2 * rp
-                       + p[P["Nvrr"]] * vp * rp2 + p[P["Nrrr"]] * rp2 * rp)
+        X_H = q * (-r0 + c[DC["Xvv"]] * vp2 + c[DC["Xvr"]] * vp * rp + c[DC["Xrr"]] * rp2
+                   + c[DC["Xvvvv"]] * vp2 * vp2)
+        Y_H = q * (c[DC["Yv"]] * vp + c[DC["Yr"]] * rp + c[DC["Yvvv"]] * vp2 * vp + c[DC["Yvvr"]] * vp2 * rp
+                   + c[DC["Yvrr"]] * vp * rp2 + c[DC["Yrrr"]] * rp2 * rp)
+        N_H = q * L * (c[DC["Nv"]] * vp + c[DC["Nr"]] * rp + c[DC["Nvvv"]] * vp2 * vp + c[DC["Nvvr"]] * vp2 * rp
+                       + c[DC["Nvrr"]] * vp * rp2 + c[DC["Nrrr"]] * rp2 * rp)
 
         beta_p = beta - p[P["xP"]] * rp
         c2 = p[P["C2_neg"]]
         if beta_p > 0.0:
             c2 = p[P["C2_pos"]]
-        one_minus_wp = (1.0 - p[P["wP0"]]) * (1.0 + (1.0 - ti.exp(-p[P["C1"]] * ti.abs(beta_p))) * (c2 - 1.0))
+        one_minus_wp = (1.0 - c[DC["wP0"]]) * (1.0 + (1.0 - ti.exp(-p[P["C1"]] * ti.abs(beta_p))) * (c2 - 1.0))
         u_p = u_r * one_minus_wp
         dp = p[P["dp"]]
         J = ti.cast(0.0, real)
         if rps > 1e-9:
             J = u_p / (rps * dp)
         KT = p[P["k0"]] + p[P["k1"]] * J + p[P["k2"]] * J * J
-        X_P = (1.0 - p[P["tP"]]) * rho * rps * rps * dp * dp * dp * dp * KT
+        X_P = (1.0 - c[DC["tP"]]) * rho * rps * rps * dp * dp * dp * dp * KT
 
         eta = p[P["eta"]]
         kappa = p[P["kappa"]]
@@ -137,9 +299,9 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
         jet = u_p + kappa * (slip - u_p)
         u_R = p[P["epsilon"]] * ti.sqrt(eta * jet * jet + (1.0 - eta) * u_p * u_p)
         beta_R = beta - p[P["lR"]] * rp
-        gamma_R = p[P["gammaR_pos"]]
+        gamma_R = c[DC["gammaR_pos"]]
         if beta_R < 0.0:
-            gamma_R = p[P["gammaR_neg"]]
+            gamma_R = c[DC["gammaR_neg"]]
         v_R = U * gamma_R * beta_R
         alpha_R = delta - ti.atan2(v_R, u_R)
         F_N = 0.5 * rho * p[P["area_rudder"]] * (u_R * u_R + v_R * v_R) * p[P["f_alpha"]] * ti.sin(alpha_R)
@@ -170,39 +332,60 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
         Y_W = -sgn * qa * p[P["area_lateral"]] * CY
         N_W = -sgn * qa * p[P["area_lateral"]] * p[P["loa"]] * CN
 
+        Y_B = ti.cast(0.0, real)
+        N_B = ti.cast(0.0, real)
+        if ti.static(bank):  # Lataire et al. (2009), confined.bank_forces; the geometry (1/d2b) is the step's
+            ukc_eff = (depth - ti.max(ti.max(sink_bow, sink_stern), 0.0) - T) / T
+            if ukc_eff < CW.BANK_MIN_EFFECTIVE_UKC:
+                ukc_eff = CW.BANK_MIN_EFFECTIVE_UKC
+                limited = 1
+            tau_b = 1.0 / ukc_eff
+            thrust = ti.max(rho * rps * rps * dp * dp * dp * dp * KT, 0.0)
+            jet = ti.sqrt(8.0 * thrust / (rho * PI * dp * dp)) / ti.sqrt(G * L)
+            qb = 0.5 * rho * U * U * L * T
+            Y_B = -qb * inv_d2b * ((p[P["bank_y1"]] * jet + p[P["bank_y2"]]) * tau_b
+                                   + p[P["bank_y3"]] * jet + p[P["bank_y4"]])
+            N_B = qb * L * inv_d2b * tau_b * p[P["bank_n1"]]
+
         m = p[P["m"]]
         mx = p[P["mx"]]
         my = p[P["my"]]
         mxg = p[P["xg_m_mass"]]
         rhs_x = X_H + X_P + X_R + X_W + m * v * r + mxg * r * r + my * v_r * r + mx * u_c_dot
-        rhs_y = Y_H + Y_R + Y_W - m * u * r - mx * u_r * r + my * v_c_dot
-        rhs_n = N_H + N_R + N_W - mxg * u * r
+        rhs_y = Y_H + Y_R + Y_W + Y_B - m * u * r - mx * u_r * r + my * v_c_dot
+        rhs_n = N_H + N_R + N_W + N_B - mxg * u * r
         u_dot = rhs_x * p[P["inv_m11"]]
         v_dot = p[P["i22"]] * rhs_y + p[P["i23"]] * rhs_n
         r_dot = p[P["i23"]] * rhs_y + p[P["i33"]] * rhs_n
         rate = p[P["delta_rate_max"]]
         delta_dot = ti.min(ti.max((delta_cmd - delta) / p[P["delta_tau"]], -rate), rate)
-        return vec7(x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot)
+        return vec7(x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot), limited, sink_bow, sink_stern
 
     @ti.func
-    def stage(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, p: ti.template(),
-              grids: ti.template(), meta: ti.template()):
+    def stage(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, did: ti.i32, p: ti.template(),
+              grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), inv_d2b: real):
         cur, grad = sample_field(grids, meta, cid, s[0], s[1])
         wind, _ = sample_field(grids, meta, wid, s[0], s[1])
-        return derivatives(s, delta_cmd, rps, p, cur, grad, wind)
+        return derivatives(s, delta_cmd, rps, p, cur, grad, wind, dgrid, dmeta, did, inv_d2b)
 
     @ti.func
-    def rk4(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, p: ti.template(),
-            grids: ti.template(), meta: ti.template(), h: real):
-        """One RK4 step of h seconds; fields sampled at every stage; rudder angle clipped after the step."""
-        k1 = stage(s, delta_cmd, rps, cid, wid, p, grids, meta)
-        k2 = stage(s + 0.5 * h * k1, delta_cmd, rps, cid, wid, p, grids, meta)
-        k3 = stage(s + 0.5 * h * k2, delta_cmd, rps, cid, wid, p, grids, meta)
-        k4 = stage(s + h * k3, delta_cmd, rps, cid, wid, p, grids, meta)
+    def rk4(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, did: ti.i32, p: ti.template(),
+            grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), h: real):
+        """One RK4 step of h seconds; fields sampled at every stage; rudder angle clipped after the step.
+        Also returns whether any stage was limited and the sinkage (bow, stern; m) of the last stage."""
+        inv = ti.cast(0.0, real)
+        l0 = 0
+        if ti.static(bank):
+            cur0, _g0 = sample_field(grids, meta, cid, s[0], s[1])
+            inv, l0 = bank_geometry(s, cur0, p, dgrid, dmeta, did)
+        k1, l1, _b1, _s1 = stage(s, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
+        k2, l2, _b2, _s2 = stage(s + 0.5 * h * k1, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
+        k3, l3, _b3, _s3 = stage(s + 0.5 * h * k2, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
+        k4, l4, bow, stern = stage(s + h * k3, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
         out = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         dmax = p[P["delta_max"]]
         out[6] = ti.min(ti.max(out[6], -dmax), dmax)
-        return out
+        return out, ti.max(ti.max(l0, l1), ti.max(ti.max(l2, l3), l4)), bow, stern
 
     @ti.func
     def is_finite(x: real) -> ti.i32:
@@ -213,10 +396,25 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
         return vec7(state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5], state[i, 6])
 
     @ti.func
+    def clearance(s, p: ti.template(), dgrid: ti.template(), dmeta: ti.template(), did: ti.i32, bow: real,
+                  stern: real):
+        """Under-keel clearance (m) at the forward and aft perpendiculars for the given sinkage, and the depth
+        under midship (m)."""
+        half = 0.5 * p[P["lpp"]]
+        sn = ti.sin(s[2])
+        cs = ti.cos(s[2])
+        T = p[P["draft"]]
+        h_bow = sample_depth(dgrid, dmeta, did, s[0] + half * sn, s[1] + half * cs)
+        h_stern = sample_depth(dgrid, dmeta, did, s[0] - half * sn, s[1] - half * cs)
+        return h_bow - T - bow, h_stern - T - stern, sample_depth(dgrid, dmeta, did, s[0], s[1])
+
+    @ti.func
     def advance_one(i: ti.i32, state: ti.template(), command: ti.template(),
                     field_ids: ti.template(), p: ti.template(), grids: ti.template(),
-                    meta: ti.template(), n_substeps: ti.i32, h: real):
-        """Advance vessel i in place by n_substeps RK4 steps; a non-finite state or command marks it invalid."""
+                    meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), diag: ti.template(),
+                    n_substeps: ti.i32, h: real):
+        """Advance vessel i in place by n_substeps RK4 steps; a non-finite state or command marks it invalid.
+        In restricted water diag[i] gets the smallest bow/stern UKC of the steps and counts limited steps."""
         if state[i, VALID] > 0.5:
             s = load_state(state, i)
             dc = command[i, 0]
@@ -227,8 +425,24 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
             if ok:
                 cid = field_ids[i, 0]
                 wid = field_ids[i, 1]
+                did = field_ids[i, 2]
+                min_ukc = ti.cast(NO_UKC, real)
+                n_limited = 0
+                bow = ti.cast(0.0, real)
+                stern = ti.cast(0.0, real)
+                depth = ti.cast(0.0, real)
                 for _ in range(n_substeps):
-                    s = rk4(s, dc, rps, cid, wid, p, grids, meta, h)
+                    s, lim, bow, stern = rk4(s, dc, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, h)
+                    if ti.static(restricted):
+                        ukc_bow, ukc_stern, depth = clearance(s, p, dgrid, dmeta, did, bow, stern)
+                        min_ukc = ti.min(min_ukc, ti.min(ukc_bow, ukc_stern))
+                        n_limited += lim
+                if ti.static(restricted):
+                    diag[i, D_MIN_UKC] = min_ukc
+                    diag[i, D_LIMITED] += ti.cast(n_limited, real)
+                    diag[i, D_DEPTH] = depth
+                    diag[i, D_SINK_BOW] = bow
+                    diag[i, D_SINK_STERN] = stern
                 for k in ti.static(range(7)):
                     ok = ok and is_finite(s[k])
             if ok:
@@ -240,10 +454,12 @@ def physics_kernels(real_name: str = "float32") -> SimpleNamespace:
     @ti.kernel
     def advance(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
                 p: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
+                dgrid: ti.types.ndarray(), dmeta: ti.types.ndarray(), diag: ti.types.ndarray(),
                 n_substeps: ti.i32, h: real):
         """Advance every vessel by n_substeps * h seconds (one control interval)."""
         for i in range(state.shape[0]):
-            advance_one(i, state, command, field_ids, p, grids, meta, n_substeps, h)
+            advance_one(i, state, command, field_ids, p, grids, meta, dgrid, dmeta, diag, n_substeps, h)
 
-    return SimpleNamespace(real=real, vec7=vec7, sample_field=sample_field, derivatives=derivatives,
-                           rk4=rk4, advance_one=advance_one, advance=advance, load_state=load_state)
+    return SimpleNamespace(real=real, vec7=vec7, terms=terms, sample_field=sample_field, sample_depth=sample_depth,
+                           bank_geometry=bank_geometry, derivatives=derivatives, rk4=rk4, advance_one=advance_one,
+                           advance=advance, load_state=load_state)

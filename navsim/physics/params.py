@@ -12,6 +12,20 @@ import math
 import numpy as np
 
 from navsim.errors import SimulationInputError
+from navsim.physics.confined import (
+    BANK_XI_N1,
+    BANK_XI_Y1,
+    BANK_XI_Y2,
+    BANK_XI_Y3,
+    BANK_XI_Y4,
+    DEPTH_TABLE_ROWS,
+    PAPER_MIN_DEPTH_TO_DRAFT,
+    PAPER_TERMS,
+    VERY_SHALLOW_MIN_DEPTH_TO_DRAFT,
+    PhysicsTerms,
+    bank_nodes,
+    lackenby_resistance_factor,
+)
 from navsim.vessels import Vessel
 
 # --- Shallow water: Taimuri et al. (2020), Ocean Eng. 218:108103, evaluated by us from its regressions for
@@ -27,7 +41,7 @@ from navsim.vessels import Vessel
 # channel (19 m over 17.16 m, h/T = 1.107) is simulated at h/T = 1.2 exactly, the table's 1.2 row.
 # Between h/T = 2 and deep water the factors are interpolated linearly in T/h towards the deep values
 # (our approximation; the table stops at h/T = 2). Rows below 1.2 are listed for the record and never used.
-SHALLOW_WATER_MIN_DEPTH_TO_DRAFT = 1.2
+SHALLOW_WATER_MIN_DEPTH_TO_DRAFT = PAPER_MIN_DEPTH_TO_DRAFT
 _SW_COLUMNS = ("Yv", "Yr", "Nv", "Nr", "f_yv", "g_nr", "Nvvr", "Nvrr", "wP0", "tP", "gammaR_neg", "gammaR_pos")
 _SW_TABLE = {  # h/T: factors in _SW_COLUMNS order
     2.0: (1.37, 0.95, 1.40, 0.99, 1.26, 1.19, 0.89, 0.19, 0.465, 0.203, 0.554, 0.898),
@@ -40,10 +54,15 @@ _SW_TABLE = {  # h/T: factors in _SW_COLUMNS order
 _F_YR_AT_1_2 = 2.56
 
 
-def shallow_water_factors(vessel: Vessel, depth_m: float) -> dict[str, float]:
+def shallow_water_factors(vessel: Vessel, depth_m: float,
+                          min_depth_to_draft: float = SHALLOW_WATER_MIN_DEPTH_TO_DRAFT) -> dict[str, float]:
     """Correction factors (multipliers) and absolute w_P0, t_P, gammaR at ``depth_m`` (inf = deep water).
 
-    Returns keys of ``_SW_COLUMNS`` plus ``f_nr``, ``f_yr`` and ``depth_to_draft_eff`` (after the clamp).
+    Returns keys of ``_SW_COLUMNS`` plus ``f_nr``, ``f_yr`` and ``depth_to_draft_eff`` (after the clamp at
+    ``min_depth_to_draft``). Below h/T = 1.2 (only when ``min_depth_to_draft`` < 1.2) the sway-type factors
+    follow the shape of Kijima et al.'s (1990) Y'_v factor and the yaw-type ones that of their N'_r factor,
+    anchored at the 1.2 row (our continuation: the Taimuri regressions diverge there); N'_vvr, N'_vrr, w_P0,
+    t_P and gammaR keep their 1.2 values.
     """
     if not (depth_m > 0):
         raise SimulationInputError(f"depth must be positive (m), got {depth_m!r}")
@@ -53,20 +72,33 @@ def shallow_water_factors(vessel: Vessel, depth_m: float) -> dict[str, float]:
         out = dict(deep)
         out.update(f_nr=1.0, f_yr=1.0, depth_to_draft_eff=math.inf)
         return out
-    ht = max(depth_m / vessel.draft_m, SHALLOW_WATER_MIN_DEPTH_TO_DRAFT)
+    ht = max(depth_m / vessel.draft_m, min_depth_to_draft)
     rows = sorted(k for k in _SW_TABLE if k >= SHALLOW_WATER_MIN_DEPTH_TO_DRAFT)  # 1.2, 1.3, 1.5, 2.0
     if ht >= rows[-1]:
         # linear in T/h between h/T = 2 (T/h = 0.5) and deep water (T/h = 0)
         w = (1.0 / ht) / (1.0 / rows[-1])
         top = dict(zip(_SW_COLUMNS, _SW_TABLE[rows[-1]], strict=True))
         out = {k: deep[k] + w * (top[k] - deep[k]) for k in _SW_COLUMNS}
-    else:
+    elif ht >= rows[0]:
         hi = next(r for r in rows if r >= ht)
         lo = max(r for r in rows if r <= ht)
         a = dict(zip(_SW_COLUMNS, _SW_TABLE[lo], strict=True))
         b = dict(zip(_SW_COLUMNS, _SW_TABLE[hi], strict=True))
         w = 0.0 if hi == lo else (ht - lo) / (hi - lo)
         out = {k: a[k] + w * (b[k] - a[k]) for k in _SW_COLUMNS}
+    else:  # below 1.2: the Kijima shapes, anchored at the 1.2 row
+        from navsim.physics.confined import kijima_sway_factor, kijima_yaw_factor
+
+        anchor = dict(zip(_SW_COLUMNS, _SW_TABLE[rows[0]], strict=True))
+        bt, tl = vessel.beam_m / vessel.draft_m, vessel.draft_m / vessel.lpp_m
+        sway = (kijima_sway_factor(ht, vessel.block_coefficient, bt)
+                / kijima_sway_factor(rows[0], vessel.block_coefficient, bt))
+        yaw = kijima_yaw_factor(ht, tl) / kijima_yaw_factor(rows[0], tl)
+        out = dict(anchor)
+        for k in ("Yv", "Nv", "f_yv"):
+            out[k] = anchor[k] * sway
+        for k in ("Yr", "Nr", "g_nr"):
+            out[k] = anchor[k] * yaw
     out["f_nr"] = (out["f_yv"] + 0.5) / 1.5
     out["f_yr"] = _F_YR_AT_1_2 if abs(ht - 1.2) < 1e-12 else out["f_nr"]
     out["depth_to_draft_eff"] = ht
@@ -90,15 +122,53 @@ PARAM_NAMES = (
     "rho_air", "area_frontal", "area_lateral", "loa", "centroid_loa", "CDt", "CDl_bow", "CDl_stern", "delta_B",
     "delta_max", "delta_rate_max", "delta_tau",
     "current_yaw_gradient",  # 1: use r_r = r - r_c with the current's rotation along the hull; 0: off
+    # restricted water (navsim.physics.confined): beam (m), displaced volume / L^2 (m), midship area B T (m^2),
+    # the smallest depth the shallow-water factors are used at (m), the bank coefficients, the depth table's
+    # number of rows and its step in T/h
+    "beam", "volume_l2", "midship_area", "depth_floor_m",
+    "bank_y1", "bank_y2", "bank_y3", "bank_y4", "bank_n1",
+    "table_rows", "table_dtau",
 )
 P = {name: k for k, name in enumerate(PARAM_NAMES)}
+#: the parameters that vary with depth: the depth table (appended to the vector after PARAM_NAMES, one row per
+#: T/h step, :data:`DEPTH_TABLE_ROWS` rows) holds them; a kernel built for restricted water interpolates it.
+#: After the table come the bank-integral nodes (confined.bank_nodes): -ln(1 - s_k) and w_k per node.
+DEPTH_COLUMNS = ("Xvv", "Xvr", "Xrr", "Xvvvv", "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
+                 "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr", "tP", "wP0", "gammaR_neg", "gammaR_pos")
+DC = {name: k for k, name in enumerate(DEPTH_COLUMNS)}
+TABLE_OFFSET = len(PARAM_NAMES)
 AIR_DENSITY = 1.225  # kg/m^3, ISA sea level (as in Blendermann 1994 / Fossen 2021 wind loads)
 LOW_SPEED_CLAMP_FRACTION = 0.05  # U_clamp = 0.05 U_design in the non-dimensional ratios (our choice)
 
 
-def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool = True) -> np.ndarray:
-    """The packed float64 parameter vector (see PARAM_NAMES) for ``vessel`` in water of ``depth_m`` (inf: deep)."""
-    sw = shallow_water_factors(vessel, depth_m)
+def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool = True,
+                 terms: PhysicsTerms = PAPER_TERMS) -> np.ndarray:
+    """The packed float64 parameter vector (see PARAM_NAMES) for ``vessel`` in water of ``depth_m`` (inf: deep).
+
+    With any restricted-water term on, the depth table follows the named parameters (``TABLE_OFFSET`` on).
+    """
+    floor = VERY_SHALLOW_MIN_DEPTH_TO_DRAFT if terms.very_shallow_factors else PAPER_MIN_DEPTH_TO_DRAFT
+    values = _named_values(vessel, depth_m, current_yaw_gradient, floor)
+    out = np.array([values[name] for name in PARAM_NAMES], dtype=np.float64)
+    if terms.restricted:
+        taus = np.arange(DEPTH_TABLE_ROWS) * values["table_dtau"]
+        rows = [[(_named_values(vessel, vessel.draft_m / t if t > 0 else math.inf, current_yaw_gradient, floor)
+                  [name]) for name in DEPTH_COLUMNS] for t in taus]
+        s, w = bank_nodes()
+        nodes = np.stack([-np.log1p(-s), w], axis=1)  # a y_k = -ln(1 - s_k) (offset x decay rate), weight
+        out = np.concatenate([out, np.asarray(rows, dtype=np.float64).ravel(), nodes.ravel()])
+    if not np.all(np.isfinite(out)):
+        raise SimulationInputError(f"non-finite model parameter for vessel {vessel.name!r} at depth {depth_m} m")
+    return out
+
+
+def depth_table(params: np.ndarray) -> np.ndarray:
+    """The (rows, len(DEPTH_COLUMNS)) depth table of a restricted-water parameter vector."""
+    return params[TABLE_OFFSET:TABLE_OFFSET + DEPTH_TABLE_ROWS * len(DEPTH_COLUMNS)].reshape(-1, len(DEPTH_COLUMNS))
+
+
+def _named_values(vessel: Vessel, depth_m: float, current_yaw_gradient: bool, floor: float) -> dict[str, float]:
+    sw = shallow_water_factors(vessel, depth_m, floor)
     rho, L, d = vessel.water_density, vessel.lpp_m, vessel.draft_m
     m = vessel.mass_kg
     nd_mass = 0.5 * rho * L**2 * d
@@ -130,24 +200,30 @@ def build_params(vessel: Vessel, depth_m: float, *, current_yaw_gradient: bool =
         "delta_max": math.radians(vessel.max_angle_deg), "delta_rate_max": math.radians(vessel.max_rate_deg_s),
         "delta_tau": vessel.time_constant_s,
         "current_yaw_gradient": 1.0 if current_yaw_gradient else 0.0,
+        "beam": vessel.beam_m, "volume_l2": vessel.displacement_m3 / L**2, "midship_area": vessel.beam_m * d,
+        "depth_floor_m": floor * d,
+        "bank_y1": BANK_XI_Y1, "bank_y2": BANK_XI_Y2, "bank_y3": BANK_XI_Y3, "bank_y4": BANK_XI_Y4,
+        "bank_n1": BANK_XI_N1,
+        "table_rows": float(DEPTH_TABLE_ROWS), "table_dtau": (1.0 / floor) / (DEPTH_TABLE_ROWS - 1),
     }
-    out = np.array([values[name] for name in PARAM_NAMES], dtype=np.float64)
-    if not np.all(np.isfinite(out)):
-        raise SimulationInputError(f"non-finite model parameter for vessel {vessel.name!r} at depth {depth_m} m")
-    return out
+    return values
 
 
-def equilibrium_rps(params: np.ndarray, speed_mps: float) -> float:
+def equilibrium_rps(params: np.ndarray, speed_mps: float, *, depth_m: float | None = None,
+                    shallow_resistance: bool = False) -> float:
     """Shaft speed n (rev/s) for steady straight running at ``speed_mps`` through still water.
 
     Straight, steady, calm air: the hull resistance R'_0 plus the air drag of the head wind the ship makes
     (Blendermann at 0 deg: 0.5 rho_a U^2 A_F CDl_bow) balance the thrust (1 - t_P) rho n^2 D^4 K_T(J), with
-    J = U (1 - w_P0) / (n D): a quadratic in n, solved for its positive root.
+    J = U (1 - w_P0) / (n D): a quadratic in n, solved for its positive root. With ``shallow_resistance``
+    the hull resistance carries Lackenby's factor at ``depth_m``.
     """
     p = params
     if speed_mps <= 0:
         raise SimulationInputError(f"speed must be positive (m/s), got {speed_mps}")
     resistance = 0.5 * p[P["rho"]] * p[P["lpp"]] * p[P["draft"]] * speed_mps**2 * p[P["R0"]]
+    if shallow_resistance and depth_m is not None and math.isfinite(depth_m):
+        resistance *= float(lackenby_resistance_factor(speed_mps, depth_m, p[P["midship_area"]], p[P["draft"]]))
     resistance += 0.5 * p[P["rho_air"]] * speed_mps**2 * p[P["area_frontal"]] * p[P["CDl_bow"]]
     dp = p[P["dp"]]
     up = speed_mps * (1.0 - p[P["wP0"]])

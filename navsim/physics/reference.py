@@ -15,13 +15,38 @@ nu_c_dot = (r v_c, -r u_c) + R^T (grad V_c . [x_dot, y_dot]) for a spatially var
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from navsim.fields.grid import FieldSet
-from navsim.physics.params import P
+from navsim.physics import confined as CW  # noqa: N812
+from navsim.physics.params import DC, DEPTH_COLUMNS, TABLE_OFFSET, P
 
 STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r", "delta")
 N_STATE = len(STATE_COLUMNS)
+
+
+#: depth_at(x, y, component=0): the depth (m) of the vessels' depth fields at points (N,) or (N, K); component 1
+#: is the bank column weight (confined.column_weight), as the kernel reads it
+DepthAt = Callable[..., np.ndarray]
+
+
+def depth_coefficients(params: np.ndarray, depth_m: np.ndarray, restricted: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The depth-dependent parameters (N, len(DEPTH_COLUMNS)) at ``depth_m``: the vector's own (nominal depth)
+    in the paper's model, else the depth table interpolated in T/h; and whether the depth was below its range."""
+    p = params
+    n = np.shape(depth_m)[0]
+    if not restricted:
+        return np.tile([p[P[name]] for name in DEPTH_COLUMNS], (n, 1)), np.zeros(n, dtype=bool)
+    rows, dtau = int(p[P["table_rows"]]), p[P["table_dtau"]]
+    table = p[TABLE_OFFSET:TABLE_OFFSET + rows * len(DEPTH_COLUMNS)].reshape(rows, -1)
+    tau = p[P["draft"]] / np.maximum(depth_m, 1e-3)
+    limited = tau > dtau * (rows - 1)
+    t = np.minimum(tau, dtau * (rows - 1)) / dtau
+    k = np.minimum(np.floor(t).astype(np.int64), rows - 2)
+    f = (t - k)[:, None]
+    return table[k] + f * (table[k + 1] - table[k]), limited
 
 
 def derivatives(
@@ -32,8 +57,32 @@ def derivatives(
     current: np.ndarray,
     current_grad: np.ndarray,
     wind: np.ndarray,
+    *,
+    terms: CW.PhysicsTerms = CW.PAPER_TERMS,
+    depth_at: DepthAt | None = None,
 ) -> np.ndarray:
-    """Time derivative of the state (N, 7) given the current (N,2), its gradient (N,2,2) and wind (N,2)."""
+    """Time derivative of the state (N, 7) given the current (N,2), its gradient (N,2,2) and wind (N,2).
+
+    With restricted-water ``terms`` on, ``depth_at(x, y)`` (m, arrays) is the bathymetry."""
+    return model(state, delta_cmd, rps, params, current, current_grad, wind, terms=terms, depth_at=depth_at)["rate"]
+
+
+def model(
+    state: np.ndarray,
+    delta_cmd: np.ndarray,
+    rps: np.ndarray,
+    params: np.ndarray,
+    current: np.ndarray,
+    current_grad: np.ndarray,
+    wind: np.ndarray,
+    *,
+    terms: CW.PhysicsTerms = CW.PAPER_TERMS,
+    depth_at: DepthAt | None = None,
+    bank: tuple[np.ndarray, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """The force terms (N; hull X_H.., propeller, rudder, wind, bank: N and N m), sinkage (m), the limited flag
+    and ``rate``, the state derivative (N, 7): the whole model of one evaluation. ``bank``: the (1/d2b, limited)
+    of :func:`bank_geometry` to use (the RK4 step's); default: this state's."""
     p = params
     x_, y_, psi, u, v, r, delta = (state[:, k] for k in range(N_STATE))
     sn, cs = np.sin(psi), np.cos(psi)
@@ -63,32 +112,49 @@ def derivatives(
     rp = r_r * L / Uc
     beta = np.arctan2(-v_r, u_r)
 
+    # restricted water: the local depth sets the factors, the squat and the resistance (navsim.physics.confined)
+    n = len(u)
+    restricted = terms.restricted
+    depth = depth_at(x_, y_) if restricted and depth_at is not None else np.full(n, np.inf)
+    c, limited = depth_coefficients(p, depth, restricted)
+    r0 = np.full(n, p[P["R0"]])
+    sink_bow = sink_stern = np.zeros(n)
+    if restricted:
+        fnh = U / np.sqrt(CW.GRAVITY * np.maximum(depth, 1e-3))
+        if terms.squat:
+            sink_bow, _mid, sink_stern, fast = CW.squat_m(U, depth, p[P["volume_l2"]] * L**2, L)
+            limited = limited | fast
+        fnh = np.minimum(fnh, CW.SQUAT_MAX_DEPTH_FROUDE)
+        if terms.shallow_resistance:
+            r0 = r0 * CW.lackenby_resistance_factor(U, np.maximum(depth, p[P["depth_floor_m"]]),
+                                                    p[P["midship_area"]], d)
+
     # hull (MMG, at midship); scaled by the true U^2
+    col = {name: c[:, DC[name]] for name in DEPTH_COLUMNS}
     q = 0.5 * rho * L * d * U**2
-    X_H = q * (-p[P["R0"]] + p[P["Xvv"]] * vp**2 + p[P["Xvr"]] * vp * rp + p[P["Xrr"]] * rp**2
-               + p[P["Xvvvv"]] * vp**4)
-    Y_H = q * (p[P["Yv"]] * vp + p[P["Yr"]] * rp + p[P["Yvvv"]] * vp**3 + p[P["Yvvr"]] * vp**2 * rp
-               + p[P["Yvrr"]] * vp * rp**2 + p[P["Yrrr"]] * rp**3)
-    N_H = q * L * (p[P["Nv"]] * vp + p[P["Nr"]] * rp + p[P["Nvvv"]] * vp**3 + p[P["Nvvr"]] * vp**2 * rp
-                   + p[P["Nvrr"]] * vp * rp**2 + p[P["Nrrr"]] * rp**3)
+    X_H = q * (-r0 + col["Xvv"] * vp**2 + col["Xvr"] * vp * rp + col["Xrr"] * rp**2 + col["Xvvvv"] * vp**4)
+    Y_H = q * (col["Yv"] * vp + col["Yr"] * rp + col["Yvvv"] * vp**3 + col["Yvvr"] * vp**2 * rp
+               + col["Yvrr"] * vp * rp**2 + col["Yrrr"] * rp**3)
+    N_H = q * L * (col["Nv"] * vp + col["Nr"] * rp + col["Nvvv"] * vp**3 + col["Nvvr"] * vp**2 * rp
+                   + col["Nvrr"] * vp * rp**2 + col["Nrrr"] * rp**3)
 
     # propeller: wake changes with the drift at the propeller, J from the through-water surge
     beta_p = beta - p[P["xP"]] * rp
     c2 = np.where(beta_p > 0, p[P["C2_pos"]], p[P["C2_neg"]])
-    one_minus_wp = (1.0 - p[P["wP0"]]) * (1.0 + (1.0 - np.exp(-p[P["C1"]] * np.abs(beta_p))) * (c2 - 1.0))
+    one_minus_wp = (1.0 - col["wP0"]) * (1.0 + (1.0 - np.exp(-p[P["C1"]] * np.abs(beta_p))) * (c2 - 1.0))
     u_p = u_r * one_minus_wp
     dp = p[P["dp"]]
     n_safe = np.where(rps > 1e-9, rps, 1.0)
     J = np.where(rps > 1e-9, u_p / (n_safe * dp), 0.0)
     KT = p[P["k0"]] + p[P["k1"]] * J + p[P["k2"]] * J**2
-    X_P = (1.0 - p[P["tP"]]) * rho * rps**2 * dp**4 * KT
+    X_P = (1.0 - col["tP"]) * rho * rps**2 * dp**4 * KT
 
     # rudder (Yasukawa & Yoshimura 2015 u_R multiplied through by J, so it has no 1/J singularity at u -> 0)
     eta, kappa = p[P["eta"]], p[P["kappa"]]
     slip = np.sqrt(np.maximum(u_p**2 + 8.0 * np.maximum(KT, 0.0) * rps**2 * dp**2 / np.pi, 0.0))
     u_R = p[P["epsilon"]] * np.sqrt(eta * (u_p + kappa * (slip - u_p)) ** 2 + (1.0 - eta) * u_p**2)
     beta_R = beta - p[P["lR"]] * rp
-    gamma_R = np.where(beta_R < 0, p[P["gammaR_neg"]], p[P["gammaR_pos"]])
+    gamma_R = np.where(beta_R < 0, col["gammaR_neg"], col["gammaR_pos"])
     v_R = U * gamma_R * beta_R
     alpha_R = delta - np.arctan2(v_R, u_R)
     F_N = 0.5 * rho * p[P["area_rudder"]] * (u_R**2 + v_R**2) * p[P["f_alpha"]] * np.sin(alpha_R)
@@ -98,11 +164,25 @@ def derivatives(
 
     X_W, Y_W, N_W = wind_forces(params, psi, u, v, wind)
 
+    # bank effect (Lataire et al. 2009): the section through midship, perpendicular to the heading
+    Y_B = N_B = np.zeros(n)
+    if restricted and terms.bank_effect:
+        if bank is None:
+            bank = bank_geometry(state, current, params, depth_at)
+        inv_d2b, bank_limited = bank
+        tau_b, shallow = CW.bank_depth_term(depth, np.maximum(sink_bow, sink_stern), d)
+        limited = limited | bank_limited | shallow
+        jet = CW.jet_froude(rho * rps**2 * dp**4 * KT, rho, dp, L)
+        xi = (p[P["bank_y1"]], p[P["bank_y2"]], p[P["bank_y3"]], p[P["bank_y4"]], p[P["bank_n1"]])
+        Y_B, N_B = CW.bank_forces(inv_d2b, tau_b, jet, U, rho, L, d, xi)
+    else:
+        inv_d2b = np.zeros(n)
+
     # equations of motion
     m, mx, my, mxg = p[P["m"]], p[P["mx"]], p[P["my"]], p[P["xg_m_mass"]]
     rhs_x = X_H + X_P + X_R + X_W + m * v * r + mxg * r**2 + my * v_r * r + mx * u_c_dot
-    rhs_y = Y_H + Y_R + Y_W - m * u * r - mx * u_r * r + my * v_c_dot
-    rhs_n = N_H + N_R + N_W - mxg * u * r
+    rhs_y = Y_H + Y_R + Y_W + Y_B - m * u * r - mx * u_r * r + my * v_c_dot
+    rhs_n = N_H + N_R + N_W + N_B - mxg * u * r
     u_dot = rhs_x * p[P["inv_m11"]]
     v_dot = p[P["i22"]] * rhs_y + p[P["i23"]] * rhs_n
     r_dot = p[P["i23"]] * rhs_y + p[P["i33"]] * rhs_n
@@ -110,7 +190,32 @@ def derivatives(
     # steering gear: first-order lag, rate limited
     delta_dot = np.clip((delta_cmd - delta) / p[P["delta_tau"]], -p[P["delta_rate_max"]], p[P["delta_rate_max"]])
 
-    return np.stack([x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot], axis=1)
+    rate = np.stack([x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot], axis=1)
+    return {"rate": rate, "X_H": X_H, "Y_H": Y_H, "N_H": N_H, "X_P": X_P, "X_R": X_R, "Y_R": Y_R, "N_R": N_R,
+            "X_W": X_W, "Y_W": Y_W, "N_W": N_W, "Y_B": Y_B, "N_B": N_B, "inv_d2b": inv_d2b, "depth": depth,
+            "sinkage_bow": sink_bow, "sinkage_stern": sink_stern, "limited": limited,
+            "thrust": rho * rps**2 * dp**4 * KT}
+
+
+def bank_geometry(state: np.ndarray, current: np.ndarray, params: np.ndarray,
+                  depth_at: DepthAt) -> tuple[np.ndarray, np.ndarray]:
+    """1/d2b (N,) of the section through midship perpendicular to the heading, and whether a side was limited
+    (Lataire et al. 2009, :func:`navsim.physics.confined.bank_section_from_columns`). The kernel evaluates it
+    once per RK4 step, at the step's start state."""
+    p = params
+    x_, y_, psi, u, v = (state[:, k] for k in range(5))
+    sn, cs = np.sin(psi), np.cos(psi)
+    u_r = u - (current[:, 0] * sn + current[:, 1] * cs)
+    v_r = v - (current[:, 0] * cs - current[:, 1] * sn)
+    depth = depth_at(x_, y_)
+    fnh = np.minimum(np.sqrt(u_r**2 + v_r**2) / np.sqrt(CW.GRAVITY * np.maximum(depth, 1e-3)),
+                     CW.SQUAT_MAX_DEPTH_FROUDE)
+    reach = p[P["beam"]] * (CW.BANK_REACH_FROUDE * fnh + CW.BANK_REACH_BASE)
+    off = CW.bank_offsets_m(reach)  # (N, K)
+    port = depth_at(x_[:, None] - off * cs[:, None], y_[:, None] + off * sn[:, None], 1)
+    stbd = depth_at(x_[:, None] + off * cs[:, None], y_[:, None] - off * sn[:, None], 1)
+    section = CW.bank_section_from_columns(port, stbd, reach, p[P["beam"]], p[P["draft"]])
+    return section.inv_d2b, section.limited
 
 
 def wind_forces(params: np.ndarray, psi: np.ndarray, u: np.ndarray, v: np.ndarray, wind: np.ndarray):
@@ -150,13 +255,21 @@ def rk4_step(
     current_ids: np.ndarray,
     wind_ids: np.ndarray,
     dt: float,
+    *,
+    terms: CW.PhysicsTerms = CW.PAPER_TERMS,
+    bathymetry: FieldSet | None = None,
+    depth_ids: np.ndarray | None = None,
 ) -> np.ndarray:
     """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position."""
+    depth_at = depth_sampler(bathymetry, depth_ids, len(state), params[P["draft"]])
+    bank = None
+    if terms.bank_effect and depth_at is not None:  # the step's bank geometry, from its start state
+        bank = bank_geometry(state, fields.sample_numpy(current_ids, state[:, 0], state[:, 1])[0], params, depth_at)
 
     def f(s: np.ndarray) -> np.ndarray:
         cur, grad = fields.sample_numpy(current_ids, s[:, 0], s[:, 1])
         wind, _ = fields.sample_numpy(wind_ids, s[:, 0], s[:, 1])
-        return derivatives(s, delta_cmd, rps, params, cur, grad, wind)
+        return model(s, delta_cmd, rps, params, cur, grad, wind, terms=terms, depth_at=depth_at, bank=bank)["rate"]
 
     k1 = f(state)
     k2 = f(state + 0.5 * dt * k1)
@@ -178,9 +291,32 @@ def advance(
     wind_ids: np.ndarray,
     dt: float,
     n_substeps: int,
+    *,
+    terms: CW.PhysicsTerms = CW.PAPER_TERMS,
+    bathymetry: FieldSet | None = None,
+    depth_ids: np.ndarray | None = None,
 ) -> np.ndarray:
     """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s)."""
     s = np.array(state, dtype=np.float64, copy=True)
     for _ in range(n_substeps):
-        s = rk4_step(s, delta_cmd, rps, params, fields, current_ids, wind_ids, dt)
+        s = rk4_step(s, delta_cmd, rps, params, fields, current_ids, wind_ids, dt, terms=terms,
+                     bathymetry=bathymetry, depth_ids=depth_ids)
     return s
+
+
+def depth_sampler(bathymetry: FieldSet | None, depth_ids: np.ndarray | None, n: int, draft_m: float) -> DepthAt | None:
+    """depth_at(x, y, component=0) for points of shape (N,) or (N, K): vessel i reads its own depth field; the
+    second component is filled with the bank column weight for a ship of draft ``draft_m`` (as the simulator)."""
+    if bathymetry is None:
+        return None
+    ids = np.zeros(n, dtype=np.int64) if depth_ids is None else np.asarray(depth_ids, dtype=np.int64)
+    filled = FieldSet(bathymetry.grids)
+    filled.data[..., 1] = CW.column_weight(filled.data[..., 0], draft_m)
+
+    def depth_at(x: np.ndarray, y: np.ndarray, component: int = 0) -> np.ndarray:
+        shape = np.shape(x)
+        idx = np.broadcast_to(ids.reshape((n,) + (1,) * (len(shape) - 1)), shape)
+        value, _ = filled.sample_numpy(idx.ravel(), np.ravel(x), np.ravel(y))
+        return value[:, component].reshape(shape)
+
+    return depth_at

@@ -13,7 +13,8 @@ import numpy as np
 
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import FieldGrid, FieldSet
-from navsim.physics.kernels import STATE_WIDTH, VALID, physics_kernels
+from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS, PhysicsTerms, column_weight
+from navsim.physics.kernels import D_LIMITED, D_MIN_UKC, DIAG_WIDTH, NO_UKC, STATE_WIDTH, VALID, physics_kernels
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
 from navsim.runtime import ensure_init, ti
@@ -21,6 +22,14 @@ from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
 _PRECISIONS = {"float32": np.float32, "float64": np.float64}
+#: the depth (m) that stands for deep water in a depth field (grid values must be finite)
+DEEP_WATER_DEPTH_M = 10_000.0
+
+
+def uniform_depth(depth_m: float, name: str = "uniform depth") -> FieldGrid:
+    """A depth field (m in component 0) of one depth everywhere; ``inf`` is :data:`DEEP_WATER_DEPTH_M`."""
+    depth = DEEP_WATER_DEPTH_M if math.isinf(depth_m) else float(depth_m)
+    return FieldGrid.uniform(depth, 0.0, name=name)
 
 
 def _as_numpy(values: Any, name: str) -> np.ndarray:
@@ -53,6 +62,10 @@ class BatchSimulator:
         fields: the current and wind grids on the device; each vessel names one current and one wind field
             by index (:meth:`set_field_ids`). Default: a single calm field (index 0).
         dt: RK4 step in seconds (2 s in training, 0.1 s in evaluation: paper IV-C).
+        terms: the restricted-water terms (:class:`navsim.physics.confined.PhysicsTerms`; default all on;
+            ``PAPER_TERMS``: the paper's model, one depth ``depth_m`` clamped at h/T 1.2).
+        bathymetry: the depth fields (m, + down, in component 0 of each grid; land <= 0) that vessels name by
+            index (:meth:`set_depth_ids`); default, or with ``terms.depth_field`` off, one field of ``depth_m``.
         control_interval_s: simulated time per :meth:`step` (T_transition = 10 s, paper III-C).
         precision: ``"float32"`` (default) or ``"float64"``.
         arch: ``"cpu"`` or ``"cuda"``; Taichi is initialised once per process (navsim.runtime).
@@ -70,6 +83,8 @@ class BatchSimulator:
         precision: str = "float32",
         arch: str | None = None,
         current_yaw_gradient: bool = True,
+        terms: PhysicsTerms = RESTRICTED_TERMS,
+        bathymetry: FieldSet | None = None,
     ):
         if not isinstance(n_vessels, (int, np.integer)) or n_vessels < 1:
             raise SimulationInputError(f"n_vessels must be a positive integer, got {n_vessels!r}")
@@ -83,30 +98,49 @@ class BatchSimulator:
         self.precision = precision
         self.dtype = _PRECISIONS[precision]
         self.fields = fields if fields is not None else FieldSet([FieldGrid.uniform(0.0, 0.0, name="calm")])
-        self.params_f64 = build_params(self.vessel, self.depth_m, current_yaw_gradient=current_yaw_gradient)
+        if not isinstance(terms, PhysicsTerms):
+            raise SimulationInputError(f"terms must be a PhysicsTerms, got {type(terms).__name__}")
+        self.terms = terms
+        use_field = terms.depth_field and bathymetry is not None
+        self.bathymetry = bathymetry if use_field else FieldSet([uniform_depth(self.depth_m)])
+        self.params_f64 = build_params(self.vessel, self.depth_m, current_yaw_gradient=current_yaw_gradient,
+                                       terms=terms)
         self.control_interval_s = float(control_interval_s)
         self.n_substeps, self.h = substeps_for(self.control_interval_s, dt)
         self.dt = float(dt)
-        self._k = physics_kernels(precision)
+        self._k = physics_kernels(precision, terms)
 
         real = self._k.real
         self._state = ti.ndarray(real, shape=(self.n, STATE_WIDTH))
         self._command = ti.ndarray(real, shape=(self.n, 2))
-        self._field_ids = ti.ndarray(ti.i32, shape=(self.n, 2))
+        self._field_ids = ti.ndarray(ti.i32, shape=(self.n, 3))
         self._params = ti.ndarray(real, shape=(len(self.params_f64),))
         self._params.from_numpy(self.params_f64.astype(self.dtype))
         self._grids = ti.ndarray(real, shape=self.fields.data.shape)
         self._grids.from_numpy(self.fields.data.astype(self.dtype))
         self._meta = ti.ndarray(real, shape=self.fields.meta.shape)
         self._meta.from_numpy(self.fields.meta.astype(self.dtype))
+        depth_data = self.bathymetry.data.copy()
+        depth_data[..., 1] = column_weight(depth_data[..., 0], self.vessel.draft_m)  # the bank integrand
+        self._depth_grids = ti.ndarray(real, shape=depth_data.shape)
+        self._depth_grids.from_numpy(depth_data.astype(self.dtype))
+        self._depth_meta = ti.ndarray(real, shape=self.bathymetry.meta.shape)
+        self._depth_meta.from_numpy(self.bathymetry.meta.astype(self.dtype))
+        self._diag = ti.ndarray(real, shape=(self.n, DIAG_WIDTH))
+        self.reset_diagnostics()
 
         state = np.zeros((self.n, STATE_WIDTH), dtype=self.dtype)
         state[:, VALID] = 1.0
         self._state.from_numpy(state)
         command = np.zeros((self.n, 2), dtype=self.dtype)
-        command[:, 1] = self.vessel.rps_60pct
+        command[:, 1] = self.fixed_rps
         self._command.from_numpy(command)
-        self._field_ids.from_numpy(np.zeros((self.n, 2), dtype=np.int32))
+        self._field_ids.from_numpy(np.zeros((self.n, 3), dtype=np.int32))
+
+    @property
+    def fixed_rps(self) -> float:
+        """The vessel's fixed shaft speed (rev/s) in this model (paper III-C; see Vessel.fixed_rps)."""
+        return self.vessel.fixed_rps(self.terms.shallow_resistance)
 
     # ---- state -------------------------------------------------------------------------------------
     def set_state(self, state: Any, mask: Any | None = None) -> None:
@@ -189,7 +223,40 @@ class BatchSimulator:
             raise SimulationInputError("field ids must be integers")
         self.fields.check_ids(c, "current field id")
         self.fields.check_ids(w, "wind field id")
-        self._field_ids.from_numpy(np.stack([c, w], axis=1).astype(np.int32))
+        ids = self._field_ids.to_numpy()
+        ids[:, 0], ids[:, 1] = c, w
+        self._field_ids.from_numpy(ids.astype(np.int32))
+
+    def set_depth_ids(self, depth_ids: Any) -> None:
+        """Which field of the bathymetry set each vessel's depth comes from (ignored without a depth field)."""
+        d = _as_numpy(depth_ids, "depth ids")
+        if d.ndim == 0:
+            d = np.full(self.n, int(d))
+        self._check_shape(d, (self.n,), "depth ids")
+        if not np.issubdtype(d.dtype, np.integer):
+            raise SimulationInputError("depth ids must be integers")
+        if self.terms.depth_field and len(self.bathymetry) > 1:
+            self.bathymetry.check_ids(d, "depth field id")
+        else:
+            d = np.zeros(self.n, dtype=np.int32)
+        ids = self._field_ids.to_numpy()
+        ids[:, 2] = d
+        self._field_ids.from_numpy(ids.astype(np.int32))
+
+    # ---- restricted-water diagnostics ---------------------------------------------------------------
+    def diagnostics_numpy(self) -> np.ndarray:
+        """A copy of the (N, DIAG_WIDTH) diagnostics (navsim.physics.kernels.D_*): the smallest bow/stern UKC of
+        the last advance (m; NO_UKC in the paper's model), limited steps, depth (m), bow and stern sinkage (m)."""
+        return self._diag.to_numpy()
+
+    def reset_diagnostics(self, mask: Any | None = None) -> None:
+        """Clear the diagnostics (all vessels, or those in the bool ``mask``): no UKC yet, no limited step."""
+        d = self._diag.to_numpy() if mask is not None else np.zeros((self.n, DIAG_WIDTH), dtype=self.dtype)
+        rows = slice(None) if mask is None else self._bool_mask(mask)
+        d[rows] = 0.0
+        d[rows, D_MIN_UKC] = NO_UKC
+        d[rows, D_LIMITED] = 0.0
+        self._diag.from_numpy(d.astype(self.dtype))
 
     def field_ids_numpy(self) -> np.ndarray:
         return self._field_ids.to_numpy()
@@ -199,13 +266,13 @@ class BatchSimulator:
         """Advance every vessel by ``n_intervals`` control intervals (one kernel launch each)."""
         for _ in range(int(n_intervals)):
             self._k.advance(self._state, self._command, self._field_ids, self._params, self._grids,
-                            self._meta, self.n_substeps, self.h)
+                            self._meta, self._depth_grids, self._depth_meta, self._diag, self.n_substeps, self.h)
 
     def advance(self, duration_s: float) -> None:
         """Advance by an arbitrary duration (s) in RK4 steps no longer than ``dt`` (one launch)."""
         n, h = substeps_for(duration_s, self.dt)
         self._k.advance(self._state, self._command, self._field_ids, self._params, self._grids,
-                        self._meta, n, h)
+                        self._meta, self._depth_grids, self._depth_meta, self._diag, n, h)
 
     def sync(self) -> None:
         ti.sync()
@@ -213,9 +280,11 @@ class BatchSimulator:
     # ---- kernel-side handles for fused environment kernels ------------------------------------------
     @property
     def device_arrays(self) -> dict[str, Any]:
-        """The ti.ndarrays (state, command, field_ids, params, grids, meta) for kernels that fuse physics."""
+        """The ti.ndarrays (state, command, field_ids, params, grids, meta, depth grids and meta, diag) for
+        kernels that fuse physics."""
         return {"state": self._state, "command": self._command, "field_ids": self._field_ids,
-                "params": self._params, "grids": self._grids, "meta": self._meta}
+                "params": self._params, "grids": self._grids, "meta": self._meta,
+                "depth_grids": self._depth_grids, "depth_meta": self._depth_meta, "diag": self._diag}
 
     @property
     def kernels(self):
@@ -238,4 +307,5 @@ class BatchSimulator:
             raise SimulationInputError(f"{name}: expected shape {shape}, got {a.shape}")
 
 
-__all__ = ["BatchSimulator", "STATE_COLUMNS", "CONTROL_INTERVAL_S", "TRAIN_DT_S", "EVAL_DT_S", "substeps_for"]
+__all__ = ["BatchSimulator", "PAPER_TERMS", "RESTRICTED_TERMS", "PhysicsTerms", "uniform_depth",
+           "STATE_COLUMNS", "CONTROL_INTERVAL_S", "TRAIN_DT_S", "EVAL_DT_S", "substeps_for"]

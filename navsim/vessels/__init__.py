@@ -96,6 +96,15 @@ class Vessel:
     delta_B: float
     # engine
     rps_60pct: float
+    #: the same setting in the restricted-water model (shallow-water resistance on): n for the same 4.0 m/s in
+    #: 19 m; a vessel file without it uses rps_60pct
+    rps_60pct_restricted: float | None = None
+
+    def fixed_rps(self, restricted: bool) -> float:
+        """The fixed shaft speed (rev/s) of the paper's 60 % power setting in the paper's or the restricted model."""
+        if restricted and self.rps_60pct_restricted is not None:
+            return self.rps_60pct_restricted
+        return self.rps_60pct
 
     @property
     def mass_kg(self) -> float:
@@ -150,7 +159,7 @@ def vessel_from_dict(data: dict[str, Any], source: str) -> Vessel:
             if key in _POSITIVE and number <= 0:
                 raise VesselFileError(f"{source}: [{section}] {key} must be > 0, got {value!r}")
             flat[key] = number
-    missing = names - set(flat)
+    missing = names - set(flat) - {"rps_60pct_restricted"}
     if missing:
         raise VesselFileError(f"{source}: missing key(s) {sorted(missing)}")
     return Vessel(**flat)
