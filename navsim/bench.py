@@ -6,6 +6,7 @@ full model: a spatially varying current grid sampled at every RK4 stage, wind, s
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -59,6 +60,10 @@ def _start_state(n: int, rng: np.random.Generator) -> np.ndarray:
     return s
 
 
+#: alternated measurements of the paper's and the restricted-water model per batch size (best of each)
+BENCH_REPEATS = 3
+
+
 def _timed(fn, min_time_s: float) -> float:
     """Seconds per call of ``fn``, repeating until ``min_time_s`` has passed (at least twice)."""
     fn()  # warm-up (compilation, caches)
@@ -104,8 +109,12 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
             sim.step()
             ti.sync()
 
-        t_taichi = _timed(run_taichi, min_time_s)
-        restricted_rate = n / _timed(run_restricted, min_time_s)
+        # alternated, best of three each: the two models see the same machine load (a shared 2-core box is noisy)
+        t_taichi, t_restricted = math.inf, math.inf
+        for _ in range(BENCH_REPEATS):
+            t_taichi = min(t_taichi, _timed(run_taichi, min_time_s))
+            t_restricted = min(t_restricted, _timed(run_restricted, min_time_s))
+        restricted_rate = n / t_restricted
         numpy_rate = float("nan")
         if numpy_max_n is None or n <= numpy_max_n:
             cmd = sim.command_numpy().astype(np.float64)

@@ -94,7 +94,9 @@ def test_cli_writes_files_that_channels_check_accepts(tmp_path):
     assert len(files) == 3
     summary = json.loads((out / "generated.json").read_text())
     assert summary["seed"] == 5 and len(summary["channels"]) == 3
-    assert 900.0 < summary["turning_radius_m"] < 1250.0  # the Suezmax at 17.5 deg, 4 m/s, 19 m: about 1.07 km
+    # the Suezmax at 17.5 deg, 4 m/s, 19 m: about 1.54 km in the restricted-water model (1.07 km in the paper's,
+    # whose shallow-water factors stop at h/T 1.2)
+    assert 1300.0 < summary["turning_radius_m"] < 1800.0
     for f in files:
         check = CliRunner().invoke(cli, ["channels", "check", str(f)])
         assert check.exit_code == 0, check.output

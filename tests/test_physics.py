@@ -1,4 +1,5 @@
-"""The batched Taichi model against its numpy reference and against published behaviour.
+"""The batched Taichi model against its numpy reference and against published behaviour (the MMG core: the
+paper's model, PAPER_TERMS; the restricted-water terms are tested in test_confined.py).
 
 Published behaviour: the MMG standard method (Yasukawa & Yoshimura 2015), SOLAS II-1/29 steering gear and
 Blendermann (1994) loaded-tanker wind loads; the 463 kN beam-wind figure is our own hand calculation from them.
@@ -15,6 +16,7 @@ import pytest
 from navsim.errors import SimulationInputError
 from navsim.fields import FieldGrid, FieldSet
 from navsim.physics import BatchSimulator, build_params, equilibrium_rps, shallow_water_factors
+from navsim.physics.confined import PAPER_TERMS
 from navsim.physics.params import P
 from navsim.physics.reference import advance, derivatives, wind_forces
 from navsim.vessels import load_vessel
@@ -41,7 +43,7 @@ def _random_start(n: int) -> np.ndarray:
 def test_kernel_matches_numpy_reference_f64_over_600s():
     fields = _random_fields()
     n = 32
-    sim = BatchSimulator(n, "suezmax", fields=fields, dt=2.0, precision="float64")
+    sim = BatchSimulator(n, "suezmax", fields=fields, dt=2.0, precision="float64", terms=PAPER_TERMS)
     s0 = _random_start(n)
     levels = RNG.choice([-0.5, -0.2, 0.0, 0.2, 0.5], n)
     cid, wid = RNG.integers(0, 2, n), RNG.choice([0, 2], n)
@@ -61,7 +63,7 @@ def test_kernel_matches_numpy_reference_f64_over_600s():
 def test_float32_kernel_close_to_reference():
     fields = _random_fields()
     n = 16
-    sim = BatchSimulator(n, "suezmax", fields=fields, dt=2.0)
+    sim = BatchSimulator(n, "suezmax", fields=fields, dt=2.0, terms=PAPER_TERMS)
     s0 = _random_start(n)
     sim.set_state(s0)
     sim.set_rudder_levels(np.full(n, 0.2))
@@ -83,7 +85,7 @@ def test_port_and_starboard_rudder_mirror():
     # on a vessel with those made equal; the real ship's port/starboard turning circles are compared in
     # test_maneuvers (TD within 2 % in deep water).
     vessel = _symmetric(load_vessel("suezmax"))
-    sim = BatchSimulator(2, vessel, depth_m=math.inf, dt=1.0, precision="float64")
+    sim = BatchSimulator(2, vessel, depth_m=math.inf, dt=1.0, precision="float64", terms=PAPER_TERMS)
     s0 = np.zeros((2, 7))
     s0[:, 3] = 4.0
     sim.set_state(s0)
@@ -100,7 +102,7 @@ def test_port_and_starboard_rudder_mirror():
 
 
 def test_no_rudder_no_environment_goes_straight_at_steady_speed():
-    sim = BatchSimulator(1, "suezmax", depth_m=19.0, dt=2.0, precision="float64")
+    sim = BatchSimulator(1, "suezmax", depth_m=19.0, dt=2.0, precision="float64", terms=PAPER_TERMS)
     u0 = 4.0
     s0 = np.zeros((1, 7))
     s0[0, 2] = math.radians(58.0)

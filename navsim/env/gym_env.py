@@ -12,8 +12,9 @@ paper's Section III exactly (see :mod:`navsim.env.spec` for the variables, signs
   at the time limit;
 * ``info``: ``progress`` (furthest fraction of the channel reached in the episode) every step; at the
   episode end also ``episode_stats`` (return, length, fraction, min_margin_m, min_margin_at_fraction,
-  collided, reason, max_drift_rad, rudder_changes). The key is not ``episode`` so that Gymnasium's
-  ``RecordEpisodeStatistics`` (and SB3's ``Monitor``), which own that key, still work on top.
+  collided, reason, max_drift_rad, rudder_changes, min_ukc_m (nan in the paper's model), limited_steps). The
+  key is not ``episode`` so that Gymnasium's ``RecordEpisodeStatistics`` (and SB3's ``Monitor``), which own
+  that key, still work on top.
 
 ``reset(seed=s)`` seeds ``self.np_random``; every reset then draws the batch seed from ``self.np_random``,
 so the start way-point (segment mode: random, paper III-E) and the whole rollout are reproducible. Unlike
@@ -34,7 +35,7 @@ from gymnasium import spaces
 
 from channels.scenarios import Scenario, get_scenario
 from navsim.env import registration
-from navsim.env.batch import EPISODE_KEYS, MODES, BatchChannelEnv
+from navsim.env.batch import EPISODE_KEYS, MODES, NO_UKC_M, BatchChannelEnv
 from navsim.env.render import ChannelRenderer
 from navsim.env.settings import ChannelEnvSettings
 from navsim.env.spec import (
@@ -110,6 +111,8 @@ def episode_stats(episode: dict[str, np.ndarray], i: int) -> dict[str, Any]:
         "reason": REASON_NAMES[int(e["reason"])],
         "max_drift_rad": float(e["max_drift_rad"]),
         "rudder_changes": int(e["rudder_changes"]),
+        "min_ukc_m": float(e["min_ukc_m"]) if e["min_ukc_m"] < NO_UKC_M else math.nan,
+        "limited_steps": int(e["limited_steps"]),
     }
 
 

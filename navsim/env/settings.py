@@ -19,6 +19,7 @@ from channels.scenarios import Scenario
 from navsim.env.batch import BatchChannelEnv
 from navsim.env.spec import COLLISION_PENALTY, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REWARD_K
 from navsim.errors import SimulationInputError
+from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
@@ -47,6 +48,8 @@ class ChannelEnvSettings:
             :data:`navsim.env.spec.EXTENDED_OBS_NAMES`).
         rudder_set: the discrete rudder levels, ``"paper"`` (Discrete(5), the default) or ``"hard-over"``
             (Discrete(7): the paper's five, then -100 % and +100 %).
+        physics: the restricted-water terms (:class:`navsim.physics.confined.PhysicsTerms`, all on by default;
+            ``PAPER_TERMS`` is the paper's model). grounding: an under-keel clearance <= 0 ends the episode.
     """
 
     channel: str | Channel = "porto-sudeste"
@@ -65,6 +68,8 @@ class ChannelEnvSettings:
     render_view_m: float | None = 3000.0
     observation: str = DEFAULT_OBSERVATION
     rudder_set: str = DEFAULT_RUDDER_SET
+    physics: PhysicsTerms = RESTRICTED_TERMS
+    grounding: bool = True
 
     @classmethod
     def build(cls, settings: ChannelEnvSettings | None = None, **overrides: Any) -> ChannelEnvSettings:
@@ -99,4 +104,4 @@ class ChannelEnvSettings:
                                autoreset=autoreset,
                                start_waypoint=self.start_waypoint if start_waypoint is None else start_waypoint,
                                precision=self.precision, observation=self.observation,
-                               rudder_set=self.rudder_set)
+                               rudder_set=self.rudder_set, physics=self.physics, grounding=self.grounding)

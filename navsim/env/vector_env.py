@@ -44,7 +44,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from channels.scenarios import Scenario
-from navsim.env.batch import EPISODE_KEYS, BatchChannelEnv
+from navsim.env.batch import EPISODE_KEYS, NO_UKC_M, BatchChannelEnv
 from navsim.env.gym_env import (
     check_mode,
     check_render_mode,
@@ -62,7 +62,8 @@ _REASONS = np.array(REASON_NAMES, dtype=object)
 #: dtype of each ``episode_stats`` entry in the vector infos (what ``_add_info`` makes of the single env's).
 _STAT_DTYPES = {"return": np.float64, "length": np.int64, "fraction": np.float64, "min_margin_m": np.float64,
                 "min_margin_at_fraction": np.float64, "collided": np.bool_, "reason": object,
-                "max_drift_rad": np.float64, "rudder_changes": np.int64}
+                "max_drift_rad": np.float64, "rudder_changes": np.int64, "min_ukc_m": np.float64,
+                "limited_steps": np.int64}
 
 
 def scenario_list(scenario: str | Scenario | Sequence[str | Scenario]) -> list[Scenario]:
@@ -82,6 +83,8 @@ def stats_arrays(episode: dict[str, np.ndarray], done: np.ndarray) -> dict[str, 
             values = np.where(done, _REASONS[np.clip(raw.astype(np.int64), 0, len(REASON_NAMES) - 1)], None)
         elif key == "collided":
             values = (raw > 0.5) & done
+        elif key == "min_ukc_m":  # nan: the paper's model computes no under-keel clearance
+            values = np.where(done & (raw < NO_UKC_M), raw, np.nan).astype(np.float64)
         elif _STAT_DTYPES[key] is np.int64:
             values = np.where(done, np.rint(raw), 0).astype(np.int64)
         else:

@@ -11,7 +11,7 @@ model, without the depth field and its terms); all arrays are ``ti.ndarray``s, s
 every batch size. Layouts: state (N, 8) = x, y, psi, u, v, r, delta, valid; command (N, 2) = delta_cmd (rad),
 rps; field_ids (N, 3) int32 = current field, wind field, depth field; params from :mod:`navsim.physics.params`;
 grids (F, NY, NX, 2) and meta (F, 6) from :class:`navsim.fields.FieldSet`; depth grids (FD, NY, NX, 2) and
-meta (FD, 6) of the bathymetry set (depth in m in component 0, + down; land <= 0); diag (N, DIAG_WIDTH).
+meta (FD, DEPTH_META_WIDTH) of the bathymetry set (depth in m in component 0, + down; land <= 0); diag (N, DIAG_WIDTH).
 """
 
 
@@ -31,6 +31,9 @@ VALID = 7
 D_MIN_UKC, D_LIMITED, D_DEPTH, D_SINK_BOW, D_SINK_STERN = range(5)
 DIAG_WIDTH = 5
 NO_UKC = 1e9  # diag[D_MIN_UKC] of a model without under-keel clearance (the paper's)
+#: the depth set's meta has the field meta's six columns and then the reciprocal grid spacings (1/m)
+DM_INV_DX, DM_INV_DY = 6, 7
+DEPTH_META_WIDTH = 8
 
 
 @cache
@@ -99,8 +102,8 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
     @ti.func
     def sample_depth(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
         """Bilinear depth (m) of depth field ``fid`` at (px, py), clamped at the grid's edges."""
-        tx = (px - dmeta[fid, 0]) / dmeta[fid, 2]
-        ty = (py - dmeta[fid, 1]) / dmeta[fid, 3]
+        tx = (px - dmeta[fid, 0]) * dmeta[fid, DM_INV_DX]
+        ty = (py - dmeta[fid, 1]) * dmeta[fid, DM_INV_DY]
         nx = ti.cast(dmeta[fid, 4], ti.i32)
         ny = ti.cast(dmeta[fid, 5], ti.i32)
         tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
@@ -121,8 +124,8 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
     @ti.func
     def sample_columns(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
         """Bilinear column weight (component 1 of the depth field: confined.column_weight) at (px, py)."""
-        tx = (px - dmeta[fid, 0]) / dmeta[fid, 2]
-        ty = (py - dmeta[fid, 1]) / dmeta[fid, 3]
+        tx = (px - dmeta[fid, 0]) * dmeta[fid, DM_INV_DX]
+        ty = (py - dmeta[fid, 1]) * dmeta[fid, DM_INV_DY]
         nx = ti.cast(dmeta[fid, 4], ti.i32)
         ny = ti.cast(dmeta[fid, 5], ti.i32)
         tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
@@ -168,7 +171,7 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
     @ti.func
     def bank_geometry(s, cur, p: ti.template(), dgrid: ti.template(), dmeta: ti.template(), did: ti.i32):
         """1/d2b of the section through midship perpendicular to the heading (confined.bank_section), and 1
-        when a side was limited to its validity floor. Evaluated once per RK4 step, at the step's start."""
+        when a side was limited to its validity floor. Evaluated once per RK4 step (see rk4)."""
         inv_d2b = ti.cast(0.0, real)
         limited = 0
         if ti.static(bank):
@@ -183,12 +186,13 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
                          CW.SQUAT_MAX_DEPTH_FROUDE)
             reach = B * (CW.BANK_REACH_FROUDE * fnh + CW.BANK_REACH_BASE)
             a = CW.BANK_LATERAL_DECAY / reach
+            a_inv = reach / CW.BANK_LATERAL_DECAY
             b = 1.0 / (CW.BANK_VERTICAL_DECAY_DRAFTS * T)
             port = ti.cast(0.0, real)
             stbd = ti.cast(0.0, real)
             nodes_at = bank_nodes_offset(p)
             for k in range(n_nodes):  # a serial loop: the kernel stays small
-                off = p[nodes_at + 2 * k] / a
+                off = p[nodes_at + 2 * k] * a_inv
                 w = p[nodes_at + 2 * k + 1]
                 port += w * sample_columns(dgrid, dmeta, did, s[0] - off * cs, s[1] + off * sn)
                 stbd += w * sample_columns(dgrid, dmeta, did, s[0] + off * cs, s[1] - off * sn)
@@ -375,9 +379,13 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         Also returns whether any stage was limited and the sinkage (bow, stern; m) of the last stage."""
         inv = ti.cast(0.0, real)
         l0 = 0
-        if ti.static(bank):
-            cur0, _g0 = sample_field(grids, meta, cid, s[0], s[1])
-            inv, l0 = bank_geometry(s, cur0, p, dgrid, dmeta, did)
+        if ti.static(bank):  # the geometry at the step's predicted midpoint pose (second order in h)
+            mid = s
+            mid[0] = s[0] + 0.5 * h * (s[3] * ti.sin(s[2]) + s[4] * ti.cos(s[2]))
+            mid[1] = s[1] + 0.5 * h * (s[3] * ti.cos(s[2]) - s[4] * ti.sin(s[2]))
+            mid[2] = s[2] + 0.5 * h * s[5]
+            cur0, _g0 = sample_field(grids, meta, cid, mid[0], mid[1])
+            inv, l0 = bank_geometry(mid, cur0, p, dgrid, dmeta, did)
         k1, l1, _b1, _s1 = stage(s, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
         k2, l2, _b2, _s2 = stage(s + 0.5 * h * k1, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)
         k3, l3, _b3, _s3 = stage(s + 0.5 * h * k2, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv)

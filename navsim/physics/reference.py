@@ -197,11 +197,22 @@ def model(
             "thrust": rho * rps**2 * dp**4 * KT}
 
 
+def midpoint_pose(state: np.ndarray, dt: float) -> np.ndarray:
+    """The state with x, y, psi moved on by dt/2 at its own ground velocity and yaw rate: where an RK4 step
+    samples the bank geometry (once per step; a midpoint makes the hold second order in dt)."""
+    mid = state.copy()
+    psi, u, v, r = state[:, 2], state[:, 3], state[:, 4], state[:, 5]
+    mid[:, 0] += 0.5 * dt * (u * np.sin(psi) + v * np.cos(psi))
+    mid[:, 1] += 0.5 * dt * (u * np.cos(psi) - v * np.sin(psi))
+    mid[:, 2] += 0.5 * dt * r
+    return mid
+
+
 def bank_geometry(state: np.ndarray, current: np.ndarray, params: np.ndarray,
                   depth_at: DepthAt) -> tuple[np.ndarray, np.ndarray]:
     """1/d2b (N,) of the section through midship perpendicular to the heading, and whether a side was limited
     (Lataire et al. 2009, :func:`navsim.physics.confined.bank_section_from_columns`). The kernel evaluates it
-    once per RK4 step, at the step's start state."""
+    once per RK4 step, at :func:`midpoint_pose`."""
     p = params
     x_, y_, psi, u, v = (state[:, k] for k in range(5))
     sn, cs = np.sin(psi), np.cos(psi)
@@ -263,8 +274,9 @@ def rk4_step(
     """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position."""
     depth_at = depth_sampler(bathymetry, depth_ids, len(state), params[P["draft"]])
     bank = None
-    if terms.bank_effect and depth_at is not None:  # the step's bank geometry, from its start state
-        bank = bank_geometry(state, fields.sample_numpy(current_ids, state[:, 0], state[:, 1])[0], params, depth_at)
+    if terms.bank_effect and depth_at is not None:  # the step's bank geometry, at its predicted midpoint pose
+        mid = midpoint_pose(state, dt)
+        bank = bank_geometry(mid, fields.sample_numpy(current_ids, mid[:, 0], mid[:, 1])[0], params, depth_at)
 
     def f(s: np.ndarray) -> np.ndarray:
         cur, grad = fields.sample_numpy(current_ids, s[:, 0], s[:, 1])

@@ -14,7 +14,18 @@ import numpy as np
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import FieldGrid, FieldSet
 from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS, PhysicsTerms, column_weight
-from navsim.physics.kernels import D_LIMITED, D_MIN_UKC, DIAG_WIDTH, NO_UKC, STATE_WIDTH, VALID, physics_kernels
+from navsim.physics.kernels import (
+    D_LIMITED,
+    D_MIN_UKC,
+    DEPTH_META_WIDTH,
+    DIAG_WIDTH,
+    DM_INV_DX,
+    DM_INV_DY,
+    NO_UKC,
+    STATE_WIDTH,
+    VALID,
+    physics_kernels,
+)
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
 from navsim.runtime import ensure_init, ti
@@ -124,8 +135,12 @@ class BatchSimulator:
         depth_data[..., 1] = column_weight(depth_data[..., 0], self.vessel.draft_m)  # the bank integrand
         self._depth_grids = ti.ndarray(real, shape=depth_data.shape)
         self._depth_grids.from_numpy(depth_data.astype(self.dtype))
-        self._depth_meta = ti.ndarray(real, shape=self.bathymetry.meta.shape)
-        self._depth_meta.from_numpy(self.bathymetry.meta.astype(self.dtype))
+        depth_meta = np.zeros((len(self.bathymetry), DEPTH_META_WIDTH))
+        depth_meta[:, :6] = self.bathymetry.meta
+        depth_meta[:, DM_INV_DX] = 1.0 / self.bathymetry.meta[:, 2]
+        depth_meta[:, DM_INV_DY] = 1.0 / self.bathymetry.meta[:, 3]
+        self._depth_meta = ti.ndarray(real, shape=depth_meta.shape)
+        self._depth_meta.from_numpy(depth_meta.astype(self.dtype))
         self._diag = ti.ndarray(real, shape=(self.n, DIAG_WIDTH))
         self.reset_diagnostics()
 
