@@ -74,12 +74,12 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
                                "conditions": result.conditions}, indent=2))
         return
     click.echo(f"{'condition':<18} {'runs':>5} {'success %':>9} {'accept %':>9} {'P(d<acc)':>9} {'d p5 m':>7} "
-               f"{'|rud| p50':>9} {'drift max':>9}")
+               f"{'|rud| p50':>9} {'drift max':>9} {'UKC min m':>9}")
     for c in result.conditions:
         drift = max(c["max_drift_straight_max_deg"], c["max_drift_bend_max_deg"])
         click.echo(f"{c['condition']:<18} {c['runs']:>5} {100 * c['success_rate']:>9.1f} "
                    f"{100 * c['accepted_rate']:>9.1f} {c['p_below_acceptance']:>9.3f} {c['min_distance_p5_m']:>7.1f} "
-                   f"{c['mean_abs_rudder_p50_deg']:>9.2f} {drift:>9.2f}")
+                   f"{c['mean_abs_rudder_p50_deg']:>9.2f} {drift:>9.2f} {c['min_ukc_min_m']:>9.2f}")
     click.echo(f"{result.n_runs} runs; {result.chunks_run} chunk(s) simulated in {result.sim_wall_s:.1f} s, "
                f"{result.chunks_skipped} skipped (already done); total {result.wall_s:.1f} s; "
                f"results in {result.out_dir}")

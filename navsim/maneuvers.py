@@ -88,7 +88,7 @@ def _start(vessel_name: str, speed_kn: float, depth_m: float, n: int, dt: float)
     vessel = load_vessel(vessel_name)
     sim = BatchSimulator(n, vessel, depth_m=depth_m, dt=dt, control_interval_s=dt, precision="float64")
     u0 = speed_kn * KNOT_MPS
-    rps = equilibrium_rps(sim.params_f64, u0)
+    rps = equilibrium_rps(sim.params_f64, u0, depth_m=depth_m, shallow_resistance=sim.terms.shallow_resistance)
     state = np.zeros((n, 7))
     state[:, 3] = u0
     sim.set_state(state)
