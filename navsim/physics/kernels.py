@@ -59,6 +59,22 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         return TABLE_OFFSET + ti.cast(p[P["table_rows"]], ti.i32) * ncol
 
     @ti.func
+    def grid_cell(tx: real, ty: real, nx: ti.i32, ny: ti.i32):
+        """The cell (ix, iy, ix + 1, iy + 1, clamped) and fractions (fx, fy) of grid coordinates (tx, ty), clamped to
+        the grid: the bilinear stencil every field sampler uses."""
+        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
+        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
+        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
+        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
+        fx = ti.cast(0.0, real)
+        fy = ti.cast(0.0, real)
+        if nx > 1:
+            fx = tx - ix
+        if ny > 1:
+            fy = ty - iy
+        return ix, iy, ti.min(ix + 1, nx - 1), ti.min(iy + 1, ny - 1), fx, fy
+
+    @ti.func
     def sample_field(grids: ti.template(), meta: ti.template(), fid: ti.i32, px: real, py: real):
         """Bilinear value (east, north) and gradient [[dE/dx, dE/dy], [dN/dx, dN/dy]], clamped at edges."""
         x0 = meta[fid, 0]
@@ -75,18 +91,7 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
             gx = 1.0
         if ny > 1 and ty >= 0.0 and ty <= ny - 1:
             gy = 1.0
-        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
-        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
-        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
-        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
-        fx = ti.cast(0.0, real)
-        fy = ti.cast(0.0, real)
-        if nx > 1:
-            fx = tx - ix
-        if ny > 1:
-            fy = ty - iy
-        ix1 = ti.min(ix + 1, nx - 1)
-        iy1 = ti.min(iy + 1, ny - 1)
+        ix, iy, ix1, iy1, fx, fy = grid_cell(tx, ty, nx, ny)
         value = vec2(0.0, 0.0)
         grad = mat2(0.0, 0.0, 0.0, 0.0)
         for c in ti.static(range(2)):
@@ -100,48 +105,26 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         return value, grad
 
     @ti.func
-    def sample_depth(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
-        """Bilinear depth (m) of depth field ``fid`` at (px, py), clamped at the grid's edges."""
+    def sample_depth_field(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real,
+                           component: ti.template()) -> real:
+        """Bilinear value of ``component`` of depth field ``fid`` at (px, py), clamped at the grid's edges."""
         tx = (px - dmeta[fid, 0]) * dmeta[fid, DM_INV_DX]
         ty = (py - dmeta[fid, 1]) * dmeta[fid, DM_INV_DY]
         nx = ti.cast(dmeta[fid, 4], ti.i32)
         ny = ti.cast(dmeta[fid, 5], ti.i32)
-        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
-        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
-        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
-        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
-        fx = ti.cast(0.0, real)
-        fy = ti.cast(0.0, real)
-        if nx > 1:
-            fx = tx - ix
-        if ny > 1:
-            fy = ty - iy
-        ix1 = ti.min(ix + 1, nx - 1)
-        iy1 = ti.min(iy + 1, ny - 1)
-        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, 0] + fx * dgrid[fid, iy, ix1, 0])
-                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, 0] + fx * dgrid[fid, iy1, ix1, 0]))
+        ix, iy, ix1, iy1, fx, fy = grid_cell(tx, ty, nx, ny)
+        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, component] + fx * dgrid[fid, iy, ix1, component])
+                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, component] + fx * dgrid[fid, iy1, ix1, component]))
+
+    @ti.func
+    def sample_depth(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
+        """Bilinear depth (m) of depth field ``fid`` at (px, py)."""
+        return sample_depth_field(dgrid, dmeta, fid, px, py, 0)
 
     @ti.func
     def sample_columns(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
         """Bilinear column weight (component 1 of the depth field: confined.column_weight) at (px, py)."""
-        tx = (px - dmeta[fid, 0]) * dmeta[fid, DM_INV_DX]
-        ty = (py - dmeta[fid, 1]) * dmeta[fid, DM_INV_DY]
-        nx = ti.cast(dmeta[fid, 4], ti.i32)
-        ny = ti.cast(dmeta[fid, 5], ti.i32)
-        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
-        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
-        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
-        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
-        fx = ti.cast(0.0, real)
-        fy = ti.cast(0.0, real)
-        if nx > 1:
-            fx = tx - ix
-        if ny > 1:
-            fy = ty - iy
-        ix1 = ti.min(ix + 1, nx - 1)
-        iy1 = ti.min(iy + 1, ny - 1)
-        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, 1] + fx * dgrid[fid, iy, ix1, 1])
-                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, 1] + fx * dgrid[fid, iy1, ix1, 1]))
+        return sample_depth_field(dgrid, dmeta, fid, px, py, 1)
 
     @ti.func
     def depth_coefficients(p: ti.template(), depth: real):
