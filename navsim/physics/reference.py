@@ -120,11 +120,9 @@ def model(
     r0 = np.full(n, p[P["R0"]])
     sink_bow = sink_stern = np.zeros(n)
     if restricted:
-        fnh = U / np.sqrt(CW.GRAVITY * np.maximum(depth, 1e-3))
         if terms.squat:
             sink_bow, _mid, sink_stern, fast = CW.squat_m(U, depth, p[P["volume_l2"]] * L**2, L)
             limited = limited | fast
-        fnh = np.minimum(fnh, CW.SQUAT_MAX_DEPTH_FROUDE)
         if terms.shallow_resistance:
             r0 = r0 * CW.lackenby_resistance_factor(U, np.maximum(depth, p[P["depth_floor_m"]]),
                                                     p[P["midship_area"]], d)
