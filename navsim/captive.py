@@ -93,3 +93,40 @@ def captive(vessel: Vessel | str = "suezmax", *, speed_kn: float, depth_m: float
         "trim_m": bow - stern, "ukc_bow_m": depth_m - T - bow, "ukc_stern_m": depth_m - T - stern,
         "limited": bool(one["limited"]),
     }
+
+
+# --- published captive data to check the model against (FHR, SIMMAN 2014 KVLCC2 shallow-water PMM workbook,
+# test report WL2012R00_066; full-scale values, scale 1/75): whole-ship |Y'|, |N'| at +-4 deg static drift and
+# 7 kn (mean of both signs; hull + propeller at the 7-kn rpm + rudder at 0 deg), and mid-ship sinkage (m)
+# straight ahead. The 3.5 kn sinkage points come from sub-newton model forces and are the noisiest.
+FHR_KVLCC2_DRIFT = {1.8: (0.0375, 0.0148), 1.5: (0.0577, 0.0180), 1.2: (0.129, 0.0318)}
+FHR_KVLCC2_SINKAGE = {(1.8, 3.5): 0.030, (1.8, 5.6): 0.099, (1.8, 7.0): 0.157, (1.5, 3.5): 0.054,
+                      (1.5, 5.6): 0.125, (1.5, 7.0): 0.197, (1.2, 3.5): 0.067, (1.2, 5.6): 0.166, (1.2, 7.0): 0.259}
+
+
+def fhr_comparison(terms: PhysicsTerms = RESTRICTED_TERMS) -> dict[str, list[dict[str, float]]]:
+    """The model against :data:`FHR_KVLCC2_DRIFT` and :data:`FHR_KVLCC2_SINKAGE` (``python -m navsim.captive``)."""
+    draft = load_vessel("kvlcc2").draft_m
+    drift = []
+    for ht, (y_meas, n_meas) in FHR_KVLCC2_DRIFT.items():
+        runs = [captive("kvlcc2", speed_kn=7.0, depth_m=ht * draft, drift_deg=b, terms=terms) for b in (4.0, -4.0)]
+        y = sum(abs(r["Y_nd"]) for r in runs) / 2
+        n = sum(abs(r["N_nd"]) for r in runs) / 2
+        drift.append({"depth_to_draft": ht, "Y_measured": y_meas, "Y_model": y, "N_measured": n_meas, "N_model": n})
+    sinkage = [{"depth_to_draft": ht, "speed_kn": kn, "measured_m": m,
+                "model_m": captive("kvlcc2", speed_kn=kn, depth_m=ht * draft, terms=terms)["sinkage_mid_m"]}
+               for (ht, kn), m in sorted(FHR_KVLCC2_SINKAGE.items())]
+    return {"static_drift_4deg": drift, "midship_sinkage": sinkage}
+
+
+if __name__ == "__main__":  # pragma: no cover - a report
+    table = fhr_comparison()
+    print("KVLCC2, 7 kn, +-4 deg drift (FHR SIMMAN 2014, whole ship): h/T, Y' measured/model, N' measured/model")
+    for r in table["static_drift_4deg"]:
+        print(f"  {r['depth_to_draft']:.1f}  Y' {r['Y_measured']:.4f} / {r['Y_model']:.4f} "
+              f"({100 * (r['Y_model'] / r['Y_measured'] - 1):+.0f} %)  N' {r['N_measured']:.4f} / {r['N_model']:.4f} "
+              f"({100 * (r['N_model'] / r['N_measured'] - 1):+.0f} %)")
+    print("KVLCC2 mid-ship sinkage straight ahead (m): h/T, kn, measured / model")
+    for r in table["midship_sinkage"]:
+        print(f"  {r['depth_to_draft']:.1f}  {r['speed_kn']:4.1f}  {r['measured_m']:.3f} / {r['model_m']:.3f} "
+              f"({100 * (r['model_m'] / r['measured_m'] - 1):+.0f} %)")

@@ -300,3 +300,41 @@ def test_a_run_from_before_the_restricted_physics_stays_in_the_papers_model():
     shipped = Path(__file__).resolve().parents[1] / "algorithms" / "pilots" / "general"
     run = load_run_config(shipped).run  # trained before the restricted-water terms existed
     assert run.physics_terms() == PAPER_TERMS and run.grounding is False
+
+
+def test_the_training_step_is_no_less_accurate_in_restricted_water():
+    """Item 7 of the issue: dt = 2 s against 0.1 s, position error over 300 s, restricted against paper model."""
+    from navsim.physics.step_error import step_error
+
+    paper = step_error(PAPER_TERMS, n_vessels=4, orders=30)
+    restricted = step_error(RESTRICTED_TERMS, n_vessels=4, orders=30)
+    assert restricted["max_m"] <= paper["max_m"]  # the issue's rule: no larger than the paper model's error
+
+
+#: tolerances declared before the comparison was run (whole-ship forces +-20 %; mid-ship sinkage +-15 %, +-25 % at
+#: 3.5 kn); the points the model misses are recorded as strict expected failures, not widened bands
+_FHR_MISSES = {("drift", 1.2), ("sinkage", 1.8, 3.5)}
+_DRIFT_CASES = [pytest.param(ht, marks=pytest.mark.xfail(strict=True, reason="model -24 % Y', +30 % N' at h/T 1.2"))
+                if ("drift", ht) in _FHR_MISSES else ht for ht in (1.8, 1.5, 1.2)]
+_SINK_CASES = [pytest.param(ht, kn, marks=pytest.mark.xfail(strict=True, reason="model +32 % at h/T 1.8, 3.5 kn"))
+               if ("sinkage", ht, kn) in _FHR_MISSES else (ht, kn)
+               for ht in (1.8, 1.5, 1.2) for kn in (3.5, 5.6, 7.0)]
+
+
+@pytest.fixture(scope="module")
+def fhr_table():
+    from navsim.captive import fhr_comparison
+
+    return fhr_comparison()
+
+
+@pytest.mark.parametrize("ht", _DRIFT_CASES)
+def test_captive_static_drift_forces_against_fhr(fhr_table, ht):
+    r = next(r for r in fhr_table["static_drift_4deg"] if r["depth_to_draft"] == ht)
+    assert abs(r["Y_model"] / r["Y_measured"] - 1) <= 0.20 and abs(r["N_model"] / r["N_measured"] - 1) <= 0.20
+
+
+@pytest.mark.parametrize(("ht", "kn"), _SINK_CASES)
+def test_captive_midship_sinkage_against_fhr(fhr_table, ht, kn):
+    r = next(r for r in fhr_table["midship_sinkage"] if (r["depth_to_draft"], r["speed_kn"]) == (ht, kn))
+    assert abs(r["model_m"] / r["measured_m"] - 1) <= (0.25 if kn == 3.5 else 0.15)
