@@ -23,6 +23,8 @@ BUILTIN = {
     "apex-dqn": ("algorithms.apex.learner:ApexDQN", "Ape-X DQN: async actors, prioritized replay (the paper's)"),
     "ppo": ("algorithms.ppo:PPO", "proximal policy optimization (Schulman et al. 2017), the paper's baseline"),
     "autopilot": ("algorithms.autopilot:Autopilot", "line-of-sight PD track-keeping autopilot, gains searched"),
+    "sb3-dqn": ("algorithms.sb3_peers:SB3DQN", "Stable-Baselines3 DQN through the SB3 adapter (an outside peer)"),
+    "sb3-ppo": ("algorithms.sb3_peers:SB3PPO", "Stable-Baselines3 PPO through the SB3 adapter (an outside peer)"),
 }
 
 

@@ -6,7 +6,8 @@ Run directory layout::
     RUN/meta.json            versions, host, start time
     RUN/metrics.csv          one row per training iteration (every 1,000 experiences, paper IV-C)
     RUN/checkpoints/latest.pt  the last checkpoint (every K iterations, on Ctrl-C and at the end)
-    RUN/checkpoints/best.pt    the policy with the best periodic evaluation so far
+    RUN/checkpoints/best.pt    the latest policy with the best selection evaluation so far (the training
+                               scenarios' mean fraction, column select_fraction; never the test scenario E10)
     RUN/checkpoints/adopted.pt the first policy whose evaluation reached 95 % of the channel (paper IV-D)
     RUN/final_eval.json      the evaluation of the final policy (and when the policy was first adopted)
     RUN/tb/                  TensorBoard events, when tensorboard is installed

@@ -30,12 +30,16 @@ from channels.errors import NavsimError
 from navsim.files import atomic_write_text
 
 ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
+#: metrics.csv column of the selection evaluation: the greedy policy's mean full-channel fraction over the run's
+#: *training* scenarios (a run on generated channels: its validation channels). best.pt is chosen on it, never on
+#: the test scenario of the eval column (E10 is unseen in training, paper IV-D).
+SELECT_COLUMN = "select_fraction"
 BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
                 "epsilon", "env_steps_per_s")
 #: Episodes in the running means reward_mean_100 and episode_len_mean_100.
 WINDOW_EPISODES = 100
 #: TrainerState fields a checkpoint's driver entry holds only once they are set.
-_SET_LATER = ("best_eval", "adopted_at_env_steps", "adopted_at_wall_s")
+_SET_LATER = ("best_eval", "best_select", "adopted_at_env_steps", "adopted_at_wall_s")
 
 
 def _window() -> collections.deque:
@@ -47,8 +51,10 @@ class TrainerState:
     """Progress of a run since its start, kept across resumes.
 
     ``wall_s``: training time, s. ``returns`` / ``lengths``: the last 100 episodes' returns and lengths
-    (steps). ``last_eval`` / ``best_eval``: fraction of the channel reached by the greedy policy (0-1; NaN /
-    None before the first evaluation). ``adopted_at_*``: when an evaluation first reached ADOPTION_FRACTION.
+    (steps). ``last_eval`` / ``best_eval``: fraction of the channel reached by the greedy policy in the eval
+    scenario (0-1; NaN / None before the first evaluation); ``best_select``: the best selection evaluation
+    (:data:`SELECT_COLUMN`), the one best.pt follows. ``adopted_at_*``: when an evaluation first reached
+    ADOPTION_FRACTION.
     ``extra``: keys of a checkpoint's driver entry that this version does not know, written back unchanged.
     """
 
@@ -60,6 +66,7 @@ class TrainerState:
     lengths: collections.deque = field(default_factory=_window)
     last_eval: float = math.nan
     best_eval: float | None = None
+    best_select: float | None = None
     adopted_at_env_steps: int | None = None
     adopted_at_wall_s: float | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -96,7 +103,7 @@ class TrainResult:
 
 def metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
     """metrics.csv's header: the base columns, the evaluation column, then the learner's diagnostics."""
-    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}"]
+    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}", SELECT_COLUMN]
     for key in learner_cls.diagnostic_keys:
         if key not in cols:
             cols.append(key)
@@ -111,12 +118,21 @@ def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
 
     A run on generated channels: the mean fraction over its validation channels (never training channels).
     """
+    return evaluate_fractions(learner, run)[f"eval_fraction_{run.eval_scenario}"]
+
+
+def evaluate_fractions(learner: Learner, run: RunConfig) -> dict[str, float]:
+    """The periodic evaluation: the eval column (E10, a test scenario; :func:`evaluate_fraction`) and
+    :data:`SELECT_COLUMN`, the mean fraction over the run's training scenarios, sailed in the same batch at
+    dt = 0.1 s. A run on generated channels has one number for both: its validation channels' mean fraction."""
     from navsim.env.pool import mean_fraction_reached, validation_env
     from navsim.evaluation import evaluate_policy, evaluation_env, sail_full_channel
 
     pool = run.pool_settings()
     physics = run.physics_terms()
-    key = (run.channel, run.eval_scenario, run.eval_dt, run.seed, run.observation, run.rudder_set, pool, physics,
+    column = f"eval_fraction_{run.eval_scenario}"
+    scenarios = [run.eval_scenario, *run.scenarios]
+    key = (run.channel, tuple(scenarios), run.eval_dt, run.seed, run.observation, run.rudder_set, pool, physics,
            run.grounding)
     if pool is not None:
         if key not in _EVAL_ENVS:
@@ -125,14 +141,16 @@ def evaluate_fraction(learner: Learner, run: RunConfig) -> float:
                                              grounding=run.grounding)
         final, _ = sail_full_channel(_EVAL_ENVS[key], lambda obs: learner.act(obs, explore=False), record=False,
                                      seed=run.seed)
-        return mean_fraction_reached(final)
+        fraction = mean_fraction_reached(final)
+        return {column: fraction, SELECT_COLUMN: fraction}
     if key not in _EVAL_ENVS:
-        _EVAL_ENVS[key] = evaluation_env(run.channel, [run.eval_scenario], dt=run.eval_dt, record=False, seed=run.seed,
+        _EVAL_ENVS[key] = evaluation_env(run.channel, scenarios, dt=run.eval_dt, record=False, seed=run.seed,
                                          observation=run.observation, rudder_set=run.rudder_set, physics=physics,
                                          grounding=run.grounding)
-    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, [run.eval_scenario],
+    result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, scenarios,
                              dt=run.eval_dt, record=False, seed=run.seed, env=_EVAL_ENVS[key])
-    return float(result.summaries[0].fraction_reached)
+    fractions = [float(summary.fraction_reached) for summary in result.summaries]
+    return {column: fractions[0], SELECT_COLUMN: float(np.mean(fractions[1:]))}
 
 
 def _tensorboard(out: Path):
@@ -250,6 +268,11 @@ class Trainer:
 
     def _open_outputs(self) -> None:
         new_file = not self.metrics_path.exists()
+        if not new_file:  # a run from an older version keeps its own header (new columns are left out)
+            with self.metrics_path.open(newline="") as existing:
+                header = next(csv.reader(existing), None)
+            if header:
+                self.columns = header
         self._metrics_file = self.metrics_path.open("a", newline="")
         self._writer = csv.DictWriter(self._metrics_file, fieldnames=self.columns, extrasaction="ignore", restval="")
         if new_file:
@@ -288,13 +311,18 @@ class Trainer:
         return row
 
     def evaluate(self, row: dict[str, Any]) -> None:
-        """Evaluate the greedy policy into ``row``; save best.pt and, the first time it reaches the adoption
-        criterion (paper IV-D), adopted.pt."""
+        """Evaluate the greedy policy into ``row``; save best.pt when the selection evaluation (training
+        scenarios, :data:`SELECT_COLUMN`) is at least the best so far, so of equal scores the latest policy is
+        kept; and, the first time the eval scenario reaches the adoption criterion (paper IV-D), adopted.pt,
+        a record of when, never a selection."""
         s = self.state
-        s.last_eval = evaluate_fraction(self.learner, self.run_cfg)
-        row[self.eval_column] = s.last_eval
-        if s.last_eval > (-1.0 if s.best_eval is None else s.best_eval):
-            s.best_eval = s.last_eval
+        fractions = evaluate_fractions(self.learner, self.run_cfg)
+        s.last_eval = fractions[self.eval_column]
+        row.update(fractions)
+        s.best_eval = s.last_eval if s.best_eval is None else max(s.best_eval, s.last_eval)
+        select = fractions[SELECT_COLUMN]
+        if s.best_select is None or select >= s.best_select:
+            s.best_select = select
             self.save_checkpoint("best")
         if s.last_eval >= ADOPTION_FRACTION and s.adopted_at_env_steps is None:
             s.adopted_at_env_steps = s.env_steps
@@ -327,9 +355,9 @@ class Trainer:
         """final_eval.json: the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's
         last point), with the best evaluation and when the policy was first adopted."""
         s = self.state
-        final = {"iteration": s.iteration, "env_steps": s.env_steps, "wall_s": s.wall_s,
-                 self.eval_column: evaluate_fraction(self.learner, self.run_cfg),
-                 "best_eval_fraction": s.best_eval, "adopted_at_env_steps": s.adopted_at_env_steps,
+        fractions = evaluate_fractions(self.learner, self.run_cfg)
+        final = {"iteration": s.iteration, "env_steps": s.env_steps, "wall_s": s.wall_s, **fractions,
+                 "best_eval_fraction": s.best_eval, "best_select_fraction": s.best_select, "adopted_at_env_steps": s.adopted_at_env_steps,
                  "adopted_at_wall_s": s.adopted_at_wall_s}
         s.last_eval = final[self.eval_column]
         atomic_write_text(self.out / "final_eval.json", json.dumps(final, indent=2))

@@ -1,5 +1,5 @@
-"""What ``navsim figures`` trains: the ``quick``, ``paper-core`` and ``paper`` profiles, as data, and their time
-estimate.
+"""What ``navsim figures`` trains: the ``quick``, ``session``, ``paper-core`` and ``paper`` profiles, as data, and
+their time estimate.
 
 A :class:`Profile` lists, per learner, the seeds, the budget in experiences and the settings handed to
 :func:`algorithms.runner.resolve_config` (``settings``: learner or run keys, as ``--set`` takes them).
@@ -10,8 +10,14 @@ run defaults (Porto Sudeste, E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 
 paper, FQI, tabular Q-learning and the autopilot with three seeds each at their learners' own default
 budgets. ``paper-core`` is the paper's experiment for Ape-X DQN and PPO at the same budget with one seed of
 each baseline (FQI on a reduced budget); it made the committed outputs in ``paper_figures/output/``, under its
-earlier name ``session``. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds of
-Ape-X, PPO and Q-learning so the mean +- std path is exercised, one of FQI and the autopilot.
+earlier name ``session`` (before the ``session`` profile below existed). ``session`` is what one 2-core session
+can train: the comparison at a sixth of the paper's budget (1e6 experiences, the epsilon decay scaled with it to the
+first third, as the paper's 2e6 of 6e6), three seeds of Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO,
+one seed of each baseline. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds
+of Ape-X, PPO and Q-learning so the mean +- std path is exercised, one of FQI and the autopilot.
+
+The Ape-X and PPO settings that depart from the paper come from the tuning record
+(:mod:`paper_figures.tuning`), chosen on the training scenarios only.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from pathlib import Path
 from algorithms.registry import get_learner_class
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from navsim.timing import EVAL_DT_S
+from paper_figures.tuning import chosen_settings
 
 #: The Table 4 wind variants of E08 (paper Fig. 21) and the other unseen scenarios (Fig. 22).
 WIND_VARIANTS = ("E08WM20-", "E08WM20+", "E08WD250", "E08WD290")
@@ -99,8 +106,8 @@ PAPER = Profile(
     description="paper IV-D: Ape-X DQN and PPO, 3 trials x 6e6 experiences on E04/E08/F04/F08; baselines beyond "
                 "the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds each",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
-        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
+        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
         AlgoPlan("fqi", (0, 1, 2)),
         AlgoPlan("q-learning", (0, 1, 2)),
         AlgoPlan("autopilot", (0, 1, 2)),
@@ -122,24 +129,47 @@ QUICK = Profile(
     run_settings={"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "5"},
 )
 
-#: Called ``session`` earlier (the committed outputs in paper_figures/output/ were made under that name).
+#: Called ``session`` before the ``session`` profile below existed.
 PAPER_CORE = Profile(
     name="paper-core",
     description="the paper's IV-D runs of Ape-X DQN and PPO, 3 trials x 6e6 experiences each, and one seed of "
                 "each baseline: FQI (6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular "
                 "Q-learning (6e6) and the autopilot (1e6)",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
-        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
+        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
         AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
         AlgoPlan("q-learning", (0,), PAPER_BUDGET_EXPERIENCES, {"eval_every_iterations": "200"}),
         AlgoPlan("autopilot", (0,)),
     ),
 )
 
-PROFILES: dict[str, Profile] = {p.name: p for p in (QUICK, PAPER, PAPER_CORE)}
-#: Earlier names of profiles, for the records of runs made under them.
-FORMER_NAMES: dict[str, str] = {"paper-core": "session"}
+#: The session profile's budget: a sixth of the paper's 6e6 experiences per run.
+SESSION_BUDGET = 1_000_000
+#: Epsilon decays over the first third of the budget, as the paper's 2e6 of 6e6 (Fig. 12).
+SESSION_EPSILON = {"epsilon_decay_steps": str(SESSION_BUDGET // 3)}
+#: The peers train longer than Ape-X so that their curves cover both Ape-X's experience budget and its wall time
+#: (SB3 DQN collects about 3x faster here than Ape-X; SB3 PPO more slowly, so its budget is the same).
+SESSION_PEER_BUDGET = {"sb3-dqn": 4 * SESSION_BUDGET, "sb3-ppo": SESSION_BUDGET}
+SESSION = Profile(
+    name="session",
+    description="what one 2-core session trains: Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO, "
+                "3 seeds x 1e6 experiences (a sixth of the paper's budget; epsilon over its first third; SB3 DQN "
+                "to 4e6 so its curve covers Ape-X's wall time), on E04/E08/F04/F08; one seed each of FQI (6e4 "
+                "experiences), tabular Q-learning (1e6) and the autopilot (1e6)",
+    algos=(
+        AlgoPlan("apex-dqn", (0, 1, 2), SESSION_BUDGET, {**SESSION_EPSILON, **chosen_settings("apex-dqn")}),
+        AlgoPlan("ppo", (0, 1, 2), SESSION_BUDGET, chosen_settings("ppo")),
+        AlgoPlan("sb3-dqn", (0, 1, 2), SESSION_PEER_BUDGET["sb3-dqn"],
+                 {"epsilon_decay_steps": SESSION_EPSILON["epsilon_decay_steps"]}),
+        AlgoPlan("sb3-ppo", (0, 1, 2), SESSION_PEER_BUDGET["sb3-ppo"]),
+        AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
+        AlgoPlan("q-learning", (0,), SESSION_BUDGET, {"eval_every_iterations": "200"}),
+        AlgoPlan("autopilot", (0,)),
+    ),
+)
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (QUICK, SESSION, PAPER, PAPER_CORE)}
 #: Where ``navsim figures`` writes the figures of the paper-scale profiles (the committed outputs).
 OUTPUT_DIR = Path("paper_figures") / "output"
 
@@ -254,8 +284,12 @@ def default_runs_dir(profile: Profile) -> Path:
     return Path("runs") / f"figures-{profile.name}"
 
 
+#: the profiles whose figures are the committed outputs
+PAPER_SCALE = ("session", "paper-core", "paper")
+
+
 def default_out_dir(profile: Profile) -> Path:
     """:data:`OUTPUT_DIR` (``paper_figures/output``, the committed outputs) for the paper-scale profiles
-    (``paper``, ``paper-core``); ``runs/figures-<profile>/figures`` for ``quick``, so a smoke test never
+    (:data:`PAPER_SCALE`); ``runs/figures-<profile>/figures`` for ``quick``, so a smoke test never
     overwrites them."""
-    return OUTPUT_DIR if profile.name in ("paper", "paper-core") else default_runs_dir(profile) / "figures"
+    return OUTPUT_DIR if profile.name in PAPER_SCALE else default_runs_dir(profile) / "figures"

@@ -23,7 +23,6 @@ from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
 from paper_figures.fig_training import ADOPTION_FRACTION, adoption_steps, aggregate
 from paper_figures.fig_transit import PAPER_DRIFT_LIMIT_DEG, PAPER_MIN_DISTANCE_M, PAPER_SOG_RANGE_MPS
-from paper_figures.profiles import FORMER_NAMES
 from paper_figures.style import algo_label
 
 AGREES, DIFFERS, MISSING = "agrees", "DIFFERS", "not available"
@@ -298,13 +297,6 @@ def _training_rows(ctx: FigureContext) -> list[str]:
     return rows
 
 
-def _former_name(name: str) -> str:
-    """A note naming the profile's earlier name, which runs and outputs made before the rename carry."""
-    old = FORMER_NAMES.get(name)
-    return (f" (`{name}` was called `{old}` earlier; runs and outputs made under that name, e.g. in "
-            f"`runs/figures-{old}`, are of the same profile.)") if old else ""
-
-
 def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Sequence, path: Path) -> Path:
     """The results table and the figure gallery; figures are linked relative to ``path``."""
     claims = compute_claims(ctx)
@@ -314,7 +306,7 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
         "",
         f"Written by `navsim figures --profile {profile.name}` on {time.strftime('%Y-%m-%d %H:%M')} "
         f"({platform.node()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}). "
-        f"Profile `{profile.name}`: {profile.description}.{_former_name(profile.name)}",
+        f"Profile `{profile.name}`: {profile.description}.",
         "",
         "Every figure is drawn from the data file beside it (CSV or NPZ, computed by the command from the runs and "
         "evaluations listed here); nothing in this table is typed in. The channel is an approximate reconstruction "

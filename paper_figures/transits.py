@@ -1,7 +1,8 @@
 """Full-channel transits of one trained policy (paper Figs. 16-23), evaluated once and cached.
 
-The policy is the best available one of the profile's evaluation learner (Ape-X DQN), first seed:
-``checkpoints/best.pt`` when the run has one, else ``checkpoints/latest.pt`` (the final policy). It sails
+The policy is the final one (``checkpoints/latest.pt``) of the profile's evaluation learner (Ape-X DQN), first
+seed: no checkpoint is chosen on a scenario the transits then judge (best.pt of runs made before the selection
+evaluation was chosen on E10, a test scenario). It sails
 E08 and the eight unseen scenarios at dt = 0.1 s in one batch (:func:`navsim.evaluation.evaluate_policy`).
 The result is saved beside the figures as ``evaluation.csv`` / ``evaluation.npz`` (the evaluation runner's
 own format) plus ``evaluation.json`` (per-vessel summaries and the cache key: run, checkpoint size and
@@ -64,9 +65,8 @@ class TransitData:
 
 
 def policy_checkpoint(run_dir: Path) -> Path:
-    """``checkpoints/best.pt`` if the run has one, else ``checkpoints/latest.pt``."""
-    best = Path(run_dir) / "checkpoints" / "best.pt"
-    return best if best.is_file() else Path(run_dir) / "checkpoints" / "latest.pt"
+    """``checkpoints/latest.pt``: the final policy of the run."""
+    return Path(run_dir) / "checkpoints" / "latest.pt"
 
 
 def _cache_key(run_dir: Path, checkpoint: Path, scenarios: Sequence[str], dt: float) -> dict[str, Any]:
