@@ -357,7 +357,8 @@ class Trainer:
         s = self.state
         fractions = evaluate_fractions(self.learner, self.run_cfg)
         final = {"iteration": s.iteration, "env_steps": s.env_steps, "wall_s": s.wall_s, **fractions,
-                 "best_eval_fraction": s.best_eval, "best_select_fraction": s.best_select, "adopted_at_env_steps": s.adopted_at_env_steps,
+                 "best_eval_fraction": s.best_eval, "best_select_fraction": s.best_select,
+                 "adopted_at_env_steps": s.adopted_at_env_steps,
                  "adopted_at_wall_s": s.adopted_at_wall_s}
         s.last_eval = final[self.eval_column]
         atomic_write_text(self.out / "final_eval.json", json.dumps(final, indent=2))

@@ -23,10 +23,13 @@ from paper_figures.style import algo_colour, algo_label, figure_grid, save_figur
 #: paper IV-D: "the policy can be adopted as soon as the evaluation satisfies ... 95 % of the channel"
 GRID_POINTS = 400
 PAPER_PAIR = ("apex-dqn", "ppo")
+#: the outside peers (algorithms.sb3_peers): drawn beside the paper's pair where a profile trains them
+PEERS = ("sb3-dqn", "sb3-ppo")
+COMPARISON = PAPER_PAIR + PEERS
 #: learners whose episodes are segment episodes (comparable rewards and lengths); the autopilot's search
 #: episodes are full-channel transits, drawn in its own figure
-SEGMENT_LEARNERS = ("apex-dqn", "ppo", "fqi", "q-learning")
-ALL_LEARNERS = ("apex-dqn", "ppo", "fqi", "q-learning", "autopilot")
+SEGMENT_LEARNERS = ("apex-dqn", "ppo", *PEERS, "fqi", "q-learning")
+ALL_LEARNERS = ("apex-dqn", "ppo", *PEERS, "fqi", "q-learning", "autopilot")
 
 SIZES = {
     "fig12": (7.0, 4.2), "fig13": (7.5, 4.6), "fig14": (7.5, 4.6), "fig15": (7.5, 4.6),
@@ -69,14 +72,26 @@ def first_reaching(run: RunData, column: str, level: float) -> float:
     return float(run.metrics["env_steps"][hits[0]]) if len(hits) else math.nan
 
 
-def _long_table(ctx: FigureContext, algos: list[str], column_of) -> dict[str, list]:
+def _long_table(ctx: FigureContext, algos: list[str], column_of, x_max: float = math.inf) -> dict[str, list]:
     out: dict[str, list] = {"algo": [], "env_steps": [], "mean": [], "std": [], "n_seeds": []}
     for algo in algos:
         agg = aggregate(ctx.runs_of(algo), column_of(algo))
-        out["algo"] += [algo] * len(agg["env_steps"])
+        keep = agg["env_steps"] <= x_max
+        out["algo"] += [algo] * int(keep.sum())
         for key in ("env_steps", "mean", "std", "n_seeds"):
-            out[key] += agg[key].tolist()
+            out[key] += agg[key][keep].tolist()
     return out
+
+
+def comparison_budget(ctx: FigureContext, algos: list[str]) -> tuple[float, str]:
+    """Figs. 13-15 draw the peers up to the paper pair's experience budget (their runs may be longer, to cover
+    Ape-X's wall time): (largest env_steps of the pair's runs, the caption's sentence); (inf, "") without peers."""
+    pair = [a for a in algos if a in PAPER_PAIR]
+    if not pair or not any(a in PEERS for a in algos):
+        return math.inf, ""
+    budget = max(r.env_steps for a in pair for r in ctx.runs_of(a))
+    return float(budget), (f" The SB3 peers are drawn to the same {budget:,} experiences (their longer runs count "
+                           f"in the results table's wall-clock comparison).")
 
 
 def _eval_column(ctx: FigureContext, algo: str) -> str:
@@ -111,9 +126,10 @@ def _band_figure(ctx: FigureContext, key: str, stem: str, algos: list[str], colu
                  extra_meta: dict | None = None, draw=None) -> FigureOutput:
     if not algos:
         raise MissingInputError(f"{stem}: none of the learners it draws has a loaded run")
-    caption = f"{title}. {ctx.training_caption(algos)}"
+    x_max, note = comparison_budget(ctx, algos) if key in ("fig13", "fig14", "fig15") else (math.inf, "")
+    caption = f"{title}. {ctx.training_caption(algos)}" + (f".{note}" if note else "")
     meta = {"figure": stem, "caption": caption, "ylabel": ylabel, "title": title, **(extra_meta or {})}
-    data = write_table(ctx.path(stem, ".csv"), _long_table(ctx, algos, column_of), meta)
+    data = write_table(ctx.path(stem, ".csv"), _long_table(ctx, algos, column_of, x_max), meta)
     png = ctx.path(stem, ".png")
     (draw or draw_band_figure)(data, png, SIZES[key])
     return FigureOutput(key, png, data, caption)
@@ -143,14 +159,14 @@ def fig12_epsilon(ctx: FigureContext) -> FigureOutput:
 
 def fig13_reward(ctx: FigureContext) -> FigureOutput:
     """Fig. 13: average accumulated reward per episode (100-episode moving average), Ape-X vs PPO."""
-    return _band_figure(ctx, "fig13", "fig13_reward", ctx.available(PAPER_PAIR), lambda a: "reward_mean_100",
+    return _band_figure(ctx, "fig13", "fig13_reward", ctx.available(COMPARISON), lambda a: "reward_mean_100",
                         "accumulated reward per episode (-), 100-episode moving average",
                         "Average accumulated reward per episode (paper Fig. 13)")
 
 
 def fig14_episode_length(ctx: FigureContext) -> FigureOutput:
     """Fig. 14: average episode length (100-episode moving average), Ape-X vs PPO."""
-    return _band_figure(ctx, "fig14", "fig14_episode_length", ctx.available(PAPER_PAIR),
+    return _band_figure(ctx, "fig14", "fig14_episode_length", ctx.available(COMPARISON),
                         lambda a: "episode_len_mean_100", f"{EPISODE_LENGTH_LABEL}, 100-episode moving average",
                         "Average episode length (paper Fig. 14)")
 
@@ -169,8 +185,11 @@ def adoption_steps(ctx: FigureContext, algos: list[str]) -> dict[str, dict[str, 
 
 def _eval_figure(ctx: FigureContext, key: str, stem: str, algos: list[str], title: str) -> FigureOutput:
     scenario = ctx.runs_of(algos[0])[0].eval_scenario if algos else "E10"
+    x_max = comparison_budget(ctx, algos)[0] if key == "fig15" else math.inf
+    adoption = {algo: {seed: (v if v is not None and v <= x_max else None) for seed, v in seeds.items()}
+                for algo, seeds in adoption_steps(ctx, algos).items()}  # markers inside the drawn range only
     meta = {"hline": ADOPTION_FRACTION, "hline_label": f"adoption condition: {ADOPTION_FRACTION:.0%} of the channel",
-            "adoption_json": json.dumps(adoption_steps(ctx, algos))}
+            "adoption_json": json.dumps(adoption)}
     return _band_figure(ctx, key, stem, algos, lambda a: _eval_column(ctx, a),
                         f"fraction of the channel reached in {scenario} (-)", title, meta, draw=draw_eval_figure)
 
@@ -197,7 +216,7 @@ def draw_eval_figure(data_path, png_path, size: tuple[float, float]) -> None:
 
 def fig15_eval_fraction(ctx: FigureContext) -> FigureOutput:
     """Fig. 15: fraction of the channel reached by the periodic greedy evaluation in E10, with the 95 % line."""
-    return _eval_figure(ctx, "fig15", "fig15_eval_fraction", ctx.available(PAPER_PAIR),
+    return _eval_figure(ctx, "fig15", "fig15_eval_fraction", ctx.available(COMPARISON),
                         "Fraction of the channel reached by the periodic greedy evaluation (paper Fig. 15)")
 
 

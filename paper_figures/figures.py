@@ -28,7 +28,8 @@ from paper_figures.profiles import PROFILES, Profile, default_out_dir, default_r
 from paper_figures.transits import ensure_transits
 
 README_KEY = "readme"
-ALL = ("apex-dqn", "ppo", "fqi", "q-learning", "autopilot")
+ALL = ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo", "fqi", "q-learning", "autopilot")
+COMPARISON = ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo")
 
 
 class FiguresError(NavsimError):
@@ -67,11 +68,11 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("fig12", "fig12_epsilon", "exploration epsilon", True, fig_training.fig12_epsilon,
                fig_training.SIZES["fig12"], runs=ALL),
     FigureSpec("fig13", "fig13_reward", "average accumulated reward, Ape-X vs PPO", True, fig_training.fig13_reward,
-               fig_training.SIZES["fig13"], runs=("apex-dqn", "ppo")),
+               fig_training.SIZES["fig13"], runs=COMPARISON),
     FigureSpec("fig14", "fig14_episode_length", "average episode length, Ape-X vs PPO", True,
-               fig_training.fig14_episode_length, fig_training.SIZES["fig14"], runs=("apex-dqn", "ppo")),
+               fig_training.fig14_episode_length, fig_training.SIZES["fig14"], runs=COMPARISON),
     FigureSpec("fig15", "fig15_eval_fraction", "fraction of the channel reached in E10", True,
-               fig_training.fig15_eval_fraction, fig_training.SIZES["fig15"], runs=("apex-dqn", "ppo")),
+               fig_training.fig15_eval_fraction, fig_training.SIZES["fig15"], runs=COMPARISON),
     FigureSpec("fig16", "fig16_trajectory_{scenario}", "trajectory in E08", True, fig_transit.fig16_trajectory,
                fig_transit.SIZES["fig16"], transits=True),
     FigureSpec("fig17", "fig17_margin_distance_{scenario}", "minimum distance to the margins in E08", True,

@@ -5,12 +5,12 @@ A :class:`Profile` lists, per learner, the seeds, the budget in experiences and 
 :func:`algorithms.runner.resolve_config` (``settings``: learner or run keys, as ``--set`` takes them).
 Run directories are ``<runs>/<algo>-s<seed>``.
 
-``paper`` is the paper's IV-D experiment: Ape-X DQN and PPO, three trials each, 6e6 experiences, the
-run defaults (Porto Sudeste, E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 iterations); beyond the
-paper, FQI, tabular Q-learning and the autopilot with three seeds each at their learners' own default
-budgets. ``paper-core`` is the paper's experiment for Ape-X DQN and PPO at the same budget with one seed of
-each baseline (FQI on a reduced budget); it made the committed outputs in ``paper_figures/output/``, under its
-earlier name ``session`` (before the ``session`` profile below existed). ``session`` is what one 2-core session
+``paper`` is the paper's IV-D experiment with seed statistics: Ape-X DQN, PPO and the outside peers SB3 DQN and
+SB3 PPO, five seeds each (the paper ran three trials), 6e6 experiences, the run defaults (Porto Sudeste,
+E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 iterations); beyond the paper, FQI, tabular Q-learning and the
+autopilot with three seeds each at their learners' own default budgets. ``paper-core`` is the paper's experiment
+for Ape-X DQN and PPO, three trials at the same budget, with one seed of each baseline (FQI on a reduced budget);
+it was called ``session`` before the ``session`` profile below existed. ``session`` is what one 2-core session
 can train: the comparison at a sixth of the paper's budget (1e6 experiences, the epsilon decay scaled with it to the
 first third, as the paper's 2e6 of 6e6), three seeds of Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO,
 one seed of each baseline. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds
@@ -103,11 +103,15 @@ class Profile:
 
 PAPER = Profile(
     name="paper",
-    description="paper IV-D: Ape-X DQN and PPO, 3 trials x 6e6 experiences on E04/E08/F04/F08; baselines beyond "
-                "the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds each",
+    description="paper IV-D at 6e6 experiences on E04/E08/F04/F08 with 5 seeds (the paper ran 3 trials) of Ape-X "
+                "DQN, PPO and the outside peers SB3 DQN (to 2.4e7, to cover Ape-X's wall time) and SB3 PPO; "
+                "baselines beyond the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds "
+                "each",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
-        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
+        AlgoPlan("apex-dqn", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
+        AlgoPlan("ppo", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
+        AlgoPlan("sb3-dqn", (0, 1, 2, 3, 4), 4 * PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("sb3-ppo", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES),
         AlgoPlan("fqi", (0, 1, 2)),
         AlgoPlan("q-learning", (0, 1, 2)),
         AlgoPlan("autopilot", (0, 1, 2)),
@@ -199,6 +203,23 @@ THROUGHPUT: dict[tuple[str, str], Throughput] = {
     ("paper", "q-learning"): Throughput(6_000_640 / 271.2, "runs/qlearning-paper4-s0: 6,000,640 experiences in 271 s "
                                         "(evaluation every 200 iterations)", eval_included=False),
     ("paper", "autopilot"): Throughput(1_000_800 / 168.5, "runs/autopilot-s0: 1,000,800 experiences in 169 s"),
+    ("paper", "sb3-dqn"): Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-s0..2: 4,000,768 "
+                                     "experiences in 233-279 s each"),
+    ("paper", "sb3-ppo"): Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 "
+                                     "experiences in 284-300 s each"),
+    ("session", "apex-dqn"): Throughput(3 * 1_000_448 / 346.8, "runs/figures-session/apex-dqn-s0..2: 1,000,448 "
+                                        "experiences in 110-119 s each (replay ratio 4)"),
+    ("session", "ppo"): Throughput(3 * 1_000_448 / 640.5, "runs/figures-session/ppo-s0..2: 1,000,448 experiences in "
+                                   "201-231 s each"),
+    ("session", "sb3-dqn"): Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-s0..2: 4,000,768 "
+                                       "experiences in 233-279 s each"),
+    ("session", "sb3-ppo"): Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 "
+                                       "experiences in 284-300 s each"),
+    ("session", "fqi"): Throughput(60_416 / 166.1, "runs/figures-session/fqi-s0: 60,416 experiences in 166 s"),
+    ("session", "q-learning"): Throughput(1_000_448 / 19.9, "runs/figures-session/q-learning-s0: 1,000,448 "
+                                          "experiences in 20 s (evaluation every 200 iterations)"),
+    ("session", "autopilot"): Throughput(1_000_582 / 68.2, "runs/figures-session/autopilot-s0: 1,000,582 experiences "
+                                         "in 68 s"),
     ("quick", "apex-dqn"): Throughput(2_000.0, "quick profile, measured (sync mode)"),
     ("quick", "ppo"): Throughput(2_000.0, "quick profile, measured"),
     ("quick", "fqi"): Throughput(1_200.0, "quick profile, measured"),
@@ -234,6 +255,8 @@ def estimate_run(profile: Profile, plan: AlgoPlan, seed: int, done_steps: int = 
     if measured is not None:
         return RunEstimate(plan.algo, seed, remaining, remaining / measured[0], measured[1])
     known = THROUGHPUT.get((profile.name, plan.algo))
+    if known is None and profile.name == "paper-core":  # the same learners and budgets as the paper profile
+        known = THROUGHPUT.get(("paper", plan.algo))
     if known is None:
         return RunEstimate(plan.algo, seed, remaining, math.nan, "no measured throughput")
     seconds = remaining / known.experiences_per_s

@@ -21,18 +21,34 @@ import numpy as np
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
-from paper_figures.fig_training import ADOPTION_FRACTION, adoption_steps, aggregate
+from paper_figures.fig_training import ADOPTION_FRACTION
 from paper_figures.fig_transit import PAPER_DRIFT_LIMIT_DEG, PAPER_MIN_DISTANCE_M, PAPER_SOG_RANGE_MPS
+from paper_figures.seed_stats import (
+    AGREES,
+    DIFFERS,
+    INCONCLUSIVE,
+    Rule,
+    RuleResult,
+    apply_rule,
+    first_time,
+    fmt_median_ci,
+    fmt_value,
+    median_ci,
+    ranking_verdict,
+    sustained_time,
+)
 from paper_figures.style import algo_label
 
-AGREES, DIFFERS, MISSING = "agrees", "DIFFERS", "not available"
+MISSING = "not available"
 #: paper IV-D: 6e6 experiences in less than 1 h 30 min on 48 cores
 PAPER_BUDGET, PAPER_HOURS, PAPER_CORES = PAPER_BUDGET_EXPERIENCES, 1.5, 48
 #: SOG agreement rule: both ends of our range within this of the paper's
 SOG_TOLERANCE_MPS = 0.3
 #: human-like rudder: typical pilot practice (our assumption, unverified), "fewer than ~2-4 commands per minute"
 RUDDER_CHANGES_PER_MIN = (2.0, 4.0)
-#: convergence: experiences until the mean reward curve first reaches this share of its final level
+#: the safe distance of every transit claim: the lower end of the paper's acceptable 0.5-1 beam (Fig. 17)
+SAFE_MARGIN_BEAMS = 0.5
+#: convergence: experiences until a reward curve first covers this share of its rise
 CONVERGENCE_SHARE = 0.9
 
 
@@ -54,34 +70,98 @@ def _runs_text(runs) -> str:
     return ", ".join(str(r.run_dir) for r in runs)
 
 
+def _eval_column(runs) -> str:
+    return runs[0].eval_column
+
+
+def _curve(run, column: str) -> tuple[np.ndarray, np.ndarray]:
+    return run.metrics["env_steps"], run.metrics.get(column, np.full(len(run.metrics["env_steps"]), np.nan))
+
+
+def adoption_rules(column: str) -> tuple[Rule, ...]:
+    """Fig. 15 ("Ape-X reaches 95 % of the channel in E10 before PPO"): two readings of "reaches"."""
+    level = ADOPTION_FRACTION
+    return (
+        Rule("first", f"experiences until the first periodic evaluation >= {level:.0%} (the paper's wording)",
+             lambda r: first_time(*_curve(r, column), level)),
+        Rule("sustained", f"experiences from which every later evaluation stays >= {level:.0%} (adoptable for good)",
+             lambda r: sustained_time(*_curve(r, column), level)),
+    )
+
+
+def _final_reward(run) -> float:
+    """Mean of the last 10 % of a run's rows of the 100-episode mean reward."""
+    reward = run.metrics.get("reward_mean_100", np.zeros(0))
+    finite = reward[np.isfinite(reward)]
+    return float(np.mean(finite[int(0.9 * len(finite)):])) if len(finite) else math.nan
+
+
+def _start_reward(run) -> float:
+    reward = run.metrics.get("reward_mean_100", np.zeros(0))
+    finite = reward[np.isfinite(reward)]
+    return float(finite[0]) if len(finite) else math.nan
+
+
+def convergence_rules(runs_a, runs_b) -> tuple[Rule, ...]:
+    """Fig. 13 ("PPO converges more slowly"): its own rise, and a level both learners reach."""
+    share = CONVERGENCE_SHARE
+
+    def own_rise(run) -> float:
+        start, final = _start_reward(run), _final_reward(run)
+        x, y = _curve(run, "reward_mean_100")
+        return first_time(x, y, start + share * (final - start), below=final < start)
+
+    start = float(np.median([_start_reward(r) for r in (*runs_a, *runs_b)]))
+    finals = min(float(np.median([_final_reward(r) for r in runs])) for runs in (runs_a, runs_b))
+    common = start + share * (finals - start)
+    return (
+        Rule("own rise", f"experiences until the run's reward covers {share:.0%} of its own rise (start to the mean "
+                         f"of its last 10 %)", own_rise),
+        Rule("common level", f"experiences until the run's reward reaches {common:.2f}: {share:.0%} of the way from "
+                             f"the median start ({start:.2f}) to the lower learner's median final reward "
+                             f"({finals:.2f})", lambda r: first_time(*_curve(r, "reward_mean_100"), common)),
+    )
+
+
+def _rule_text(result: RuleResult, label_a: str, label_b: str) -> str:
+    unit = result.rule.unit
+    seeds_a = ", ".join(fmt_value(v, unit) for v in result.values_a)
+    seeds_b = ", ".join(fmt_value(v, unit) for v in result.values_b)
+    return (f"rule '{result.rule.name}' ({result.rule.description}): {label_a} median "
+            f"{fmt_median_ci(result.a, unit)} (seeds {seeds_a}); {label_b} {fmt_median_ci(result.b, unit)} "
+            f"(seeds {seeds_b}); {'separated' if result.separated else 'CIs overlap'}")
+
+
+def _ranking_claim(title: str, paper: str, figures: tuple[str, ...], results: list[RuleResult], extra: str,
+                   runs) -> Claim:
+    label_a, label_b = algo_label("apex-dqn"), algo_label("ppo")
+    verdict = ranking_verdict(results)
+    firsts = ", ".join(f"'{r.rule.name}': {'Ape-X' if r.a_first else 'PPO'} first" for r in results)
+    if verdict == AGREES:
+        reason = "every rule puts Ape-X first and at least one separates the seeds"
+    elif verdict == DIFFERS:
+        reason = "every rule puts PPO first (or level) and at least one separates the seeds"
+    elif len({r.a_first for r in results}) > 1:
+        reason = "the rules disagree"
+    else:
+        reason = "no rule separates the learners beyond their seed spread (the CIs overlap)"
+    ours = " | ".join(_rule_text(r, label_a, label_b) for r in results) + (f" | {extra}" if extra else "")
+    return Claim(title, paper, ours, f"{verdict}: {reason} ({firsts})", _runs_text(runs), figures)
+
+
 def claim_adoption(ctx: FigureContext) -> Claim:
-    pair = ("apex-dqn", "ppo")
     figures = ("fig15",)
     title = "Ape-X DQN reaches 95 % of the channel in E10 (periodic greedy evaluation) before PPO"
     paper = "Ape-X first (Fig. 15)"
-    if not all(ctx.runs.get(a) for a in pair):
+    if not (ctx.runs.get("apex-dqn") and ctx.runs.get("ppo")):
         return Claim(title, paper, "Ape-X or PPO runs missing", MISSING, "", figures)
-    steps = adoption_steps(ctx, list(pair))
-    parts, first = [], {}
-    for algo in pair:
-        runs = ctx.runs_of(algo)
-        column = runs[0].eval_column
-        best = max((float(np.nanmax(r.metrics[column])) if np.isfinite(r.metrics.get(column, [np.nan])).any()
-                    else math.nan for r in runs), default=math.nan)
-        hits = [v for v in steps[algo].values() if v is not None]
-        first[algo] = min(hits) if hits else math.inf
-        per_seed = "; ".join(f"s{s}: {_fmt_steps(v)}" for s, v in steps[algo].items())
-        parts.append(f"{algo_label(algo)}: {len(hits)} of {len(runs)} seeds reached {ADOPTION_FRACTION:.0%} "
-                     f"({per_seed}); best evaluation {best:.2f}")
-    apex, ppo = first["apex-dqn"], first["ppo"]
-    if math.isinf(apex) and math.isinf(ppo):
-        verdict = f"{DIFFERS}: neither reached {ADOPTION_FRACTION:.0%} within the budget"
-    elif apex < ppo:
-        verdict = f"{AGREES}: Ape-X first at {_fmt_steps(apex)} experiences (PPO: {_fmt_steps(ppo)})"
-    else:
-        verdict = f"{DIFFERS}: PPO first at {_fmt_steps(ppo)} experiences (Ape-X: {_fmt_steps(apex)})"
-    runs = ctx.runs_of("apex-dqn") + ctx.runs_of("ppo")
-    return Claim(title, paper, ". ".join(parts), verdict, _runs_text(runs), figures)
+    runs_a, runs_b = ctx.runs_of("apex-dqn"), ctx.runs_of("ppo")
+    column = _eval_column(runs_a)
+    results = [apply_rule(rule, runs_a, runs_b) for rule in adoption_rules(column)]
+    best = "; ".join(f"best {column.removeprefix('eval_fraction_')} evaluation per seed, {algo_label(a)}: "
+                     + ", ".join(f"{np.nanmax(r.metrics.get(column, [np.nan])):.2f}" for r in ctx.runs_of(a))
+                     for a in ("apex-dqn", "ppo"))
+    return _ranking_claim(title, paper, figures, results, best, runs_a + runs_b)
 
 
 def claim_convergence(ctx: FigureContext) -> Claim:
@@ -90,28 +170,12 @@ def claim_convergence(ctx: FigureContext) -> Claim:
     figures = ("fig13",)
     if not (ctx.runs.get("apex-dqn") and ctx.runs.get("ppo")):
         return Claim(title, paper, "Ape-X or PPO runs missing", MISSING, "", figures)
-    reach = {}
-    parts = []
-    for algo in ("apex-dqn", "ppo"):
-        agg = aggregate(ctx.runs_of(algo), "reward_mean_100")
-        mean = agg["mean"]
-        if not len(mean):
-            return Claim(title, paper, f"{algo_label(algo)} logged no episode", MISSING, "", figures)
-        tail = mean[int(0.9 * len(mean)):]
-        final = float(np.nanmean(tail))
-        start = float(mean[0])
-        level = start + CONVERGENCE_SHARE * (final - start)
-        hits = np.flatnonzero(mean >= level) if final >= start else np.flatnonzero(mean <= level)
-        reach[algo] = float(agg["env_steps"][hits[0]]) if len(hits) else math.inf
-        parts.append(f"{algo_label(algo)}: final mean reward {final:.2f}, {CONVERGENCE_SHARE:.0%} of the rise from "
-                     f"{start:.2f} reached at {_fmt_steps(reach[algo])} experiences")
-    rule = f"(rule: experiences until the seed-mean curve covers {CONVERGENCE_SHARE:.0%} of its rise)"
-    if reach["apex-dqn"] < reach["ppo"]:
-        verdict = f"{AGREES}: Ape-X converges first {rule}"
-    else:
-        verdict = f"{DIFFERS}: PPO converges first or as fast {rule}"
-    return Claim(title, paper, "; ".join(parts), verdict, _runs_text(ctx.runs_of("apex-dqn") + ctx.runs_of("ppo")),
-                 figures)
+    runs_a, runs_b = ctx.runs_of("apex-dqn"), ctx.runs_of("ppo")
+    results = [apply_rule(rule, runs_a, runs_b) for rule in convergence_rules(runs_a, runs_b)]
+    finals = "; ".join(f"final reward (mean of the last 10 %), {algo_label(a)}: median "
+                       f"{fmt_median_ci(median_ci([_final_reward(r) for r in ctx.runs_of(a)]), '')}"
+                       for a in ("apex-dqn", "ppo"))
+    return _ranking_claim(title, paper, figures, results, finals, runs_a + runs_b)
 
 
 def _transit(ctx: FigureContext):
@@ -143,11 +207,12 @@ def claim_min_distance(ctx: FigureContext) -> Claim:
     ours = f"{low:.1f} m ({low / beam:.2f} beam) at t = {at:.0f} s{_incomplete(s)}"
     if s["reason"] != "channel_end":
         verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}"
-    elif low >= 0.5 * beam:
-        verdict = (f"{AGREES} with the acceptance criterion (>= 0.5 beam = {0.5 * beam:.0f} m); the value differs "
-                   f"from the paper's by {low - PAPER_MIN_DISTANCE_M:+.1f} m")
+    elif low >= SAFE_MARGIN_BEAMS * beam:
+        verdict = (f"{AGREES} with the acceptance criterion (>= {SAFE_MARGIN_BEAMS:g} beam = "
+                   f"{SAFE_MARGIN_BEAMS * beam:.0f} m); the value differs from the paper's by "
+                   f"{low - PAPER_MIN_DISTANCE_M:+.1f} m")
     else:
-        verdict = f"{DIFFERS}: below 0.5 beam ({0.5 * beam:.0f} m)"
+        verdict = f"{DIFFERS}: below {SAFE_MARGIN_BEAMS:g} beam ({SAFE_MARGIN_BEAMS * beam:.0f} m)"
     return Claim(title, paper, ours, verdict, transits.policy_label, figures)
 
 
@@ -173,19 +238,28 @@ def claim_drift(ctx: FigureContext) -> Claim:
 
 def claim_unseen(ctx: FigureContext) -> Claim:
     names = ctx.profile.unseen_scenarios
-    title = f"All {len(names)} unseen scenarios reach the channel end"
-    paper = f"all {len(names)} succeed (Figs. 21-23)"
+    title = f"All {len(names)} unseen scenarios are sailed to the channel end with a safe distance"
+    paper = f"all {len(names)} succeed with a safe distance to the margins (Figs. 21-23)"
     figures = ("fig21", "fig22", "fig23")
     try:
         transits = _transit(ctx)
     except MissingInputError:
         return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
-    failed = [(n, transits.summary(n)) for n in names if transits.summary(n)["reason"] != "channel_end"]
-    ours = f"{len(names) - len(failed)} of {len(names)} reach the end"
-    if failed:
-        ours += "; " + ", ".join(f"{n}: {s['reason'].replace('_', ' ')} at {s['fraction_reached']:.0%}"
-                                 for n, s in failed)
-    verdict = AGREES if not failed else f"{DIFFERS}: {len(failed)} of {len(names)} did not reach the end"
+    safe = SAFE_MARGIN_BEAMS * float(ctx.vessel.beam_m)
+    parts, both = [], 0
+    for name in names:
+        s = transits.summary(name)
+        end = s["reason"] == "channel_end"
+        margin = float(s["min_margin_distance_m"])
+        ok = end and margin >= safe
+        both += ok
+        outcome = "end" if end else f"{s['reason'].replace('_', ' ')} at {s['fraction_reached']:.0%}"
+        parts.append(f"{name}: {outcome}, min margin {margin:.1f} m{'' if margin >= safe else ' (< 0.5 beam)'}")
+    ours = f"{both} of {len(names)} reach the end keeping >= {SAFE_MARGIN_BEAMS:g} beam ({safe:.0f} m): " + \
+        "; ".join(parts)
+    rule = f"(rule: each of the {len(names)} reaches the channel end and keeps >= {SAFE_MARGIN_BEAMS:g} beam)"
+    verdict = f"{AGREES} {rule}" if both == len(names) else \
+        f"{DIFFERS}: {len(names) - both} of {len(names)} do not {rule}"
     return Claim(title, paper, ours, verdict, transits.policy_label, figures)
 
 
@@ -210,7 +284,9 @@ def claim_throughput(ctx: FigureContext) -> Claim:
     else:
         ours = f"{measured}: {PAPER_BUDGET:,} would take {hours:.2f} h (extrapolated)"
     verdict = (f"{AGREES}: {hours:.2f} h" if hours < PAPER_HOURS else f"{DIFFERS}: {hours:.2f} h") + \
-        f" on {cores} cores (paper: {PAPER_CORES})"
+        f" on {cores} cores (paper: {PAPER_CORES}). Not like for like: ours is a 3-DOF MMG model (surge, sway, " \
+        f"yaw) in Taichi, the paper's a 6-DOF simulator; the rule compares only the wall time of {PAPER_BUDGET:,} " \
+        f"experiences, evaluations included"
     return Claim(title, paper, ours, verdict, _runs_text(runs), figures)
 
 
@@ -297,6 +373,93 @@ def _training_rows(ctx: FigureContext) -> list[str]:
     return rows
 
 
+PEERS = ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo")
+
+
+def _window_time(run, column: str, axis: str, limit: float) -> tuple[float, float, bool]:
+    """(first ``axis`` value with E10 >= 95 % inside the window ``axis`` <= limit, best fraction inside it,
+    whether the run covers the window)."""
+    x = run.metrics.get(axis, np.zeros(0))
+    y = run.metrics.get(column, np.full(len(x), np.nan))
+    inside = np.isfinite(x) & (x <= limit)
+    best = float(np.nanmax(y[inside])) if np.isfinite(y[inside]).any() else math.nan
+    covered = bool(len(x)) and float(np.nanmax(x)) >= limit * 0.999
+    return first_time(x[inside], y[inside], ADOPTION_FRACTION), best, covered
+
+
+def peer_rows(ctx: FigureContext) -> list[str]:
+    """Ape-X DQN, PPO and the SB3 peers on the same scenarios: time to 95 % of E10 within Ape-X's experience
+    budget and within its wall time, seed medians with bootstrap CIs, and the wall-time ratio."""
+    present = [a for a in PEERS if ctx.runs.get(a)]
+    if "apex-dqn" not in present or len(present) < 2:
+        return []
+    apex = ctx.runs_of("apex-dqn")
+    column = _eval_column(apex)
+    budget = float(np.median([r.env_steps for r in apex]))
+    wall = float(np.median([r.wall_s for r in apex]))
+    apex_wall = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in apex])
+    rows = [f"Budgets of the comparison: Ape-X DQN's {budget:,.0f} experiences and its median wall time {wall:,.0f} s "
+            f"(same machine, one run at a time). Medians over seeds with 95 % bootstrap CIs; 'never' = not within "
+            f"the window (or the run).", "",
+            "| learner | seeds | experiences to 95 % of E10, within the experience budget | best E10 in it | "
+            "wall time to 95 %, within the wall budget | best E10 in it | final reward | wall time to 95 % "
+            "(whole run) | Ape-X / learner wall-time ratio |", "|---|---|---|---|---|---|---|---|---|"]
+    for algo in present:
+        runs = ctx.runs_of(algo)
+        by_exp = [_window_time(r, column, "env_steps", budget) for r in runs]
+        by_wall = [_window_time(r, column, "wall_s", wall) for r in runs]
+        whole = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in runs])
+        final = median_ci([_final_reward(r) for r in runs])
+        short = [r.label for r, w in zip(runs, by_wall, strict=True) if not w[2] and algo != "apex-dqn"]
+        note = f" (runs shorter than the wall budget: {', '.join(short)})" if short else ""
+        if algo == "apex-dqn":
+            ratio = "1"
+        elif math.isfinite(whole[0]) and math.isfinite(apex_wall[0]):
+            ratio = f"{apex_wall[0] / whole[0]:.2f}"
+        elif not math.isfinite(whole[0]):
+            ratio = f"{algo_label(algo)} never reaches 95 % (best E10 {np.nanmedian([w[1] for w in by_exp]):.2f})"
+        else:
+            ratio = "Ape-X never reaches 95 %"
+        to_exp = fmt_median_ci(median_ci([w[0] for w in by_exp]), "experiences")
+        rows.append(f"| {algo_label(algo)} | {len(runs)} | {to_exp} | {np.nanmedian([w[1] for w in by_exp]):.2f} | "
+                    f"{fmt_median_ci(median_ci([w[0] for w in by_wall]), 's')}{note} | "
+                    f"{np.nanmedian([w[1] for w in by_wall]):.2f} | {fmt_median_ci(final, '')} | "
+                    f"{fmt_median_ci(whole, 's')} | {ratio} |")
+    return rows
+
+
+def tuning_rows() -> list[str]:
+    """The tuning record (paper_figures/tuning_record.json): candidates, scores on the training scenarios, choice."""
+    from paper_figures.tuning import RECORD_PATH, SWEEPS, read_record
+
+    record = read_record()
+    if record is None:
+        return [f"No tuning record ({RECORD_PATH.name}): every learner keeps its first candidate "
+                f"({', '.join(f'{a}: {c[0]}' for a, c in SWEEPS.items())})."]
+    rows = [f"From `{RECORD_PATH.name}` (written {record.get('written', '?')}, profile {record.get('profile', '?')}, "
+            f"seed {record.get('seed', '?')}, held out from the figure runs). Score: {record.get('score', '?')}. "
+            f"Rule: {record.get('rule', '?')}. E10 and the Table 4 scenarios are never read.", "",
+            "| learner | candidate | budget | score | run | chosen |", "|---|---|---|---|---|---|"]
+    for algo, entry in record["learners"].items():
+        for c in entry.get("candidates", []):
+            chosen = "**yes**" if c.get("settings") == entry.get("chosen") else ""
+            settings = ", ".join(f"{k} = {v}" for k, v in c.get("settings", {}).items())
+            rows.append(f"| {algo_label(algo)} | {settings} | {entry.get('budget', 0):,} | "
+                        f"{float(c.get('score', math.nan)):.3f} | `{c.get('run', '')}` | {chosen} |")
+    return rows
+
+
+RULES_TEXT = (
+    "Each ranking claim (Figs. 13, 15) is judged by two readings of the paper's words, fixed in "
+    "`paper_figures/results.py` and `paper_figures/seed_stats.py` before the runs were read. Each reading turns a run "
+    "into a number (experiences until ...; never = infinite); the learners are compared by their seed medians, each "
+    "with a 95 % bootstrap CI over seeds. A reading *separates* the learners when the two CIs do not overlap. "
+    "**agrees**: every reading puts Ape-X first and at least one separates them; **DIFFERS**: every reading puts "
+    "PPO first (or level) and at least one separates them; **inconclusive**: the readings disagree, or none separates "
+    "the learners beyond the seed spread. Transit claims judge the final policy (`latest.pt`) of Ape-X seed 0 "
+    "with the threshold in the row; a safe distance is >= 0.5 beam, the paper's lower acceptable value (Fig. 17).")
+
+
 def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Sequence, path: Path) -> Path:
     """The results table and the figure gallery; figures are linked relative to ``path``."""
     claims = compute_claims(ctx)
@@ -324,10 +487,19 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
                      f"{_cell(c.run)} | {figs} |")
     differing = [c for c in claims if c.verdict.startswith(DIFFERS)]
     missing = [c for c in claims if c.verdict.startswith(MISSING)]
-    lines += ["", f"{len(claims) - len(differing) - len(missing)} of {len(claims)} claims agree, {len(differing)} "
-              f"differ, {len(missing)} could not be computed."]
+    unsure = [c for c in claims if c.verdict.startswith(INCONCLUSIVE)]
+    agreeing = len(claims) - len(differing) - len(missing) - len(unsure)
+    lines += ["", f"{agreeing} of {len(claims)} claims agree, {len(differing)} differ, {len(unsure)} inconclusive, "
+              f"{len(missing)} could not be computed."]
     if differing:
         lines.append("Differing: " + "; ".join(c.claim for c in differing) + ".")
+    if unsure:
+        lines.append("Inconclusive: " + "; ".join(c.claim for c in unsure) + ".")
+    lines += ["", "### Verdict rules", "", RULES_TEXT]
+    peers = peer_rows(ctx)
+    if peers:
+        lines += ["", "## Outside peers: what a user would pick instead", ""] + peers
+    lines += ["", "## Tuning record", ""] + tuning_rows()
     lines += ["", "## Runs", ""] + _training_rows(ctx)
     if ctx.transits is not None:
         t = ctx.transits

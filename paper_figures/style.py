@@ -40,6 +40,8 @@ ALGO_STYLE = {
     "fqi": ("tab:green", "FQI (Extra-Trees)"),
     "q-learning": ("tab:purple", "tabular Q-learning"),
     "autopilot": ("tab:brown", "LOS autopilot (CEM gains search)"),
+    "sb3-dqn": ("tab:red", "SB3 DQN (peer)"),
+    "sb3-ppo": ("tab:cyan", "SB3 PPO (peer)"),
 }
 #: Colours of the four ships of paper Figs. 21 and 22: blue, orange, purple, green.
 SHIP_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:green", "tab:red", "tab:cyan", "tab:olive", "tab:pink")

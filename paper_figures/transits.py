@@ -75,15 +75,12 @@ def _cache_key(run_dir: Path, checkpoint: Path, scenarios: Sequence[str], dt: fl
             "mtime_ns": stat.st_mtime_ns, "scenarios": list(scenarios), "dt": float(dt)}
 
 
-def _checkpoint_env_steps(run_dir: Path, checkpoint: Path) -> int:
-    if checkpoint.name == "latest.pt":
-        from paper_figures.figure_runs import read_metrics
+def _checkpoint_env_steps(run_dir: Path) -> int:
+    """Experiences of the run's final checkpoint: the last row of its metrics.csv."""
+    from paper_figures.figure_runs import read_metrics
 
-        steps = read_metrics(Path(run_dir) / "metrics.csv").get("env_steps", np.zeros(0))
-        return int(steps[-1]) if len(steps) else 0
-    from algorithms.runner import load_checkpoint
-
-    return int(load_checkpoint(checkpoint)["driver"]["env_steps"])
+    steps = read_metrics(Path(run_dir) / "metrics.csv").get("env_steps", np.zeros(0))
+    return int(steps[-1]) if len(steps) else 0
 
 
 def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
@@ -152,7 +149,7 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
     out_dir = Path(out_dir)
     result.save(out_dir, stem=STEM)
     meta = {"key": key, "run_label": run_label, "run_dir": str(run_dir), "checkpoint": str(checkpoint),
-            "checkpoint_env_steps": _checkpoint_env_steps(run_dir, checkpoint), "channel": resolved.run.channel,
+            "checkpoint_env_steps": _checkpoint_env_steps(run_dir), "channel": resolved.run.channel,
             "dt": float(dt), "summaries": [s.to_dict() for s in result.summaries]}
     atomic_write_text(out_dir / f"{STEM}.json", json.dumps(meta, indent=1))
     loaded = load_cached(out_dir, key)  # the figures always read the saved files (float32 series)

@@ -82,6 +82,14 @@ def choose(candidates: list[dict[str, Any]]) -> int:
     return best
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it (the record is committed)."""
+    try:
+        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return Path(path).as_posix()
+
+
 def tuning_runs_dir(runs_dir: Path) -> Path:
     return Path(runs_dir) / "tuning"
 
@@ -112,7 +120,7 @@ def run_sweep(profile: Any, runs_dir: Path, log: Callable[[str], None] = print,
                 if result.interrupted:
                     raise KeyboardInterrupt(str(out))
             final = json.loads((out / "final_eval.json").read_text(encoding="utf-8"))
-            rows.append({"settings": candidate, "run": str(out), "score": final.get(SCORE_KEY, math.nan),
+            rows.append({"settings": candidate, "run": _shown(out), "score": final.get(SCORE_KEY, math.nan),
                          "env_steps": final.get("env_steps"), "wall_s": final.get("wall_s")})
             log(f"  {algo} {candidate}: {SCORE_KEY} {rows[-1]['score']:.3f}")
         winner = choose(rows)

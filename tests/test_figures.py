@@ -30,7 +30,7 @@ from paper_figures.profiles import (
     estimate_run,
     format_duration,
 )
-from paper_figures.results import AGREES, DIFFERS, compute_claims, write_readme
+from paper_figures.results import AGREES, DIFFERS, INCONCLUSIVE, compute_claims, write_readme
 from paper_figures.style import pixel_size
 from paper_figures.transits import TransitData
 
@@ -263,9 +263,11 @@ def test_claims_and_readme_from_synthetic_runs(tmp_path):
     ctx = synthetic_context(tmp_path)
     ctx.transits = synthetic_transits(ctx.channel, fail="E06")
     claims = compute_claims(ctx)
-    assert all(c.verdict.startswith((AGREES, DIFFERS)) for c in claims)
+    assert all(c.verdict.startswith((AGREES, DIFFERS, INCONCLUSIVE)) for c in claims)
     adoption = claims[0]
-    assert adoption.verdict.startswith(AGREES) and "8,000" in adoption.verdict and "s1: 12,017" in adoption.ours
+    assert adoption.verdict.startswith(AGREES) and "seeds 8,000, 12,017" in adoption.ours
+    # the two learners' synthetic reward curves are the same: no reading separates them
+    assert claims[1].verdict.startswith(INCONCLUSIVE)
     unseen = next(c for c in claims if "unseen" in c.claim)
     assert unseen.verdict.startswith(DIFFERS) and "E06: collision at 50%" in unseen.ours
     distance = next(c for c in claims if "Minimum" in c.claim)
@@ -296,7 +298,7 @@ def test_select_figures_and_the_runs_they_need():
     assert needed_runs(QUICK, select("fig05,fig06")[0], False) == []
     assert needed_runs(QUICK, select("fig16")[0], False) == [("apex-dqn", 0)]
     assert needed_runs(QUICK, select("fig13")[0], False) == [("apex-dqn", 0), ("apex-dqn", 1), ("ppo", 0), ("ppo", 1)]
-    assert len(needed_runs(PAPER, [], True)) == 15
+    assert len(needed_runs(PAPER, [], True)) == 4 * 5 + 3 * 3  # 5 seeds of the comparison, 3 of a baseline
     with pytest.raises(FiguresError, match="unknown profile"):
         get_profile("huge")
 
@@ -312,8 +314,9 @@ def test_figure_registry_names_and_sizes():
 
 def test_paper_scale_profiles_write_to_the_output_folder():
     """The committed outputs are data beside the package, not in it; quick never overwrites them."""
-    assert set(PROFILES) == {"quick", "paper-core", "paper"}
+    assert set(PROFILES) == {"quick", "session", "paper-core", "paper"}
     assert default_out_dir(PROFILES["paper"]) == default_out_dir(PROFILES["paper-core"]) == Path("paper_figures/output")
+    assert default_out_dir(PROFILES["session"]) == Path("paper_figures/output")
     assert default_out_dir(QUICK) == Path("runs/figures-quick/figures")
     assert PROFILES["paper-core"].plan_for("apex-dqn").budget() == PAPER.plan_for("apex-dqn").budget()
     assert all(len(p.seeds) == 1 for p in PROFILES["paper-core"].algos if p.algo not in ("apex-dqn", "ppo"))
@@ -331,9 +334,9 @@ def test_committed_results_readme_links_resolve():
 
 def test_profiles_budgets_and_estimate():
     assert PROFILES["paper"].plan_for("apex-dqn").budget() == 6_000_000
-    assert PAPER.plan_for("ppo").seeds == (0, 1, 2)
+    assert PAPER.plan_for("ppo").seeds == (0, 1, 2, 3, 4)
     assert PAPER.plan_for("fqi").budget() == 100_000  # the learner's default_steps
-    assert all(len(p.seeds) == 3 for p in PAPER.algos)
+    assert all(len(p.seeds) == (5 if p.algo in ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo") else 3) for p in PAPER.algos)
     assert max(len(p.seeds) for p in QUICK.algos) == 2  # the mean +- std path
     assert QUICK.evaluation_scenarios[0] == "E08" and len(QUICK.unseen_scenarios) == 8
     e = estimate_run(PAPER, PAPER.plan_for("apex-dqn"), 0)
@@ -399,7 +402,7 @@ def test_quick_profile_end_to_end_then_replot_without_training(tmp_path):
     for name in ("evaluation.csv", "evaluation.npz", "evaluation.json"):
         assert (out / name).is_file()
     readme = (out / "README.md").read_text()
-    assert readme.count("**agrees") + readme.count("**DIFFERS") == 8
+    assert sum(readme.count(f"| **{v}") for v in (AGREES, DIFFERS, INCONCLUSIVE)) == 8  # one verdict per claim
     assert readme.count("![fig") == len(FIGURES)
     assert sorted(p.name for p in runs.iterdir()) == sorted(f"{p.algo}-s{s}" for p in QUICK.algos for s in p.seeds)
     listing = run_listing(runs)

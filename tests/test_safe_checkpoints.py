@@ -177,13 +177,11 @@ def test_every_reader_refuses_the_payload(poisoned_run, tmp_path):
                    run_dir, marker)
     assert_refused(invoke(cli, ["campaign", str(run_dir), "--grid", str(GRID), "--vessels-per-case", "1",
                                 "--out", str(tmp_path / "campaign")]), run_dir, marker)
-    # navsim figures: the transit evaluation loads the run's policy; its env-steps lookup reads a checkpoint
+    # navsim figures: the transit evaluation loads the run's final policy
     from paper_figures import transits
 
     with pytest.raises(CheckpointError, match="refused"):
         transits.ensure_transits(run_dir, "shared", ["calm"], tmp_path / "figures", log=lambda *_: None)
-    with pytest.raises(CheckpointError, match="refused"):
-        transits._checkpoint_env_steps(run_dir, transits.policy_checkpoint(run_dir))
     # the converter reads nothing without --trust
     assert convert_main([str(latest), str(tmp_path / "new.pt")]) == 2
     assert not marker.exists() and latest.read_bytes() == before and not (tmp_path / "new.pt").exists()

@@ -27,8 +27,11 @@ ray-project/ray ``rllib/algorithms/apex_dqn/apex_dqn.py``):
   0.6e6 (replay ratio 4) or 1.65e6 (replay ratio 1) experiences.
 * ``replay_ratio = 4`` trained samples per collected experience: not given by the paper (RLlib's Ape-X default
   training_intensity is 1). 4 keeps the learner near its measured ~550 updates/s on this 2-core machine while the
-  actors run at ~17k experiences/s, and reached the adoption criterion in about a third of the experiences of
-  ratio 1 (numbers above).
+  actors run at ~17k experiences/s. It was first picked by the E10 numbers above, and E10 is a test scenario, so
+  that choice does not count: the figure profiles take the ratio from the tuning record
+  (``paper_figures/tuning.py``), where candidates are scored on the training scenarios only with a held-out seed.
+  In that sweep (1e6 experiences) ratio 4 completed the training scenarios (0.375 for ratio 1), so the
+  default stands.
 """
 
 from __future__ import annotations
