@@ -194,6 +194,11 @@ class Throughput:
 #: Used only when no existing run has exactly the settings the profile resolves today (see
 #: paper_figures.figure_runs.estimates, which prefers such a run's measured speed).
 MEASURED_CORES = 2
+#: the SB3 peers' speeds, measured in the session profile's runs and used for the paper profile too
+SB3_DQN_SPEED = Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-s0..2: 4,000,768 experiences in "
+                                                  "233-279 s each")
+SB3_PPO_SPEED = Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 experiences in "
+                                                  "284-300 s each")
 THROUGHPUT: dict[tuple[str, str], Throughput] = {
     ("paper", "apex-dqn"): Throughput(2_000_906 / 233.6, "runs/apex-probe-n3: 2,000,906 experiences in 234 s (3-step "
                                       "double-Q, replay ratio 4; ratio 1 ran 6e6 in 1,086 s)"),
@@ -203,18 +208,14 @@ THROUGHPUT: dict[tuple[str, str], Throughput] = {
     ("paper", "q-learning"): Throughput(6_000_640 / 271.2, "runs/qlearning-paper4-s0: 6,000,640 experiences in 271 s "
                                         "(evaluation every 200 iterations)", eval_included=False),
     ("paper", "autopilot"): Throughput(1_000_800 / 168.5, "runs/autopilot-s0: 1,000,800 experiences in 169 s"),
-    ("paper", "sb3-dqn"): Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-s0..2: 4,000,768 "
-                                     "experiences in 233-279 s each"),
-    ("paper", "sb3-ppo"): Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 "
-                                     "experiences in 284-300 s each"),
+    ("paper", "sb3-dqn"): SB3_DQN_SPEED,
+    ("paper", "sb3-ppo"): SB3_PPO_SPEED,
     ("session", "apex-dqn"): Throughput(3 * 1_000_448 / 346.8, "runs/figures-session/apex-dqn-s0..2: 1,000,448 "
                                         "experiences in 110-119 s each (replay ratio 4)"),
     ("session", "ppo"): Throughput(3 * 1_000_448 / 640.5, "runs/figures-session/ppo-s0..2: 1,000,448 experiences in "
                                    "201-231 s each"),
-    ("session", "sb3-dqn"): Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-s0..2: 4,000,768 "
-                                       "experiences in 233-279 s each"),
-    ("session", "sb3-ppo"): Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 "
-                                       "experiences in 284-300 s each"),
+    ("session", "sb3-dqn"): SB3_DQN_SPEED,
+    ("session", "sb3-ppo"): SB3_PPO_SPEED,
     ("session", "fqi"): Throughput(60_416 / 166.1, "runs/figures-session/fqi-s0: 60,416 experiences in 166 s"),
     ("session", "q-learning"): Throughput(1_000_448 / 19.9, "runs/figures-session/q-learning-s0: 1,000,448 "
                                           "experiences in 20 s (evaluation every 200 iterations)"),
