@@ -103,23 +103,20 @@ def dqn_train_frequency(replay_ratio: float, n_envs: int, batch_size: int) -> tu
     return every, steps
 
 
-class _EpisodeCallback:
-    """Collects the returns and lengths of episodes that end during one ``learn`` call (SB3 ``BaseCallback``)."""
+def _episode_callback(returns: list[float], lengths: list[float]):
+    """An SB3 callback that appends the return and length of every episode ending during one ``learn`` call."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    @staticmethod
-    def make(returns: list[float], lengths: list[float]):
-        from stable_baselines3.common.callbacks import BaseCallback
+    class EpisodeCallback(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", ()):
+                episode = info.get("episode")
+                if episode is not None:
+                    returns.append(float(episode["r"]))
+                    lengths.append(float(episode["l"]))
+            return True
 
-        class EpisodeCallback(BaseCallback):
-            def _on_step(self) -> bool:
-                for info in self.locals.get("infos", ()):
-                    episode = info.get("episode")
-                    if episode is not None:
-                        returns.append(float(episode["r"]))
-                        lengths.append(float(episode["l"]))
-                return True
-
-        return EpisodeCallback()
+    return EpisodeCallback()
 
 
 class _SB3Peer(Learner):
@@ -184,7 +181,7 @@ class _SB3Peer(Learner):
         returns: list[float] = []
         lengths: list[float] = []
         self.model.learn(total_timesteps=self.run.steps_per_iteration, reset_num_timesteps=False,
-                         callback=_EpisodeCallback.make(returns, lengths), progress_bar=False)
+                         callback=_episode_callback(returns, lengths), progress_bar=False)
         self.iterations += 1
         return IterationResult(env_steps=self.env_steps, episode_returns=returns, episode_lengths=lengths,
                                diagnostics=self._diagnostics())
