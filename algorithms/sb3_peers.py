@@ -21,6 +21,7 @@ Stable-Baselines3 is the optional extra ``navsim[sb3]``.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -137,13 +138,14 @@ class _SB3Peer(Learner):
         self.iterations = 0
         self._saved: dict[str, Any] | None = None
 
-    # ------------------------------------------------------------------ to implement
+    # ------------------------------------------------------------------ each peer's own
+    @abstractmethod
     def _standalone_policy(self):
         """The SB3 policy network alone (acting before or without training)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _build_model(self, env: Any):
-        raise NotImplementedError
+        """The SB3 algorithm object on the adapter ``env``."""
 
     # ------------------------------------------------------------------ Learner
     def setup(self, make_env: MakeEnv) -> None:
