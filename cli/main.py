@@ -273,6 +273,7 @@ def _register_optional_commands() -> None:
     from cli import figures as figure_commands
     from cli import pilots as pilot_commands
     from cli import train as train_commands
+    from cli import vessels as vessel_commands
 
     cli.add_command(channel_commands.channels)
     cli.add_command(channel_commands.scenarios)
@@ -283,6 +284,7 @@ def _register_optional_commands() -> None:
     cli.add_command(campaign_commands.campaign)
     cli.add_command(pilot_commands.pilots)
     cli.add_command(captive_commands.captive)
+    cli.add_command(vessel_commands.vessels)
 
 
 _register_optional_commands()

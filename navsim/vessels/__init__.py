@@ -190,3 +190,71 @@ def _parse_vessel(path: str, data: bytes) -> Vessel:
 
 
 load_vessel.cache_clear = _parse_vessel.cache_clear  # type: ignore[attr-defined]
+
+
+#: the first key of each section of a vessel file; the Vessel fields follow the file's order
+_SECTION_STARTS = {"lpp_m": "particulars", "mx": "added_mass", "R0": "hull", "tP": "propeller", "tR": "rudder",
+                   "lateral_area_m2": "wind", "rps_60pct": "engine"}
+
+
+def _section_keys() -> dict[str, tuple[str, ...]]:
+    groups: dict[str, list[str]] = {}
+    section = None
+    for f in fields(Vessel):
+        section = _SECTION_STARTS.get(f.name, section)
+        if section is not None:
+            groups.setdefault(section, []).append(f.name)
+    return {k: tuple(v) for k, v in groups.items()}
+
+
+_SECTION_KEYS = _section_keys()
+
+
+def vessel_sections(vessel: Vessel) -> dict[str, dict[str, float]]:
+    """The vessel's values grouped by the sections of its file (``[particulars]``, ``[hull]``, ...)."""
+    groups: dict[str, dict[str, float]] = {}
+    for section, keys in _SECTION_KEYS.items():
+        groups[section] = {k: getattr(vessel, k) for k in keys if getattr(vessel, k) is not None}
+    return groups
+
+
+#: block coefficient against displacement / (Lpp B T): a larger relative difference is reported by the check
+BLOCK_COEFFICIENT_TOLERANCE = 0.05
+
+
+def vessel_findings(vessel: Vessel) -> list[str]:
+    """Consistency findings of a vessel that loaded (each field is already valid on its own): empty when none."""
+    findings = []
+    cb = vessel.displacement_m3 / (vessel.lpp_m * vessel.beam_m * vessel.draft_m)
+    if abs(cb - vessel.block_coefficient) > BLOCK_COEFFICIENT_TOLERANCE * vessel.block_coefficient:
+        findings.append(f"[particulars] block_coefficient {vessel.block_coefficient:g} differs from displacement_m3 / "
+                        f"(lpp_m beam_m draft_m) = {cb:.4f} by more than {BLOCK_COEFFICIENT_TOLERANCE:.0%}")
+    if vessel.loa_m < vessel.lpp_m:
+        findings.append(f"[particulars] loa_m {vessel.loa_m:g} is shorter than lpp_m {vessel.lpp_m:g}")
+    if vessel.propeller_diameter_m >= vessel.draft_m:
+        findings.append(f"[particulars] propeller_diameter_m {vessel.propeller_diameter_m:g} is not below the draft "
+                        f"{vessel.draft_m:g} m")
+    if not 0.0 <= vessel.wP0 < 1.0 or not 0.0 <= vessel.tP < 1.0 or not 0.0 <= vessel.tR < 1.0:
+        findings.append("[propeller]/[rudder] wake and thrust-deduction fractions wP0, tP and tR must lie in [0, 1)")
+    return findings
+
+
+def vessel_report(vessel: Vessel, source: str = "") -> str:
+    """A human-readable listing of a vessel: derived particulars, every section's values, the findings."""
+    ld = vessel.lpp_m * vessel.draft_m
+    lines = [f"{vessel.name}: {vessel.description}" + (f"  ({source})" if source else ""),
+             f"  Lpp {vessel.lpp_m:g} m, B {vessel.beam_m:g} m, T {vessel.draft_m:g} m, displacement "
+             f"{vessel.displacement_m3:,.0f} m^3 ({vessel.mass_kg / 1e3:,.0f} t), Cb {vessel.block_coefficient:g}, "
+             f"L/B {vessel.lpp_m / vessel.beam_m:.2f}, B/T {vessel.beam_m / vessel.draft_m:.2f}",
+             f"  rudder {vessel.rudder_area_m2:g} m^2 (A_R/(L T) = 1/{ld / vessel.rudder_area_m2:.1f}),"
+             f" max {vessel.max_angle_deg:g} deg at {vessel.max_rate_deg_s:g} deg/s; propeller D "
+             f"{vessel.propeller_diameter_m:g} m, fixed n {vessel.rps_60pct:g} rev/s"
+             + (f" ({vessel.rps_60pct_restricted:g} in the restricted-water model)"
+                if vessel.rps_60pct_restricted is not None else "")]
+    for section, values in vessel_sections(vessel).items():
+        lines.append(f"  [{section}]")
+        lines += [f"    {key} = {value:g}" for key, value in values.items()]
+    findings = vessel_findings(vessel)
+    lines.append("  findings: " + ("none" if not findings else ""))
+    lines += [f"    - {f}" for f in findings]
+    return "\n".join(lines)
