@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+from cli_helpers import assert_one_line_error
 from click.testing import CliRunner
 
 from cli.main import cli
@@ -17,13 +18,6 @@ def run(*args: str):
     return CliRunner().invoke(cli, ["vessels", *map(str, args)])
 
 
-def one_line_error(result, *fragments: str) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.output)
-    errors = [line for line in result.stderr.splitlines() if line.startswith("error: ")]
-    assert len(errors) == 1 and "Traceback" not in result.stderr, result.stderr
-    for fragment in fragments:
-        assert fragment in errors[0], errors[0]
-    return errors[0]
 
 
 def test_list_show_and_check_the_built_in_ships():
@@ -37,7 +31,7 @@ def test_list_show_and_check_the_built_in_ships():
     for name in ("kvlcc2", "suezmax", SUEZMAX):
         checked = run("check", name)
         assert checked.exit_code == 0 and ": ok (" in checked.stdout, checked.output
-    one_line_error(run("show", "no-such-ship"), "unknown vessel 'no-such-ship'", "kvlcc2", "suezmax")
+    assert_one_line_error(run("show", "no-such-ship"), "unknown vessel 'no-such-ship'", "kvlcc2", "suezmax")
 
 
 @pytest.mark.parametrize(("edit", "fragments"), [
@@ -53,11 +47,11 @@ def test_list_show_and_check_the_built_in_ships():
 def test_check_names_the_bad_field(tmp_path, edit, fragments):
     bad = tmp_path / "ship.toml"
     bad.write_text(edit(SUEZMAX.read_text(encoding="utf-8")), encoding="utf-8")
-    one_line_error(run("check", bad), str(bad), *fragments)
+    assert_one_line_error(run("check", bad), str(bad), *fragments)
 
 
 def test_check_of_a_file_that_is_not_toml(tmp_path):
     bad = tmp_path / "ship.toml"
     bad.write_text("name = [unclosed", encoding="utf-8")
-    one_line_error(run("check", bad), str(bad))
-    one_line_error(run("check", tmp_path / "missing.toml"), "missing.toml")
+    assert_one_line_error(run("check", bad), str(bad))
+    assert_one_line_error(run("check", tmp_path / "missing.toml"), "missing.toml")
