@@ -1,7 +1,8 @@
 """The vessel library: one TOML data file per ship, loaded into :class:`Vessel`.
 
 Every particular and coefficient is read from the file, where each carries its source in a comment.
-Built-in ships: ``suezmax`` (the paper's, default) and ``kvlcc2`` (full scale, the MMG validation case).
+Built-in ships: ``suezmax`` (the paper's, default), ``kvlcc2`` (full scale, the MMG validation case) and ``kcs``
+(the SIMMAN container ship). ``navsim.vessels.regression`` estimates a file from main particulars.
 """
 
 from __future__ import annotations
@@ -170,7 +171,7 @@ def list_vessels() -> list[str]:
 
 
 def load_vessel(name_or_path: str | os.PathLike[str] = DEFAULT_VESSEL) -> Vessel:
-    """A built-in vessel by name (``suezmax``, ``kvlcc2``) or a vessel TOML file by path.
+    """A built-in vessel by name (``suezmax``, ``kvlcc2``, ``kcs``) or a vessel TOML file by path.
 
     The file is read on every call and parsed once per content (an edited file is parsed again; a failed
     parse is never cached). Raises :class:`VesselFileError` naming the file (and the key) on any problem.
