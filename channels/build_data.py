@@ -136,24 +136,32 @@ def render(spec: RouteSpec, arc_step_m: float = ARC_STEP_M) -> str:
     """The TOML text of one channel file."""
     vertices, headings = route_centerline(spec.pis, spec.radii_m, arc_step_m)
     left, right = route_margins(vertices, headings, spec.width_m)
-    lines = [spec.header.rstrip() + "\n\n" if spec.header else ""]
-    for key in ("name", "title", "source", "provenance", "notes"):
-        lines.append(f"{key} = {_toml_value(getattr(spec, key))}\n")
-    if spec.frame is not None:
-        lines.append("\n[frame]\n")
-        lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in spec.frame.items())
-    if spec.tidal_current is not None:
-        lines.append("\n[tidal_current]\n")
-        lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in spec.tidal_current.items())
-    if spec.bathymetry is not None:
-        lines.append("\n[bathymetry]\n")
-        lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in spec.bathymetry.items())
+    metadata = {key: getattr(spec, key) for key in ("name", "title", "source", "provenance", "notes")}
+    return channel_toml(metadata, min_depth_m=spec.min_depth_m, waypoint_spacing_m=spec.waypoint_spacing_m,
+                        centerline=vertices, left_margin=left, right_margin=right, header=spec.header,
+                        frame=spec.frame, tidal_current=spec.tidal_current, bathymetry=spec.bathymetry)
+
+
+def channel_toml(metadata: dict[str, str], *, min_depth_m: float, waypoint_spacing_m: float,
+                 centerline: np.ndarray, left_margin: np.ndarray, right_margin: np.ndarray, header: str = "",
+                 frame: dict[str, object] | None = None, tidal_current: dict[str, object] | None = None,
+                 bathymetry: dict[str, object] | None = None) -> str:
+    """The TOML text of a channel file (format: ``channels/README.md``): ``header`` comment lines, the top-level
+    ``metadata`` keys in order, the optional tables, then ``[geometry]`` with the polylines (local frame, m,
+    written to the millimetre)."""
+    lines = [header.rstrip() + "\n\n" if header else ""]
+    for key, value in metadata.items():
+        lines.append(f"{key} = {_toml_value(value)}\n")
+    for table, values in (("frame", frame), ("tidal_current", tidal_current), ("bathymetry", bathymetry)):
+        if values is not None:
+            lines.append(f"\n[{table}]\n")
+            lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in values.items())
     lines.append("\n[geometry]\n")
-    lines.append(f"min_depth_m = {spec.min_depth_m!r}\n")
-    lines.append(f"waypoint_spacing_m = {spec.waypoint_spacing_m!r}\n")
-    lines.append(_polyline_toml("centerline", vertices))
-    lines.append(_polyline_toml("left_margin", left))
-    lines.append(_polyline_toml("right_margin", right))
+    lines.append(f"min_depth_m = {min_depth_m!r}\n")
+    lines.append(f"waypoint_spacing_m = {waypoint_spacing_m!r}\n")
+    lines.append(_polyline_toml("centerline", centerline))
+    lines.append(_polyline_toml("left_margin", left_margin))
+    lines.append(_polyline_toml("right_margin", right_margin))
     return "".join(lines)
 
 

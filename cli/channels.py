@@ -53,11 +53,17 @@ def check_command(file: str, beam_m: float | None) -> None:
     "--geojson",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Also write the channel as GeoJSON (local metres).",
+    help="Also write the channel as RFC 7946 GeoJSON (WGS 84 lon/lat, through the channel's [frame]).",
+)
+@click.option(
+    "--geojson-local",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write GeoJSON in the channel's local metres (no frame needed; not lon/lat, the file says so).",
 )
 @reports_errors
 def show_command(channel_name: str, scenario_name: str | None, scenario_file: Path | None, output: Path | None,
-                 geojson: Path | None) -> None:
+                 geojson: Path | None, geojson_local: Path | None) -> None:
     """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions; with
     --scenario also its current vectors (the synthetic flood/ebb pattern) and wind arrow."""
     from paper_figures.channel_plot import channel_figure
@@ -66,12 +72,80 @@ def show_command(channel_name: str, scenario_name: str | None, scenario_file: Pa
         raise click.UsageError("--scenario-file needs --scenario NAME")
     channel = load_channel(channel_name)
     scenario = get_scenario(scenario_name, file=scenario_file) if scenario_name else None
+    # the GeoJSON documents first: a channel without a [frame] fails before any file is written
+    documents = [(path, to_geojson(channel, coordinates=kind))
+                 for path, kind in ((geojson, "lonlat"), (geojson_local, "local")) if path is not None]
     output = output or Path(f"{channel.name}.png")
     channel_figure(channel, scenario=scenario).savefig(output)
     click.echo(f"wrote {output}")
-    if geojson is not None:
-        geojson.write_text(json.dumps(to_geojson(channel), indent=1), encoding="utf-8")
-        click.echo(f"wrote {geojson}")
+    for path, document in documents:
+        path.write_text(json.dumps(document, indent=1), encoding="utf-8")
+        click.echo(f"wrote {path} ({document['properties']['coordinates'].split(';')[0]})")
+
+
+@channels.command("import")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="channel TOML file to write")
+@click.option("--crs", default=None,
+              help="projected CRS of the local frame, e.g. EPSG:31983 (default: the UTM zone of the data)")
+@click.option("--origin", default=None, metavar="LAT,LON",
+              help="WGS 84 latitude,longitude of local (0, 0) (default: the entrance), rounded to whole metres")
+@click.option("--name", default=None, help="channel name (default: the file's name property, else its stem)")
+@click.option("--depth-m", type=float, default=None,
+              help="minimum depth, m below chart datum (required unless the file has a min_depth_m property)")
+@click.option("--provenance", type=click.Choice(["approximate", "chart", "synthetic"]), default=None,
+              help="what the geometry is (default: the file's property, else approximate)")
+@click.option("--waypoint-spacing-m", type=float, default=None, help="way-point spacing, m (default 650)")
+@reports_errors
+def import_command(file: Path, out: Path, crs: str | None, origin: str | None, name: str | None,
+                   depth_m: float | None, provenance: str | None, waypoint_spacing_m: float | None) -> None:
+    """Make a channel file from a GIS FILE: GeoJSON (RFC 7946 lon/lat), or with navsim[gis] a Shapefile or
+    GeoPackage. Lines by their `role` property (left_margin, right_margin, centerline; buoy Points with an
+    `order`), or exactly two role-less LineStrings as the margins; see channels/README.md."""
+    from channels.gis import import_channel
+    from navsim.files import atomic_write_text
+
+    imported = import_channel(file, crs=crs, origin=origin, name=name, depth_m=depth_m, provenance=provenance,
+                              waypoint_spacing_m=waypoint_spacing_m, out_label=str(out))
+    atomic_write_text(out, imported.text)
+    channel = imported.channel
+    frame = channel.frame
+    click.echo(f"wrote {out}: channel {channel.name!r}, {channel.length_m:.1f} m, min width {channel.min_width_m:.1f}"
+               f" m, {channel.n_waypoints} way-points")
+    click.echo(f"frame: {frame.crs} ({imported.crs_reason}), origin E {frame.origin_easting_m:.0f} m N "
+               f"{frame.origin_northing_m:.0f} m = lat {frame.origin_lat_deg:.7f} lon {frame.origin_lon_deg:.7f}")
+    for default in imported.defaults:
+        click.echo(f"default: {default}")
+
+
+@channels.command("import-field")
+@click.argument("grid", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--channel", "channel_name", required=True, help="channel (built-in name or .toml with a [frame])")
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="NPZ file to write (the local-frame grid format of navsim/fields/README.md)")
+@click.option("--variables", default=None, metavar="U,V",
+              help="east,north component names (default: u,v, else the CF standard names)")
+@click.option("--resolution-m", type=float, default=None,
+              help="spacing of the local grid, m (default: about the source grid's spacing)")
+@click.option("--fill-value", type=float, default=None, help="replace NaN (land, dry) nodes by this, m/s")
+@reports_errors
+def import_field_command(grid: Path, channel_name: str, out: Path, variables: str | None,
+                         resolution_m: float | None, fill_value: float | None) -> None:
+    """Reproject a current or wind GRID (NetCDF, CSV, NPZ; lon/lat or another CRS, or already local) onto the
+    channel's local frame, check that it covers the channel, and write it as NPZ."""
+    from navsim.fields.external import save_field_grid_npz
+    from navsim.fields.geographic import load_channel_field
+
+    channel = load_channel(channel_name)
+    names = tuple(v.strip() for v in variables.split(",")) if variables else None
+    loaded = load_channel_field(channel, grid, variables=names, resolution_m=resolution_m, fill_value=fill_value)
+    written = save_field_grid_npz(loaded.grid, out)
+    g = loaded.grid
+    x_max, y_max = g.x0 + g.dx * (g.nx - 1), g.y0 + g.dy * (g.ny - 1)
+    click.echo(f"wrote {written}: {g.nx} x {g.ny} nodes, x {g.x0:.0f}..{x_max:.0f} m, y {g.y0:.0f}..{y_max:.0f} m, "
+               f"spacing {g.dx:g} x {g.dy:g} m; covers channel {channel.name!r}")
+    click.echo(f"source: {loaded.source}")
 
 
 @channels.command("generate")

@@ -34,7 +34,7 @@ def test_lazy_package_exports() -> None:
 
 def test_geojson_structure() -> None:
     channel = load_channel("porto-sudeste")
-    collection = json.loads(json.dumps(to_geojson(channel)))
+    collection = json.loads(json.dumps(to_geojson(channel, coordinates="local")))
     assert collection["type"] == "FeatureCollection"
     kinds = [f["properties"]["kind"] for f in collection["features"]]
     assert kinds[:3] == ["left_margin", "right_margin", "centerline"]
@@ -57,10 +57,10 @@ def test_geojson_structure() -> None:
 
 def test_geojson_in_crs_translates_by_the_origin() -> None:
     channel = load_channel("porto-sudeste")
-    projected = to_geojson(channel, in_crs=True)
+    projected = to_geojson(channel, coordinates="crs")
     first = projected["features"][3]["geometry"]["coordinates"]
     assert first == [605845.0, 7456261.0]
     straight = load_channel("straight")
-    assert "crs" not in to_geojson(straight)["properties"]
+    assert "crs" not in to_geojson(straight, coordinates="local")["properties"]
     with pytest.raises(ChannelFileError, match="frame"):
-        to_geojson(straight, in_crs=True)
+        to_geojson(straight, coordinates="crs")
