@@ -85,8 +85,10 @@ def _from_file(channel: Channel) -> FieldGrid:
     path = Path(spec.grid)
     if not path.is_absolute() and channel.path is not None:
         path = Path(channel.path).parent / path
+    # the default axes ("x", "y") also find lon/lat axes; a geographic grid is reprojected through the [frame]
+    coords = None if tuple(spec.coords) == ("x", "y") else spec.coords
     grid = load_field_grid(path, name=f"{channel.name} bathymetry", variables=(spec.variable, spec.variable),
-                           coords=spec.coords)
+                           coords=coords, frame=channel.frame, quantity="depth", owner=channel.name)
     check_extent(grid, np.vstack([channel.left_margin, channel.right_margin]), what=f"channel {channel.name!r}")
     return grid
 

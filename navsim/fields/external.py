@@ -15,17 +15,24 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Container, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from channels.files import read_npz, read_text
+from channels.model import Frame
 from navsim.errors import NavsimError, SimulationInputError
 from navsim.fields.grid import FieldGrid
 
 __all__ = [
+    "AUTO_COORDS",
     "AXIS_RTOL",
+    "CF_VECTOR_NAMES",
+    "RawField",
+    "UNITS",
+    "read_field",
     "NETCDF_SUFFIXES",
     "check_extent",
     "load_field_grid",
@@ -122,49 +129,177 @@ def _build(
     return FieldGrid(x0, y0, dx, dy, np.stack(out, axis=-1), name=name or path.stem)
 
 
-def load_field_grid(
+#: Coordinate pairs tried, in order, when ``coords`` is not given: local metres, then CF/common lon/lat names.
+AUTO_COORDS = (("x", "y"), ("lon", "lat"), ("longitude", "latitude"))
+#: CF standard names of east/north components tried (NetCDF) when ``variables`` is not given and u, v are absent.
+CF_VECTOR_NAMES = (
+    ("eastward_sea_water_velocity", "northward_sea_water_velocity"),
+    ("surface_eastward_sea_water_velocity", "surface_northward_sea_water_velocity"),
+    ("eastward_wind", "northward_wind"),
+)
+_KNOT_M_S = 1852.0 / 3600.0
+#: Accepted ``units`` attributes (UDUNITS spellings, lower case) and their factor to SI, per quantity.
+UNITS = {
+    "velocity": {"m/s": 1.0, "m s-1": 1.0, "m s^-1": 1.0, "m s**-1": 1.0, "m.s-1": 1.0, "ms-1": 1.0,
+                 "meter second-1": 1.0, "metre second-1": 1.0, "meters/second": 1.0, "metres/second": 1.0,
+                 "cm/s": 0.01, "cm s-1": 0.01, "cm.s-1": 0.01, "cm s^-1": 0.01,
+                 "knots": _KNOT_M_S, "knot": _KNOT_M_S, "kn": _KNOT_M_S, "kt": _KNOT_M_S},
+    "depth": {"m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0, "cm": 0.01},
+}
+_LON_UNITS = {"degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese"}
+_LAT_UNITS = {"degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn"}
+_METRE_UNITS = {"m", "meter", "meters", "metre", "metres"}
+
+
+@dataclass
+class RawField:
+    """A grid as read, before any conversion: axes (x, y) and components (u, v) of shape (ny, nx) in the file's
+    own CRS and units; ``attrs`` holds the NetCDF attributes of (x, y, u, v) (empty for NPZ and CSV),
+    ``crs_attr`` a CRS the file names (CF ``grid_mapping`` ``crs_wkt``/``spatial_ref``, or a ``crs``
+    attribute) and ``grid_mapping_name`` the CF grid mapping's name, if any."""
+
+    path: Path
+    axes: tuple[np.ndarray, np.ndarray]
+    comps: tuple[np.ndarray, np.ndarray]
+    names: tuple[str, str, str, str]
+    name: str
+    attrs: tuple[dict, dict, dict, dict] = ({}, {}, {}, {})
+    crs_attr: str | None = None
+    grid_mapping_name: str | None = None
+
+    def source_crs(self) -> str | None:
+        """The CRS of the axes when they are not the local frame: the file's CRS attribute, else ``"EPSG:4326"``
+        for longitude/latitude (axis names lon/lat or longitude/latitude, CF ``units`` degrees_east/
+        degrees_north, ``standard_name`` longitude/latitude or a latitude_longitude grid mapping), else None
+        (local metres). Axis units other than metres or degrees raise SimulationInputError."""
+        xname, yname = self.names[:2]
+        xattr, yattr = self.attrs[:2]
+        xu, yu = (str(a.get("units", "")).strip().lower().replace(" ", "") for a in (xattr, yattr))
+        by_name = xname.lower() in ("lon", "longitude") and yname.lower() in ("lat", "latitude")
+        by_units = xu in _LON_UNITS and yu in _LAT_UNITS
+        by_standard = xattr.get("standard_name") == "longitude" and yattr.get("standard_name") == "latitude"
+        if self.crs_attr:
+            return self.crs_attr
+        if by_name or by_units or by_standard or self.grid_mapping_name == "latitude_longitude":
+            for axis, unit, allowed in ((xname, xu, _LON_UNITS), (yname, yu, _LAT_UNITS)):
+                if unit and unit not in allowed | {"degrees", "degree"}:
+                    raise _fail(self.path, f"axis {axis!r} is longitude/latitude but has units {unit!r}; expected "
+                                           "degrees_east/degrees_north (CF conventions)")
+            return "EPSG:4326"
+        for axis, unit in ((xname, xu), (yname, yu)):
+            if unit and unit not in _METRE_UNITS:
+                raise _fail(self.path, f"axis {axis!r} has units {unit!r}; expected m (local frame) or "
+                                       "degrees_east/degrees_north (longitude/latitude, CF conventions)")
+        return None
+
+    def si_factor(self, quantity: str) -> float:
+        """The factor taking both components to SI (m/s, or m for ``quantity="depth"``) from their ``units``
+        attributes (none: assumed SI); unknown or differing units raise SimulationInputError."""
+        table = UNITS[quantity]
+        factors = []
+        for var, attrs in zip(self.names[2:], self.attrs[2:], strict=True):
+            unit = attrs.get("units")
+            if unit is None:
+                factors.append(1.0)
+                continue
+            key = " ".join(str(unit).strip().lower().split())
+            if key not in table:
+                expected = "m/s (or cm/s, knots)" if quantity == "velocity" else "m (or cm)"
+                raise _fail(self.path, f"variable {var!r} has units {unit!r}; expected {expected}")
+            factors.append(table[key])
+        if factors[0] != factors[1]:
+            raise _fail(self.path, f"variables {self.names[2]!r} and {self.names[3]!r} have different units")
+        return factors[0]
+
+
+def read_field(
     path: str | Path,
     *,
     name: str = "",
-    variables: Sequence[str] = ("u", "v"),
-    coords: Sequence[str] = ("x", "y"),
-    fill_value: float | None = None,
-) -> FieldGrid:
-    """Load a regular-grid vector field (current or wind) from an NPZ, CSV or NetCDF file.
-
-    ``variables`` names the east and north components (m/s) and ``coords`` the east and north axes
-    (m, local channel frame). ``name`` defaults to the name stored in an NPZ file, else the file stem.
-    NaN/inf values are an error unless ``fill_value`` (m/s) is given to replace them. Raises
-    :class:`SimulationInputError` naming the file (and the axis or variable) on any problem, and
-    :class:`NavsimError` when NetCDF support is not installed.
-    """
+    variables: Sequence[str] | None = None,
+    coords: Sequence[str] | None = None,
+) -> RawField:
+    """The grid of an NPZ, CSV or NetCDF file as read (:class:`RawField`); see :func:`load_field_grid`."""
     path = Path(path)
-    variables = tuple(variables)
-    coords = tuple(coords)
-    if len(variables) != 2 or len(coords) != 2:
+    variables = tuple(variables) if variables is not None else None
+    coords = tuple(coords) if coords is not None else None
+    if (variables is not None and len(variables) != 2) or (coords is not None and len(coords) != 2):
         raise SimulationInputError(
             f"variables and coords must name two entries each, got {variables}, {coords}"
         )
-    if fill_value is not None and not math.isfinite(fill_value):
-        raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
     if not path.is_file():
         raise _fail(path, "not found")
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        return _load_npz(path, name, variables, coords, fill_value)
+        return _load_npz(path, name, variables, coords)
     if suffix == ".csv":
-        return _load_csv(path, name, variables, coords, fill_value)
+        return _load_csv(path, name, variables, coords)
     if suffix in NETCDF_SUFFIXES:
-        return _load_netcdf(path, name, variables, coords, fill_value)
+        return _load_netcdf(path, name, variables, coords)
     raise _fail(
         path, f"unknown format {suffix!r}; expected .npz, .csv or one of {', '.join(NETCDF_SUFFIXES)}"
     )
 
 
-def _load_npz(
-    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
+def _pick(available: Container[str], given: tuple[str, ...] | None, candidates: Sequence[tuple[str, str]]
+          ) -> tuple[str, ...]:
+    """``given``, else the first candidate pair present in ``available``, else the first candidate."""
+    if given is not None:
+        return given
+    return next((pair for pair in candidates if all(n in available for n in pair)), candidates[0])
+
+
+def load_field_grid(
+    path: str | Path,
+    *,
+    name: str = "",
+    variables: Sequence[str] | None = None,
+    coords: Sequence[str] | None = None,
+    fill_value: float | None = None,
+    frame: Frame | None = None,
+    resolution_m: float | None = None,
+    quantity: str = "velocity",
+    owner: str = "",
 ) -> FieldGrid:
+    """Load a regular-grid vector field (current or wind) from an NPZ, CSV or NetCDF file.
+
+    ``variables`` names the east and north components (default ``u``, ``v``, else in NetCDF the CF standard
+    names ``eastward_sea_water_velocity``/``northward_...`` or ``eastward_wind``/``northward_wind``) and
+    ``coords`` the east and north axes (default ``x``, ``y`` in the local channel frame, m; else ``lon``/``lat``
+    or ``longitude``/``latitude``). Components with a NetCDF ``units`` attribute are converted to m/s (cm/s and
+    knots are; anything else is an error). Axes in longitude/latitude or in a CRS the file names (CF
+    conventions, see :meth:`RawField.source_crs`) are resampled onto the local frame of ``frame`` (a channel's
+    ``[frame]``) by :func:`navsim.fields.geographic.reproject`, every ``resolution_m`` m; without ``frame`` that
+    is an error naming ``owner`` (the channel). ``quantity="depth"`` reads a scalar in m (both variables the
+    same) that is not rotated. ``name`` defaults to the name stored in an NPZ file, else the file stem. NaN/inf
+    values are an error unless ``fill_value`` (m/s) is given to replace them. Raises
+    :class:`SimulationInputError` naming the file (and the axis or variable) on any problem, and
+    :class:`NavsimError` when NetCDF support is not installed.
+    """
+    if fill_value is not None and not math.isfinite(fill_value):
+        raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
+    if quantity not in UNITS:
+        raise SimulationInputError(f"quantity must be one of {', '.join(UNITS)}, got {quantity!r}")
+    raw = read_field(path, name=name, variables=variables, coords=coords)
+    factor = raw.si_factor(quantity)
+    if factor != 1.0:
+        raw.comps = (np.asarray(raw.comps[0], dtype=np.float64) * factor,
+                     np.asarray(raw.comps[1], dtype=np.float64) * factor)
+    source_crs = raw.source_crs()
+    if source_crs is None:
+        return _build(raw.path, raw.axes, raw.comps, raw.names, raw.name, fill_value)
+    from navsim.fields.geographic import reproject
+
+    return reproject(raw, source_crs, frame, resolution_m=resolution_m, fill_value=fill_value,
+                     rotate=quantity == "velocity", owner=owner).grid
+
+
+def _load_npz(
+    path: Path, name: str, variables: tuple[str, ...] | None, coords: tuple[str, ...] | None
+) -> RawField:
     arrays = read_npz(path, lambda problem: _fail(path, problem))
+    coords = _pick(arrays, coords, AUTO_COORDS)
+    variables = _pick(arrays, variables, (("u", "v"),))
     missing = [k for k in (*coords, *variables) if k not in arrays]
     if missing:
         raise _fail(
@@ -173,7 +308,7 @@ def _load_npz(
     stored = str(arrays["name"]) if "name" in arrays and arrays["name"].ndim == 0 else ""
     x, y = (arrays[c] for c in coords)
     u, v = (arrays[k] for k in variables)
-    return _build(path, (x, y), (u, v), (*coords, *variables), name or stored, fill_value)
+    return RawField(path, (x, y), (u, v), (*coords, *variables), name or stored or path.stem)  # type: ignore[arg-type]
 
 
 def _short(exc: BaseException) -> str:
@@ -193,8 +328,8 @@ def _merge_close(values: np.ndarray) -> np.ndarray:
 
 
 def _load_csv(
-    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
-) -> FieldGrid:
+    path: Path, name: str, variables: tuple[str, ...] | None, coords: tuple[str, ...] | None
+) -> RawField:
     text = read_text(path, SimulationInputError, "field grid file", "CSV")
     try:
         rows = [
@@ -208,6 +343,8 @@ def _load_csv(
         raise _fail(path, "empty CSV")
     header_line, header = rows[0]
     header = [h.strip() for h in header]
+    coords = _pick(header, coords, AUTO_COORDS)
+    variables = _pick(header, variables, (("u", "v"),))
     wanted = (*coords, *variables)
     missing = [c for c in wanted if c not in header]
     if missing:
@@ -261,17 +398,24 @@ def _load_csv(
     u[flat] = table[:, 2]
     v[flat] = table[:, 3]
     comps = (u.reshape(ny, nx), v.reshape(ny, nx))
-    return _build(path, (xs, ys), comps, (*coords, *variables), name, fill_value)
+    return RawField(path, (xs, ys), comps, (*coords, *variables), name or path.stem)  # type: ignore[arg-type]
+
+
+def _attrs(obj: object) -> dict:
+    """The attributes of an xarray object as a plain dict (``{}`` when it has none)."""
+    attrs = getattr(obj, "attrs", None)
+    return dict(attrs) if attrs is not None and hasattr(attrs, "items") else {}
 
 
 def _load_netcdf(
-    path: Path, name: str, variables: tuple[str, ...], coords: tuple[str, ...], fill_value: float | None
-) -> FieldGrid:
+    path: Path, name: str, variables: tuple[str, ...] | None, coords: tuple[str, ...] | None
+) -> RawField:
     try:
         import xarray as xr
     except ImportError:
         raise NavsimError(
-            f"field file {path}: reading NetCDF needs xarray and netCDF4: pip install navsim[netcdf]"
+            f"field file {path}: reading NetCDF needs xarray (and netCDF4 for NetCDF4/HDF5 files): "
+            "pip install navsim[netcdf]"
         ) from None
     try:
         ds = xr.open_dataset(path)
@@ -283,6 +427,12 @@ def _load_netcdf(
     except _NETCDF_ERRORS as exc:
         raise _fail(path, f"not a readable NetCDF file ({_short(exc)})") from None
     try:
+        coords = _pick(ds, coords, AUTO_COORDS)
+        if variables is None and not ("u" in ds and "v" in ds):
+            by_standard = {str(_attrs(ds[k]).get("standard_name")): str(k) for k in getattr(ds, "data_vars", ds)}
+            pair = next((p for p in CF_VECTOR_NAMES if all(n in by_standard for n in p)), None)
+            variables = (by_standard[pair[0]], by_standard[pair[1]]) if pair else ("u", "v")
+        variables = variables or ("u", "v")
         missing = [k for k in (*coords, *variables) if k not in ds]
         if missing:
             raise _fail(path, f"missing variable(s) {', '.join(missing)}")
@@ -290,13 +440,35 @@ def _load_netcdf(
         x = np.asarray(ds[xname].values)
         y = np.asarray(ds[yname].values)
         comps = [_grid_variable(path, var, ds[var], xname, yname) for var in variables]
+        attrs = tuple(_attrs(ds[k]) for k in (*coords, *variables))
+        crs_attr, mapping_name = _netcdf_crs(ds, attrs[2])
     except NavsimError:
         raise
     except _NETCDF_ERRORS as exc:
         raise _fail(path, f"damaged NetCDF file ({_short(exc)})") from None
     finally:
         ds.close()
-    return _build(path, (x, y), (comps[0], comps[1]), (*coords, *variables), name, fill_value)
+    return RawField(path, (x, y), (comps[0], comps[1]), (*coords, *variables),  # type: ignore[arg-type]
+                    name or path.stem, attrs, crs_attr, mapping_name)  # type: ignore[arg-type]
+
+
+def _netcdf_crs(ds: object, var_attrs: dict) -> tuple[str | None, str | None]:
+    """(CRS text, CF grid_mapping_name) named by a NetCDF file: the variable's ``grid_mapping`` variable
+    (``crs_wkt``, ``spatial_ref`` or ``epsg_code``; CF 1.7 sec. 5.6), else a ``crs`` attribute of the
+    variable or of the file (e.g. ``"EPSG:31983"``); a latitude_longitude mapping gives no CRS text."""
+    mapping = var_attrs.get("grid_mapping")
+    if isinstance(mapping, str) and mapping in ds:  # type: ignore[operator]
+        gm = _attrs(ds[mapping])  # type: ignore[index]
+        text = gm.get("crs_wkt") or gm.get("spatial_ref") or gm.get("epsg_code")
+        mapping_name = gm.get("grid_mapping_name")
+        if text:
+            return str(text), str(mapping_name) if mapping_name else None
+        if mapping_name:
+            return None, str(mapping_name)
+    for source in (var_attrs, _attrs(ds)):
+        if isinstance(source.get("crs"), str) and source["crs"].strip():
+            return source["crs"].strip(), None
+    return None, None
 
 
 def _grid_variable(path: Path, var: str, da: object, xname: str, yname: str) -> np.ndarray:
