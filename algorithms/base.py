@@ -61,6 +61,9 @@ class RunConfig:
     """Run-level settings shared by every learner; the defaults reproduce the paper's IV-D training."""
 
     channel: str = "porto-sudeste"  # paper IV-A
+    #: the ship (paper IV-A: the Suezmax tanker): a built-in vessel name or a vessel TOML file. A run trained on a
+    #: file keeps a copy, RUN/vessel.toml, and its config.toml says ``vessel = "vessel.toml"`` (relative to the run)
+    vessel: str = "suezmax"
     scenarios: tuple[str, ...] = ("E04", "E08", "F04", "F08")  # paper IV-D multi-scenario training
     steps: int = PAPER_BUDGET_EXPERIENCES  # paper IV-D: 6e6 collected experiences
     seed: int = 0
@@ -103,10 +106,12 @@ class RunConfig:
                             bank_effect=self.bank_effect, squat=self.squat,
                             shallow_resistance=self.shallow_resistance)
 
-    def pool_settings(self, vessel: str = "suezmax"):
-        """The :class:`navsim.env.pool.PoolSettings` of a generated-channel run (None for a named channel)."""
+    def pool_settings(self, vessel: str | None = None):
+        """The :class:`navsim.env.pool.PoolSettings` of a generated-channel run (None for a named channel), its
+        channels sized for ``vessel`` (default: the run's own)."""
         from navsim.env.pool import GENERATED, PoolSettings
 
+        vessel = self.vessel if vessel is None else vessel
         if self.channel != GENERATED:
             return None
         return PoolSettings(pool_size=self.pool_size, pool_seed=self.pool_seed,

@@ -17,6 +17,16 @@ class RunDirectoryError(NavsimError):
     pass
 
 
+#: A run trained on a vessel FILE keeps a copy of it here, ``RUN/vessel.toml``, and its config.toml names the copy
+#: (``vessel = "vessel.toml"``): the run stays reproducible and resumable when the original is moved or edited.
+VESSEL_FILE = "vessel.toml"
+
+
+def is_vessel_file(vessel: str) -> bool:
+    """Whether a ``vessel`` setting names a vessel TOML file rather than a built-in ship (load_vessel's rule)."""
+    return Path(vessel).suffix == ".toml"
+
+
 @dataclass
 class ResolvedConfig:
     algo: str
@@ -72,8 +82,10 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
 def _validate_run(run: RunConfig) -> None:
     from channels.scenarios import get_scenario
     from navsim.env.spec import observation_names, rudder_set_levels
+    from navsim.vessels import load_vessel
 
     observation_names(run.observation)  # a named error for an unknown set
+    load_vessel(run.vessel)  # VesselFileError: an unknown name or a bad file, in one line
     rudder_set_levels(run.rudder_set)
     if len(run.current_kn) != 2 or len(run.wind_kn) != 2:
         raise ConfigError(f"settings 'current_kn' and 'wind_kn' are (low, high) pairs, got {run.current_kn} and "
@@ -117,7 +129,19 @@ def load_run_config(run_dir: Path) -> ResolvedConfig:
         # a run from before the restricted-water physics was trained in the paper's model: keep it there
         run = dataclasses.replace(run, **dict.fromkeys(PHYSICS_SETTINGS, False))
     algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
-    return ResolvedConfig(algo, run, algo_cfg)
+    return ResolvedConfig(algo, _run_vessel(run, run_dir, path), algo_cfg)
+
+
+def _run_vessel(run: RunConfig, run_dir: Path, path: Path) -> RunConfig:
+    """``run`` with a relative vessel file (the run's copy, :data:`VESSEL_FILE`) made absolute against ``run_dir``;
+    a run directory (or shipped pilot) from before the vessel setting sails the paper's ship (the default)."""
+    if not is_vessel_file(run.vessel) or Path(run.vessel).is_absolute():
+        return run
+    copy = (run_dir / run.vessel).resolve()
+    if not copy.is_file():
+        raise RunDirectoryError(f"{path}: vessel = {run.vessel!r}, but the run's copy of its vessel file {copy} is "
+                                f"missing; restore it from the original vessel file")
+    return dataclasses.replace(run, vessel=str(copy))
 
 
 #: the RunConfig settings of the restricted-water physics (a run directory without any of them is a paper-model run)

@@ -1,4 +1,5 @@
-"""The files of a run directory that are not checkpoints: clearing it, config.toml, meta.json, metrics.csv.
+"""The files of a run directory that are not checkpoints: clearing it, config.toml, meta.json, metrics.csv and,
+for a run on a vessel file, vessel.toml (the run's copy of it).
 
 Layout: see :mod:`algorithms.runner`.
 """
@@ -6,14 +7,17 @@ Layout: see :mod:`algorithms.runner`.
 from __future__ import annotations
 
 import csv
+import dataclasses
+import hashlib
 import json
 import platform
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
-from algorithms.run_config import ResolvedConfig, RunDirectoryError
-from channels.files import read_text
+from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunDirectoryError, is_vessel_file
+from channels.files import read_bytes, read_text
 from navsim.files import LOCK_NAME, atomic_path, atomic_write_text
 
 
@@ -35,16 +39,73 @@ def prepare_run_dir(out: Path, *, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+@dataclasses.dataclass(frozen=True)
+class VesselCopy:
+    """A new run's vessel file, read before the run directory is prepared: ``source`` (the absolute path given),
+    its bytes, where the run's copy goes (``target``, absolute, :data:`VESSEL_FILE` in the run directory) and the
+    vessel it holds (a :class:`navsim.vessels.Vessel`)."""
+
+    source: str
+    data: bytes
+    target: Path
+    vessel: Any
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.data).hexdigest()
+
+
+def pin_vessel(resolved: ResolvedConfig, out: Path) -> tuple[ResolvedConfig, VesselCopy | None]:
+    """A new run's settings sailing its own copy of a vessel FILE (``out/vessel.toml``, written by
+    :func:`write_vessel_copy`), and that copy; a built-in vessel is kept by name (None). The file is read (and
+    checked) now, before the run directory is prepared, so ``--force`` over the run that holds it still works."""
+    from navsim.errors import VesselFileError
+    from navsim.vessels import load_vessel
+
+    vessel = resolved.run.vessel
+    if not is_vessel_file(vessel):
+        return resolved, None
+    source = Path(vessel).resolve()
+    data = read_bytes(source, VesselFileError, "vessel file")
+    ship = load_vessel(source)  # a named error for a bad file, before anything is written
+    copy = VesselCopy(str(source), data, (out / VESSEL_FILE).resolve(), ship)
+    return dataclasses.replace(resolved, run=dataclasses.replace(resolved.run, vessel=str(copy.target))), copy
+
+
+def write_vessel_copy(copy: VesselCopy) -> None:
+    """``RUN/vessel.toml``: the run's copy of its vessel file, the one it sails (written atomically)."""
+    with atomic_path(copy.target) as tmp:
+        Path(tmp).write_bytes(copy.data)
+
+
 def write_config(out: Path, resolved: ResolvedConfig) -> None:
-    """``out/config.toml``: the resolved settings, enough to resume the run or load its policy."""
+    """``out/config.toml``: the resolved settings, enough to resume the run or load its policy; a vessel file
+    that is the run's own copy is written as ``vessel = "vessel.toml"`` (relative to the run directory)."""
     import tomli_w
 
-    atomic_write_text(out / "config.toml", tomli_w.dumps(resolved.to_toml_dict()))
+    doc = resolved.to_toml_dict()
+    vessel = resolved.run.vessel
+    if is_vessel_file(vessel) and Path(vessel).resolve() == (out / VESSEL_FILE).resolve():
+        doc["run"]["vessel"] = VESSEL_FILE
+    atomic_write_text(out / "config.toml", tomli_w.dumps(doc))
 
 
-def write_meta(out: Path, command: str | None = None) -> None:
-    """``out/meta.json``: package versions, Python version, host, start time (Unix s) and the command that
-    started the run (``navsim train ...``, when it came from the command line)."""
+def vessel_meta(resolved: ResolvedConfig, copy: VesselCopy | None) -> dict:
+    """meta.json's ``vessel`` entry: the ship's name and what the run was given (a built-in name, or the vessel
+    file's original path and sha256, and the run's copy)."""
+    from navsim.vessels import load_vessel
+
+    if copy is None:
+        entry: dict = {"name": load_vessel(resolved.run.vessel).name, "builtin": resolved.run.vessel}
+    else:
+        entry = {"name": copy.vessel.name, "source": copy.source, "sha256": copy.sha256, "copy": VESSEL_FILE}
+    return entry
+
+
+def write_meta(out: Path, command: str | None = None, vessel: dict | None = None) -> None:
+    """``out/meta.json``: package versions, Python version, host, start time (Unix s), the command that
+    started the run (``navsim train ...``, when it came from the command line) and, given, the vessel entry
+    (:func:`vessel_meta`)."""
     import importlib.metadata as md
 
     versions = {}
@@ -55,6 +116,8 @@ def write_meta(out: Path, command: str | None = None) -> None:
             versions[pkg] = None
     meta = {"versions": versions, "python": platform.python_version(), "host": platform.node(),
             "started_unix": time.time(), "command": command}
+    if vessel is not None:
+        meta["vessel"] = vessel
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2))
 
 

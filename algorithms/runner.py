@@ -3,7 +3,9 @@
 Run directory layout::
 
     RUN/config.toml          resolved settings: [run], [algo_config], algo = NAME
-    RUN/meta.json            versions, host, start time
+    RUN/meta.json            versions, host, start time, the command, the vessel (name; a file's source and sha256)
+    RUN/vessel.toml          a run on a vessel FILE: the run's copy of it, the one it sails (config.toml says
+                             vessel = "vessel.toml"); moving or editing the original changes nothing
     RUN/metrics.csv          one row per training iteration (every 1,000 experiences, paper IV-C)
     RUN/checkpoints/latest.pt  the last checkpoint (every K iterations, on Ctrl-C and at the end)
     RUN/checkpoints/best.pt    the latest policy with the best selection evaluation so far (the training
@@ -36,7 +38,7 @@ from algorithms.checkpoints import (
 )
 from algorithms.registry import get_learner_class
 from algorithms.run_config import ResolvedConfig, RunDirectoryError, load_run_config, resolve_config
-from algorithms.run_dir import prepare_run_dir
+from algorithms.run_dir import pin_vessel, prepare_run_dir
 from algorithms.run_dir import truncate_metrics as _truncate_metrics
 from algorithms.trainer import (
     ADOPTION_FRACTION,
@@ -73,13 +75,15 @@ class EnvFactory:
     margin_penalty: float = 0.0
     physics: Any = None  # navsim.physics.confined.PhysicsTerms; None: all terms on
     grounding: bool = True
+    vessel: str = "suezmax"  # a built-in vessel name or a vessel TOML file (absolute: worker processes build it)
     #: the actor backends that split the vessels over processes pass ``first_vessel``
     accepts_first_vessel: ClassVar[bool] = True
 
     @classmethod
     def for_run(cls, run: RunConfig) -> EnvFactory:
         return cls(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed, run.observation,
-                   run.pool_settings(), run.rudder_set, run.margin_penalty, run.physics_terms(), run.grounding)
+                   run.pool_settings(), run.rudder_set, run.margin_penalty, run.physics_terms(), run.grounding,
+                   run.vessel)
 
     def __call__(self, n_vessels: int | None = None, seed: int | None = None, scenarios=None, first_vessel: int = 0,
                  **kwargs):
@@ -95,16 +99,22 @@ class EnvFactory:
             return pool_env(self.pool, n, first_vessel=first_vessel, dt=self.dt, seed=seed,
                             observation=self.observation, rudder_set=self.rudder_set,
                             margin_penalty=self.margin_penalty, **kwargs)
+        kwargs.setdefault("vessel", self.vessel)
         return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n, dt=self.dt, seed=seed,
                                observation=self.observation, rudder_set=self.rudder_set,
                                margin_penalty=self.margin_penalty, **kwargs)
 
 
-def build_learner(resolved: ResolvedConfig) -> Learner:
+def build_learner(resolved: ResolvedConfig, vessel: Any = None) -> Learner:
+    """The run's learner, untrained (its rudder levels are fractions of the run's vessel's maximum angle;
+    ``vessel``: that :class:`navsim.vessels.Vessel` when already loaded, else loaded from the run's setting)."""
     from navsim.env.batch import LearnerEnvInfo
+    from navsim.vessels import load_vessel
 
     cls = get_learner_class(resolved.algo)
-    info = LearnerEnvInfo.for_observation(resolved.run.observation, resolved.run.rudder_set)
+    ship = vessel if vessel is not None else load_vessel(resolved.run.vessel)
+    info = LearnerEnvInfo.for_observation(resolved.run.observation, resolved.run.rudder_set,
+                                          max_rudder_angle_rad=ship.max_angle_rad)
     return cls(info, resolved.algo_config, resolved.run.seed, resolved.run)
 
 
@@ -134,9 +144,12 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
     if resume and not (out / "config.toml").is_file():
         raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
     with DirectoryLock(out, what="run directory"):
-        run = resolved.run
-        learner = build_learner(resolved)
-        factory = EnvFactory.for_run(run)
+        vessel_copy = None
+        if not resume:  # a vessel file: the run sails its own copy, RUN/vessel.toml
+            resolved, vessel_copy = pin_vessel(resolved, out)
+        # before its copy is written, a new run's vessel file is the one pin_vessel read
+        learner = build_learner(resolved) if vessel_copy is None else build_learner(resolved, vessel_copy.vessel)
+        factory = EnvFactory.for_run(resolved.run)
         trainer = Trainer(resolved, out, learner, factory, quiet=quiet, stop_after_iterations=stop_after_iterations,
-                          command=command)
+                          command=command, vessel_copy=vessel_copy)
         return trainer.run(force=force, resume=resume)

@@ -164,7 +164,7 @@ class _SB3Peer(Learner):
         seed = episode_seed(self.seed, self.env_steps)
         env = NavsimVecEnv(self.run.n_vessels, channel=make_env.channel, scenario=list(make_env.scenarios),
                            dt=make_env.dt, observation=make_env.observation, rudder_set=make_env.rudder_set,
-                           seed=seed, **kwargs)
+                           seed=seed, vessel=getattr(make_env, "vessel", "suezmax"), **kwargs)
         self.model = self._build_model(env)
         if self._saved is not None:
             self._restore_model(self._saved)

@@ -25,7 +25,15 @@ from algorithms.base import Learner, RunConfig
 from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner, save_checkpoint
 from algorithms.registry import get_learner_class
 from algorithms.run_config import ResolvedConfig
-from algorithms.run_dir import prepare_run_dir, truncate_metrics, write_config, write_meta
+from algorithms.run_dir import (
+    VesselCopy,
+    prepare_run_dir,
+    truncate_metrics,
+    vessel_meta,
+    write_config,
+    write_meta,
+    write_vessel_copy,
+)
 from channels.errors import NavsimError
 from navsim.files import atomic_write_text
 
@@ -132,8 +140,8 @@ def evaluate_fractions(learner: Learner, run: RunConfig) -> dict[str, float]:
     physics = run.physics_terms()
     column = f"eval_fraction_{run.eval_scenario}"
     scenarios = [run.eval_scenario, *run.scenarios]
-    key = (run.channel, tuple(scenarios), run.eval_dt, run.seed, run.observation, run.rudder_set, pool, physics,
-           run.grounding)
+    key = (run.channel, run.vessel, tuple(scenarios), run.eval_dt, run.seed, run.observation, run.rudder_set, pool,
+           physics, run.grounding)
     if pool is not None:
         if key not in _EVAL_ENVS:
             _EVAL_ENVS[key] = validation_env(pool, run.eval_scenario, dt=run.eval_dt, observation=run.observation,
@@ -144,7 +152,8 @@ def evaluate_fractions(learner: Learner, run: RunConfig) -> dict[str, float]:
         fraction = mean_fraction_reached(final)
         return {column: fraction, SELECT_COLUMN: fraction}
     if key not in _EVAL_ENVS:
-        _EVAL_ENVS[key] = evaluation_env(run.channel, scenarios, dt=run.eval_dt, record=False, seed=run.seed,
+        _EVAL_ENVS[key] = evaluation_env(run.channel, scenarios, dt=run.eval_dt, vessel=run.vessel, record=False,
+                                         seed=run.seed,
                                          observation=run.observation, rudder_set=run.rudder_set, physics=physics,
                                          grounding=run.grounding)
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), run.channel, scenarios,
@@ -177,13 +186,17 @@ class Trainer:
     """One call of training on a locked run directory: start or resume, iterate, evaluate, checkpoint, finish.
 
     ``factory`` builds the training environment (:class:`algorithms.runner.EnvFactory`);
-    ``stop_after_iterations`` stops (with a checkpoint) after that many iterations in this call.
+    ``stop_after_iterations`` stops (with a checkpoint) after that many iterations in this call;
+    ``vessel_copy``: a new run's vessel file, copied into the run directory at the start
+    (:func:`algorithms.run_dir.pin_vessel`).
     """
 
     def __init__(self, resolved: ResolvedConfig, out: Path, learner: Learner, factory: Callable, *,
-                 quiet: bool = False, stop_after_iterations: int | None = None, command: str | None = None) -> None:
+                 quiet: bool = False, stop_after_iterations: int | None = None, command: str | None = None,
+                 vessel_copy: VesselCopy | None = None) -> None:
         self.resolved = resolved
         self.command = command
+        self.vessel_copy = vessel_copy
         self.run_cfg = resolved.run
         self.out = out
         self.learner = learner
@@ -251,10 +264,12 @@ class Trainer:
 
     # ------------------------------------------------------------------ setup
     def start(self, *, force: bool) -> None:
-        """A new run: prepare the directory, write config.toml and meta.json."""
+        """A new run: prepare the directory, write vessel.toml (a run on a vessel file), config.toml and meta.json."""
         prepare_run_dir(self.out, force=force)
+        if self.vessel_copy is not None:
+            write_vessel_copy(self.vessel_copy)
         write_config(self.out, self.resolved)
-        write_meta(self.out, self.command)
+        write_meta(self.out, self.command, vessel_meta(self.resolved, self.vessel_copy))
 
     def resume(self) -> None:
         """Restore the learner and the state from checkpoints/latest.pt; drop the metrics rows after it."""

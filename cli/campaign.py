@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -18,6 +19,8 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 @click.option("--grid", "grid_file", required=True, type=click.Path(dir_okay=False),
               help="campaign TOML: condition grid, randomisation, acceptance criteria")
 @click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
+@click.option("--vessel", default=None,
+              help="built-in vessel name or vessel TOML file [the campaign file's vessel, else the policy's ship]")
 @click.option("--vessels-per-case", "vessels_per_case", type=int, default=None,
               help="randomised runs per condition [the campaign file's vessels_per_case]")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
@@ -30,17 +33,22 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
               help="a physics setting, e.g. bank_effect=false [the run's]: depth_field, very_shallow_factors, "
                    "bank_effect, squat, shallow_resistance, grounding")
 @reports_errors
-def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, checkpoint, force, no_report,
+def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_dir, checkpoint, force, no_report,
              as_json, sets) -> None:
     """Sail every grid condition x N randomised runs of a policy (RUN_DIR or --pilot NAME) through the channel
     (batched, dt = 0.1 s) and report swept paths, margin distances, success rates, rudder use and drift against
     acceptance criteria.
 
+    The ship: --vessel NAME|FILE, else the campaign file's [campaign] vessel when it names one, else the ship the
+    policy was trained on; the manifest and report record it, and a directory holding another ship's results is
+    refused.
+
     An interrupted campaign resumes: rerun the same command and finished chunks are skipped."""
     from channels.campaign import load_campaign
     from cli.pilots import policy_source
-    from navsim.campaign import run_campaign
+    from navsim.campaign import run_campaign, sailing_vessel
     from navsim.env.pool import GENERATED
+    from navsim.vessels import load_vessel
     from paper_figures.campaign_report import write_report
 
     spec = load_campaign(grid_file)
@@ -51,6 +59,8 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
     source = policy_source(run_dir, pilot, checkpoint)
     learner, resolved = source.learner, source.resolved
     physics = source.physics(sets)
+    spec = dataclasses.replace(spec, vessel=sailing_vessel(spec, vessel, resolved.run.vessel))
+    ship = load_vessel(spec.vessel)  # a named one-line error for an unknown name or a bad file
     if channel is None and resolved.run.channel == GENERATED:
         raise NavsimError("this policy was trained on generated channels: name the channel to study with --channel "
                           "NAME|FILE")
@@ -68,11 +78,12 @@ def campaign(run_dir, pilot, grid_file, channel, vessels_per_case, out_dir, chec
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)
     if as_json:
-        click.echo(json.dumps({"out_dir": str(result.out_dir), "runs": result.n_runs,
+        click.echo(json.dumps({"out_dir": str(result.out_dir), "vessel": ship.name, "runs": result.n_runs,
                                "chunks_run": result.chunks_run, "chunks_skipped": result.chunks_skipped,
                                "sim_wall_s": result.sim_wall_s, "wall_s": result.wall_s,
                                "conditions": result.conditions}, indent=2))
         return
+    click.echo(f"vessel {ship.name}")
     click.echo(f"{'condition':<18} {'runs':>5} {'success %':>9} {'accept %':>9} {'P(d<acc)':>9} {'d p5 m':>7} "
                f"{'|rud| p50':>9} {'drift max':>9} {'UKC min m':>9}")
     for c in result.conditions:

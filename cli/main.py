@@ -107,20 +107,22 @@ def bench() -> None:
 @click.option("--sizes", default="1,64,1024,16384,65536", show_default=True, help="comma-separated batch sizes")
 @click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
 @click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
+@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
 @click.option("--json", "as_json", is_flag=True)
 @reports_errors
-def bench_physics_cmd(sizes, arch, min_time, as_json):
+def bench_physics_cmd(sizes, arch, min_time, vessel, as_json):
     """Transitions/s (10 s at dt = 2 s) of the Taichi kernel against the vectorised numpy reference."""
     from dataclasses import asdict
 
     from navsim.bench import bench_physics
 
-    rows = bench_physics(_parse_sizes(sizes), arch=arch, min_time_s=min_time)
+    rows = bench_physics(_parse_sizes(sizes), arch=arch, min_time_s=min_time, vessel=vessel)
     if as_json:
         click.echo(json.dumps([asdict(r) for r in rows], indent=2))
         return
     click.echo(f"{'n':>7} {'taichi trans/s':>16} {'numpy trans/s':>15} {'ratio':>7} {'restricted trans/s':>19} "
-               f"{'of paper':>8}   (arch={arch}; restricted: all terms on, in a dredged trench)")
+               f"{'of paper':>8}   (arch={arch}, vessel={rows[0].vessel}; restricted: all terms on, in a dredged "
+               f"trench)")
     for r in rows:
         click.echo(f"{r.n:>7} {r.taichi_transitions_per_s:>16,.0f} {r.numpy_transitions_per_s:>15,.0f} {r.ratio:>7.1f} "
                    f"{r.restricted_transitions_per_s:>19,.0f} {100 * r.restricted_fraction:>7.0f}%")
@@ -130,21 +132,23 @@ def bench_physics_cmd(sizes, arch, min_time, as_json):
 @click.option("--sizes", default="1,256,4096,16384", show_default=True, help="comma-separated batch sizes")
 @click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
 @click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
+@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
 @click.option("--json", "as_json", is_flag=True)
 @reports_errors
-def bench_env_cmd(sizes, arch, min_time, as_json):
+def bench_env_cmd(sizes, arch, min_time, vessel, as_json):
     """Environment transitions/s (observations, rewards, geometry, auto-reset) and single-env steps/s."""
     from dataclasses import asdict
 
     from navsim.bench import bench_env, bench_gym_env
 
-    rows = bench_env(_parse_sizes(sizes), arch=arch, min_time_s=min_time)
-    gym_rate = bench_gym_env(min_time_s=min_time)
+    rows = bench_env(_parse_sizes(sizes), arch=arch, min_time_s=min_time, vessel=vessel)
+    gym_rate = bench_gym_env(min_time_s=min_time, vessel=vessel)
     if as_json:
-        click.echo(json.dumps({"batch": [asdict(r) for r in rows], "gym_single_env_steps_per_s": gym_rate},
-                              indent=2))
+        click.echo(json.dumps({"vessel": rows[0].vessel, "batch": [asdict(r) for r in rows],
+                               "gym_single_env_steps_per_s": gym_rate}, indent=2))
         return
-    click.echo(f"{'n':>7} {'transitions/s':>15}   (arch={arch}, Porto Sudeste, E04/E08/F04/F08, dt = 2 s)")
+    click.echo(f"{'n':>7} {'transitions/s':>15}   (arch={arch}, vessel={rows[0].vessel}, Porto Sudeste, "
+               f"E04/E08/F04/F08, dt = 2 s)")
     for r in rows:
         click.echo(f"{r.n:>7} {r.transitions_per_s:>15,.0f}")
     click.echo(f"single Gymnasium env (navsim/Channel-v0): {gym_rate:,.0f} steps/s")
@@ -153,18 +157,19 @@ def bench_env_cmd(sizes, arch, min_time, as_json):
 @bench.command("apex")
 @click.option("--seconds", type=float, default=3.0, show_default=True, help="timing per component")
 @click.option("--end-to-end-steps", type=int, default=200_000, show_default=True, help="0 skips the async run")
+@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
 @click.option("--json", "as_json", is_flag=True)
 @reports_errors
-def bench_apex_cmd(seconds, end_to_end_steps, as_json):
+def bench_apex_cmd(seconds, end_to_end_steps, vessel, as_json):
     """Ape-X: actor experiences/s and learner updates/s measured separately, then together."""
     from algorithms.apex.bench import bench_apex
 
-    result = bench_apex(seconds=seconds, end_to_end_steps=end_to_end_steps)
+    result = bench_apex(seconds=seconds, end_to_end_steps=end_to_end_steps, vessel=vessel)
     if as_json:
         click.echo(json.dumps(result, indent=2))
         return
     for key, value in result.items():
-        click.echo(f"{key:>40}: {value:,.1f}")
+        click.echo(f"{key:>40}: {value:,.1f}" if isinstance(value, float) else f"{key:>40}: {value}")
 
 
 @bench.command("generalization")
@@ -172,7 +177,8 @@ def bench_apex_cmd(seconds, end_to_end_steps, as_json):
 @click.option("--pilot", "pilot_names", multiple=True, help="a shipped pilot (repeatable; see `navsim pilots list`)")
 @click.option("--autopilot-run", type=click.Path(file_okay=False), default=None,
               help="an autopilot run whose searched gains are a further baseline (besides the default gains)")
-@click.option("--vessel", default="suezmax", show_default=True)
+@click.option("--vessel", default=None,
+              help="built-in vessel name or vessel TOML file [the ship the pilots were trained on, else suezmax]")
 @click.option("--json", "as_json", is_flag=True, help="one JSON row per (pilot, suite)")
 @click.option("--transits", "transits_path", type=click.Path(dir_okay=False), default=None,
               help="also write every transit (channel, condition, result, bend sharpness, width) as JSON")
@@ -197,6 +203,7 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
     sources += [policy_source(None, name) for name in pilot_names]
     for source in sources:
         pilots.append((source.label, source.learner, source.observation, source.rudder_set))
+    vessel = vessel or _trained_vessel(sources)
     pilots.append(("autopilot (default gains)", Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0), "paper", "paper"))
     if autopilot_run:
         autopilot, resolved = load_policy(autopilot_run)
@@ -226,6 +233,19 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
     for r in rows:
         click.echo(f"{r['pilot'][:40]:<40} {r['suite']:<13} {r['n_transits']:>4} {r['success_rate']:>8.3f} "
                    f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f}")
+
+
+def _trained_vessel(sources) -> str:
+    """The ship the policies were trained on (suezmax when there are none); pilots of different ships need
+    ``--vessel``."""
+    from navsim.vessels import load_vessel
+
+    ships = {source.resolved.run.vessel: load_vessel(source.resolved.run.vessel) for source in sources}
+    if len(set(ships.values())) > 1:
+        names = ", ".join(sorted({ship.name for ship in ships.values()}))
+        raise NavsimError(f"the pilots were trained on different ships ({names}): name the one to sail with "
+                          f"--vessel NAME|FILE")
+    return next(iter(ships), "suezmax")
 
 
 def _parse_sizes(sizes: str) -> list[int]:

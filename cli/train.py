@@ -28,7 +28,8 @@ def _command_line(ctx: click.Context) -> str:
     import shlex
 
     words = ["navsim", "train"]
-    flags = {"algo": "--algo", "scenarios": "--scenarios", "channel": "--channel", "steps": "--steps",
+    flags = {"algo": "--algo", "scenarios": "--scenarios", "channel": "--channel", "vessel": "--vessel",
+             "steps": "--steps",
              "seed": "--seed", "config_file": "--config", "backend": "--backend", "ray_address": "--ray-address",
              "actors": "--actors", "out": "--out"}
     for key, flag in flags.items():
@@ -55,6 +56,8 @@ def algos() -> None:
 @click.option("--algo", default=None, help="learner name (see `navsim algos`); with --resume, the run's own")
 @click.option("--scenarios", default=None, help="comma-separated training scenarios [E04,E08,F04,F08]")
 @click.option("--channel", default=None, help="built-in channel name or channel file [porto-sudeste]")
+@click.option("--vessel", default=None,
+              help="built-in vessel name or vessel TOML file [suezmax]; a file is copied into the run (vessel.toml)")
 @click.option("--steps", type=int, default=None, help="budget in environment steps (experiences) [6e6]")
 @click.option("--seed", type=int, default=None, help="seed of environments and learner [0]")
 @click.option("--set", "sets", multiple=True, help="key=value for the learner's or the run's settings")
@@ -66,9 +69,13 @@ def algos() -> None:
 @click.option("--ray-address", default=None, help="Ray cluster address (auto or HOST:PORT)")
 @click.option("--actors", type=int, default=None, help="Ape-X actor processes (Ray actors with --backend ray)")
 @reports_errors
-def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_dir, force, backend, ray_address,
-          actors) -> None:
-    """Train a learner on the segmented-episode environment (defaults: the paper's IV-D training)."""
+def train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out, resume_dir, force, backend,
+          ray_address, actors) -> None:
+    """Train a learner on the segmented-episode environment (defaults: the paper's IV-D training).
+
+    The ship: --vessel NAME|FILE (or --set vessel=..., [run] vessel = ... in --config; default the paper's
+    suezmax). A vessel FILE is copied into the run directory (RUN/vessel.toml) and the run sails that copy, so
+    resume and evaluate work after the original is moved or edited."""
     from algorithms.runner import load_run_config, resolve_config
     from algorithms.runner import train as run_training
 
@@ -91,6 +98,8 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
         if algo is not None and resolved.algo != algo:
             raise NavsimError(f"--algo {algo} does not match the run: {resume_dir} is a {resolved.algo!r} run "
                               f"(leave --algo out to resume it)")
+        if vessel is not None:
+            _check_same_vessel(vessel, resolved.run.vessel, resume_dir)
         if steps is not None:
             from algorithms.base import apply_settings
 
@@ -99,7 +108,7 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
     else:
         if algo is None:
             raise NavsimError("--algo is required for a new run (see `navsim algos`), or --resume DIR to continue one")
-        overrides = {"scenarios": scenarios, "channel": channel, "steps": steps, "seed": seed}
+        overrides = {"scenarios": scenarios, "channel": channel, "vessel": vessel, "steps": steps, "seed": seed}
         resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
         target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     with interrupts_as_keyboard_interrupt():
@@ -111,6 +120,23 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
         sys.exit(130)
     click.echo(f"finished: {result.iterations} iterations, {result.env_steps:,} env steps in {result.wall_s:.1f} s; "
                f"last eval fraction {result.last_eval_fraction:.3f}; run directory {result.run_dir}")
+
+
+def _check_same_vessel(given: str, run_vessel: str, run_dir: str) -> None:
+    """``--vessel`` with ``--resume``: accepted only when it is the run's own ship (the same particulars)."""
+    from navsim.vessels import load_vessel
+
+    ours = load_vessel(run_vessel)
+    if load_vessel(given) != ours:
+        raise NavsimError(f"--vessel {given} does not match the run: {run_dir} sails {ours.name!r} "
+                          f"({_vessel_label(run_vessel)}); a resumed run keeps its ship (leave --vessel out)")
+
+
+def _vessel_label(vessel: str) -> str:
+    """A vessel setting as a user reads it: a built-in name, or the vessel file's path."""
+    from algorithms.run_config import is_vessel_file
+
+    return f"file {vessel}" if is_vessel_file(vessel) else f"built-in {vessel}"
 
 
 @click.command("evaluate")
@@ -125,21 +151,31 @@ def train(algo, scenarios, channel, steps, seed, sets, config_file, out, resume_
               help="series dir [RUN/eval, or eval-PILOT with --pilot]")
 @click.option("--continuous", is_flag=True, help="continuous rudder (the autopilot only) instead of the 5 levels")
 @click.option("--channel", default=None, help="built-in channel name or channel file [the run's channel]")
+@click.option("--vessel", default=None,
+              help="built-in vessel name or vessel TOML file to sail the policy on [the ship it was trained on]")
 @click.option("--set", "sets", multiple=True,
               help="a physics setting, e.g. bank_effect=false [the run's]: depth_field, very_shallow_factors, "
                    "bank_effect, squat, shallow_resistance, grounding")
 @reports_errors
-def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel,
+def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_dir, continuous, channel, vessel,
              sets) -> None:
-    """Run a trained policy (RUN_DIR or --pilot NAME) through the full channel and report per-scenario results."""
+    """Run a trained policy (RUN_DIR or --pilot NAME) through the full channel and report per-scenario results.
+
+    The ship is the one the policy was trained on, or --vessel NAME|FILE (a pilot trained on one ship sailing
+    another); the JSON report (each scenario's ``vessel``) and OUT/evaluation.json record which ship sailed."""
     from channels.loader import load_channel
     from cli.pilots import policy_source
     from navsim.env.pool import GENERATED
     from navsim.evaluation import evaluate_policy
+    from navsim.files import atomic_write_text
+    from navsim.vessels import load_vessel
 
     source = policy_source(run_dir, pilot, checkpoint)
     learner, resolved = source.learner, source.resolved
     physics = source.physics(sets)
+    vessel = vessel or resolved.run.vessel
+    ship = load_vessel(vessel)  # a named one-line error for an unknown name or a bad file
+    trained = load_vessel(resolved.run.vessel)
     if channel:
         channel = load_channel(channel)  # any channel file: a named error if bad
     elif resolved.run.channel == GENERATED:
@@ -150,22 +186,28 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     names = [s.strip() for s in scenarios.split(",")] if scenarios else [resolved.run.eval_scenario]
     if continuous:
         policy = learner.continuous_policy()  # NoContinuousPolicyError for the learners with levels only
-        result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed,
+        result = evaluate_policy(policy.act, channel, names, dt=dt, seed=resolved.run.seed, vessel=ship,
                                  action_mode="continuous", action_interval_s=policy.interval_s,
                                  rudder_change_deg=policy.rudder_change_deg, observation=source.observation,
                                  rudder_set=source.rudder_set, **physics)
     else:
         result = evaluate_policy(lambda obs: learner.act(obs, explore=False), channel, names, dt=dt,
-                                 seed=resolved.run.seed, observation=source.observation, rudder_set=source.rudder_set,
-                                 **physics)
+                                 seed=resolved.run.seed, vessel=ship, observation=source.observation,
+                                 rudder_set=source.rudder_set, **physics)
     default_out = Path(run_dir) / "eval" if run_dir else Path(f"eval-{pilot}")
-    result.save(Path(out_dir) if out_dir else default_out)
+    target = Path(out_dir) if out_dir else default_out
+    result.save(target)
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes", "min_ukc_m",
             "limited_steps")
     report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,
                                                                "rudder_changes_per_min": s.rudder_changes_per_min,
                                                                "mean_abs_rudder_deg": s.mean_abs_rudder_deg}
               for s in result.summaries}
+    for r in report.values():
+        r["vessel"] = ship.name
+    atomic_write_text(target / "evaluation.json", json.dumps(
+        {"policy": source.label, "vessel": ship.name, "vessel_setting": vessel, "trained_vessel": trained.name,
+         "channel": getattr(channel, "name", channel), "dt": dt, "scenarios": report}, indent=2))
     if plot_path:
         from paper_figures.tracks import plot_tracks
 
@@ -173,6 +215,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     if as_json:
         click.echo(json.dumps(report, indent=2))
         return
+    click.echo(f"vessel {ship.name}" + ("" if ship == trained else f" (the policy was trained on {trained.name})"))
     click.echo(f"{'scenario':<10} {'fraction':>8} {'collided':>8} {'min margin m':>12} {'max drift':>9} "
                f"{'rudder chg':>10} {'min UKC m':>9} {'reason':>12}")
     for name, r in report.items():

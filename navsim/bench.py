@@ -1,7 +1,9 @@
 """Benchmarks that print figures (never timed tests): physics transitions per second.
 
 One transition = one vessel advanced by one 10 s control interval at dt = 2 s (5 RK4 substeps), with the
-full model: a spatially varying current grid sampled at every RK4 stage, wind, shallow water (19 m).
+full model: a spatially varying current grid sampled at every RK4 stage, wind, shallow water (19 m). Every
+benchmark takes ``vessel`` (a built-in name or a vessel TOML file; default the paper's suezmax) and its rows
+record the ship's name.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class PhysicsBenchRow:
     ratio: float
     restricted_transitions_per_s: float = float("nan")
     restricted_fraction: float = float("nan")
+    vessel: str = "suezmax"
 
 
 def _bench_fields(seed: int = 0) -> FieldSet:
@@ -77,23 +80,26 @@ def _timed(fn, min_time_s: float) -> float:
 
 
 def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: float = 1.0,
-                  numpy_max_n: int | None = None) -> list[PhysicsBenchRow]:
-    """Taichi kernel against the vectorised numpy reference, measured in the same run."""
+                  numpy_max_n: int | None = None, vessel: str = "suezmax") -> list[PhysicsBenchRow]:
+    """Taichi kernel against the vectorised numpy reference, measured in the same run, for ``vessel``."""
     from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS
     from navsim.runtime import ti
+    from navsim.vessels import load_vessel
+
+    ship = load_vessel(vessel)
 
     fields = _bench_fields()
     trench = _bench_trench()
     rng = np.random.default_rng(1)
     rows = []
     for n in sizes:
-        sim = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch, terms=PAPER_TERMS)
+        sim = BatchSimulator(n, ship, depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch, terms=PAPER_TERMS)
         s0 = _start_state(n, rng)
         levels = rng.choice(RUDDER_LEVELS, n)
         sim.set_state(s0)
         sim.set_rudder_levels(levels)
         sim.set_field_ids(np.zeros(n, np.int32), np.ones(n, np.int32))
-        confined = BatchSimulator(n, "suezmax", depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch,
+        confined = BatchSimulator(n, ship, depth_m=19.0, fields=fields, dt=TRAIN_DT_S, arch=arch,
                                   terms=RESTRICTED_TERMS, bathymetry=trench)
         s1 = s0.copy()
         s1[:, 0] = rng.uniform(-60.0, 60.0, n)  # in the trench, headings as drawn
@@ -126,7 +132,7 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
             numpy_rate = n / _timed(run_numpy, min_time_s)
         taichi_rate = n / t_taichi
         rows.append(PhysicsBenchRow(n, taichi_rate, numpy_rate, taichi_rate / numpy_rate, restricted_rate,
-                                    restricted_rate / taichi_rate))
+                                    restricted_rate / taichi_rate, ship.name))
     return rows
 
 
@@ -134,6 +140,7 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
 class EnvBenchRow:
     n: int
     transitions_per_s: float
+    vessel: str = "suezmax"
 
 
 def _env_transitions_per_s(env, n: int, min_time_s: float) -> float:
@@ -152,14 +159,17 @@ def _env_transitions_per_s(env, n: int, min_time_s: float) -> float:
 
 
 def bench_env(sizes=(1, 256, 4096, 16384), *, arch: str | None = None, min_time_s: float = 1.0,
-              channel: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08")) -> list[EnvBenchRow]:
+              channel: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08"),
+              vessel: str = "suezmax") -> list[EnvBenchRow]:
     """Environment transitions/s: physics, observations, rewards, geometry and auto-reset included."""
     from navsim.env.batch import BatchChannelEnv
+    from navsim.vessels import load_vessel
 
+    ship = load_vessel(vessel)
     rows = []
     for n in sizes:
-        env = BatchChannelEnv(channel, list(scenarios), n_vessels=n, arch=arch, seed=0)
-        rows.append(EnvBenchRow(n, _env_transitions_per_s(env, n, min_time_s)))
+        env = BatchChannelEnv(channel, list(scenarios), n_vessels=n, vessel=ship, arch=arch, seed=0)
+        rows.append(EnvBenchRow(n, _env_transitions_per_s(env, n, min_time_s), ship.name))
     return rows
 
 
@@ -212,7 +222,7 @@ class MixedEnvBenchRow:
 
 def bench_env_mixed(n: int = 4096, n_channels: int = 256, *, arch: str | None = None, min_time_s: float = 2.0,
                     base: str = "porto-sudeste", scenarios=("E04", "E08", "F04", "F08"),
-                    channels: list | None = None) -> list[MixedEnvBenchRow]:
+                    channels: list | None = None, vessel: str = "suezmax") -> list[MixedEnvBenchRow]:
     """Environment transitions/s of N vessels in one channel against N vessels spread over ``n_channels``
     channels (vessel i in channel i % n_channels; default: :func:`channel_variants` of ``base``), the same
     scenarios and actions, measured in the same run."""
@@ -221,17 +231,17 @@ def bench_env_mixed(n: int = 4096, n_channels: int = 256, *, arch: str | None = 
     many = channels if channels is not None else channel_variants(base, n_channels)
     rows = []
     for chans in (many[:1], many):
-        env = BatchChannelEnv(list(chans), list(scenarios), n_vessels=n, arch=arch, seed=0)
+        env = BatchChannelEnv(list(chans), list(scenarios), n_vessels=n, vessel=vessel, arch=arch, seed=0)
         rows.append(MixedEnvBenchRow(n, len(chans), _env_transitions_per_s(env, n, min_time_s)))
         del env
     return rows
 
 
-def bench_gym_env(*, min_time_s: float = 1.0) -> float:
+def bench_gym_env(*, min_time_s: float = 1.0, vessel: str = "suezmax") -> float:
     """Steps/s of the single-vessel Gymnasium env (random actions, auto-reset by the caller)."""
     from navsim.env.gym_env import ChannelEnv
 
-    env = ChannelEnv()
+    env = ChannelEnv(vessel=vessel)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
 

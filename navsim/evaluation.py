@@ -29,6 +29,7 @@ from navsim.env.spec import AMIDSHIPS, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, 
 from navsim.files import atomic_path
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.timing import EVAL_DT_S
+from navsim.vessels import Vessel
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -68,6 +69,7 @@ class EvaluationResult:
     summaries: list[TransitSummary]
     series: list[np.ndarray]  # per vessel: (T, len(SERIES_COLUMNS))
     dt: float
+    vessel: str = "suezmax"  # the name of the ship sailed (saved in the NPZ)
 
     def by_scenario(self) -> dict[str, dict]:
         return {s.scenario: s.to_dict() for s in self.summaries}
@@ -87,7 +89,7 @@ class EvaluationResult:
         arrays = {f"series_{v}": rows.astype(np.float32) for v, rows in enumerate(self.series)}
         with atomic_path(npz_path) as tmp:
             np.savez_compressed(tmp, columns=np.array(SERIES_COLUMNS), scenarios=np.array(
-                [s.scenario for s in self.summaries]), dt=self.dt, **arrays)
+                [s.scenario for s in self.summaries]), dt=self.dt, vessel=np.array(self.vessel), **arrays)
         return csv_path, npz_path
 
 
@@ -97,7 +99,7 @@ def evaluate_policy(
     scenarios: Sequence[str | Scenario],
     *,
     dt: float = EVAL_DT_S,
-    vessel: str = "suezmax",
+    vessel: str | Vessel = "suezmax",
     record_every_s: float = 1.0,
     max_steps: int | None = None,
     record: bool = True,
@@ -116,6 +118,7 @@ def evaluate_policy(
 
     ``start_offsets``: optional ``(lateral_m, heading_rad, speed_mps)`` start perturbations, scalars or one
     value per scenario (see :meth:`BatchChannelEnv.set_start_offsets`: m, + to starboard; rad; m/s).
+    ``vessel``: the ship, a built-in name or a vessel TOML file (or a :class:`~navsim.vessels.Vessel`).
     ``env``: a batch from :func:`evaluation_env` to reuse (periodic evaluations during training build it once);
     it must have been made for the same channel, scenarios, dt and recording.
     ``action_mode``, ``action_interval_s`` (s per policy call) and ``rudder_change_deg``: the environment's
@@ -138,7 +141,7 @@ def evaluate_policy(
     final, series = sail_full_channel(env, policy, record=record, seed=seed)
     summaries = [summarize_transit(names[v], final[v], series[v], env.action_interval_s)
                  for v in range(env.num_envs)]
-    return EvaluationResult(summaries, series, dt)
+    return EvaluationResult(summaries, series, dt, env.vessel.name)
 
 
 def sail_full_channel(
@@ -224,7 +227,7 @@ def min_ukc(out: np.ndarray) -> float | None:
 
 def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: Sequence[str | Scenario], *,
                    dt: float = EVAL_DT_S,
-                   vessel: str = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
+                   vessel: str | Vessel = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
                    record: bool = True, seed: int = 0, action_mode: str = "discrete",
                    action_interval_s: float = T_TRANSITION_S,
                    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,

@@ -144,7 +144,7 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
     if hasattr(learner, "reset_state"):
         learner.reset_state()
     result = evaluate_policy(lambda obs: learner.act(obs, explore=False), resolved.run.channel, list(scenarios),
-                             dt=dt, seed=resolved.run.seed)
+                             dt=dt, seed=resolved.run.seed, vessel=resolved.run.vessel)
     learner.close()
     out_dir = Path(out_dir)
     result.save(out_dir, stem=STEM)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
@@ -21,11 +22,13 @@ from algorithms.common.networks import numpy_weights
 from algorithms.runner import EnvFactory
 
 
-def bench_actors(n_vessels: int = 64, seconds: float = 3.0, config: ApexConfig | None = None) -> float:
+def bench_actors(n_vessels: int = 64, seconds: float = 3.0, config: ApexConfig | None = None,
+                 vessel: str = "suezmax") -> float:
+    """Experiences/s of one actor worker on ``vessel`` (a built-in name or a vessel TOML file)."""
     config = config or ApexConfig()
-    run = RunConfig(n_vessels=n_vessels)
+    run = RunConfig(n_vessels=n_vessels, vessel=vessel)
     learner = ApexDQN(_spec(), config, seed=0, run=run)
-    factory = EnvFactory(run.channel, tuple(run.scenarios), run.dt, n_vessels, 0)
+    factory = EnvFactory(run.channel, tuple(run.scenarios), run.dt, n_vessels, 0, vessel=vessel)
     worker = ActorWorker(factory, config, n_vessels=n_vessels, seed=0, gamma=run.gamma,
                          weights=numpy_weights(learner.online))
     for _ in range(5):
@@ -55,11 +58,11 @@ def bench_learner(seconds: float = 3.0, config: ApexConfig | None = None, fill: 
     return updates / (time.perf_counter() - t0)
 
 
-def bench_end_to_end(steps: int = 200_000) -> dict[str, float]:
+def bench_end_to_end(steps: int = 200_000, vessel: str = "suezmax") -> dict[str, float]:
     from algorithms.runner import resolve_config, train
 
     resolved = resolve_config("apex-dqn", settings={"learning_starts": "20000", "eval_every_iterations": "1000000"},
-                              overrides={"steps": steps})
+                              overrides={"steps": steps, "vessel": vessel})
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         result = train(resolved, f"{tmp}/run", quiet=True)
@@ -79,14 +82,18 @@ def _spec():
     return LearnerEnvInfo()
 
 
-def bench_apex(seconds: float = 3.0, end_to_end_steps: int = 200_000) -> dict[str, float]:
+def bench_apex(seconds: float = 3.0, end_to_end_steps: int = 200_000, vessel: str = "suezmax") -> dict[str, Any]:
+    """The three measurements (``vessel``: the ship the actors sail; its name is the ``vessel`` entry)."""
+    from navsim.vessels import load_vessel
+
     config = ApexConfig()
-    out = {"actor_experiences_per_s": bench_actors(seconds=seconds, config=config),
+    out: dict[str, Any] = {"vessel": load_vessel(vessel).name,
+                           "actor_experiences_per_s": bench_actors(seconds=seconds, config=config, vessel=vessel),
            "learner_updates_per_s": bench_learner(seconds=seconds, config=config)}
     out["learner_trained_samples_per_s"] = out["learner_updates_per_s"] * config.batch_size
     out["learner_bound_experiences_per_s"] = out["learner_trained_samples_per_s"] / config.replay_ratio
     if end_to_end_steps:
-        e2e = bench_end_to_end(end_to_end_steps)
+        e2e = bench_end_to_end(end_to_end_steps, vessel)
         out.update({f"end_to_end_{k}": v for k, v in e2e.items()})
     return out
 

@@ -7,6 +7,9 @@ Each pilot is a folder of this package::
     algorithms/pilots/NAME/config.toml  the training run's resolved settings (as RUN/config.toml)
     algorithms/pilots/NAME/policy.pt    the greedy policy's weights only (no replay, optimiser or counters),
                                         read with ``torch.load(weights_only=True)``
+    algorithms/pilots/NAME/vessel.toml  only for a pilot trained on a vessel file: the run's copy of it (its
+                                        config.toml says ``vessel = "vessel.toml"``); without a ``vessel`` setting
+                                        a pilot was trained on the paper's suezmax
 
 ``navsim pilots list`` shows them; ``navsim evaluate --pilot NAME``, ``navsim campaign --pilot NAME`` and
 ``navsim bench generalization --pilot NAME`` use one without training. ``navsim pilots export RUN_DIR`` makes
@@ -26,7 +29,7 @@ from typing import Any
 
 from algorithms.base import Learner
 from algorithms.checkpoints import load_fitting
-from algorithms.run_config import ResolvedConfig, load_run_config
+from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
 from channels.errors import NavsimError
 from channels.files import describe, read_toml
 from navsim.files import atomic_path, atomic_write_text
@@ -132,6 +135,7 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     import torch
 
     from algorithms.runner import load_policy
+    from navsim.vessels import load_vessel
 
     run_dir, out = Path(run_dir), Path(out_dir)
     if not name or not all(c.isalnum() or c in "-_" for c in name):
@@ -155,12 +159,15 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     with atomic_path(out / WEIGHTS_FILE) as tmp:
         Path(tmp).write_bytes(buffer.getvalue())
     shutil.copyfile(run_dir / CONFIG_FILE, out / CONFIG_FILE)
+    if (run_dir / VESSEL_FILE).is_file():  # a run on a vessel file: the pilot keeps the run's copy beside its config
+        shutil.copyfile(run_dir / VESSEL_FILE, out / VESSEL_FILE)
     from algorithms.checkpoints import load_checkpoint
 
     driver = load_checkpoint(path)["driver"]
     digest = weights_digest(state)
     fields = {"name": name, "description": description, "algo": resolved.algo,
-              "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set, "command": command,
+              "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set,
+              "vessel": load_vessel(resolved.run.vessel).name, "command": command,
               "exported_with": f"navsim pilots export {run_dir} --name {name} --out {out} --checkpoint {checkpoint}",
               "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,

@@ -37,7 +37,7 @@ from navsim.campaign.plan import (
     reaction_delay_steps,
 )
 from navsim.campaign.policy import AMIDSHIPS, DelayedPolicy
-from navsim.campaign.run import CampaignResult, ReportWriter, run_campaign
+from navsim.campaign.run import CampaignResult, ReportWriter, run_campaign, sailing_vessel
 from navsim.campaign.simulate import CHECKS_PER_ACTION, build_campaign_env
 from navsim.campaign.statistics import (
     CONDITION_COLUMNS,
@@ -47,12 +47,19 @@ from navsim.campaign.statistics import (
     envelope_percentiles,
     wilson_interval,
 )
-from navsim.campaign.storage import MANIFEST_VERSION, campaign_key, write_csv, write_parquet
+from navsim.campaign.storage import (
+    MANIFEST_VERSION,
+    CampaignVesselError,
+    campaign_key,
+    write_csv,
+    write_parquet,
+)
 
 __all__ = [
     "AMIDSHIPS", "CHECKS_PER_ACTION", "CONDITION_COLUMNS", "MANIFEST_VERSION", "PROJECTION_SPACING_M",
-    "RUN_COLUMNS", "TRACK_COLUMNS", "CampaignResult", "DelayedPolicy", "ReportWriter", "RunPlan", "StationFrame",
+    "RUN_COLUMNS", "TRACK_COLUMNS", "CampaignResult", "CampaignVesselError", "DelayedPolicy", "ReportWriter",
+    "RunPlan", "StationFrame",
     "build_campaign_env", "campaign_key", "check_runnable", "chunk_conditions", "condition_scenario",
     "condition_summaries", "envelope_percentiles", "hull_corner_offsets", "plan_runs", "reaction_delay_steps",
-    "run_campaign", "wilson_interval", "write_csv", "write_parquet",
+    "run_campaign", "sailing_vessel", "wilson_interval", "write_csv", "write_parquet",
 ]

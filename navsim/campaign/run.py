@@ -60,6 +60,29 @@ class CampaignResult:
         return len(self.rows)
 
 
+def sailing_vessel(spec: CampaignSpec, given: str | None = None, policy_vessel: str | None = None) -> str:
+    """The ship a campaign sails: ``given`` (the command line's ``--vessel``), else the campaign file's
+    ``[campaign] vessel`` when the file names one, else ``policy_vessel`` (the ship the policy was trained on),
+    else the paper's suezmax. Put it in the spec (``dataclasses.replace(spec, vessel=...)``): the resume key and
+    the manifest then carry it."""
+    if given:
+        return given
+    if _file_names_vessel(spec):
+        return spec.vessel
+    return policy_vessel or spec.vessel
+
+
+def _file_names_vessel(spec: CampaignSpec) -> bool:
+    """Whether the campaign file says ``vessel = ...`` (a spec not read from a file: whether it is not the default)."""
+    from channels.campaign import CampaignFileError
+    from channels.files import read_toml
+
+    if spec.source and Path(spec.source).is_file():
+        head = read_toml(spec.source, CampaignFileError, "campaign file").get("campaign")
+        return isinstance(head, dict) and "vessel" in head
+    return spec.vessel != CampaignSpec.vessel
+
+
 def run_campaign(
     spec: CampaignSpec,
     policy: Policy,
@@ -89,7 +112,9 @@ def run_campaign(
     in this call (the rest resume later; no report then). ``show_progress``: tqdm bar over runs; None =
     only on a TTY outside CI. ``observation`` / ``rudder_set``: the policy's observation set (``paper`` or
     ``extended``) and rudder set (``paper`` or ``hard-over``). ``physics`` / ``grounding``: the
-    restricted-water terms and the grounding rule (part of the resume key).
+    restricted-water terms and the grounding rule (part of the resume key). The ship is ``spec.vessel``
+    (:func:`sailing_vessel` picks it for the CLI); a directory holding another ship's results is refused
+    (:class:`navsim.campaign.storage.CampaignVesselError`).
     """
     t_start = time.perf_counter()
     channel = channel if isinstance(channel, Channel) else load_channel(channel)

@@ -1,8 +1,10 @@
 """Campaign files: the resume manifest, the per-chunk results and the CSV/Parquet/NPZ outputs.
 
 Resume: each chunk's results are written to ``OUT/chunks/`` when it finishes and recorded in
-``OUT/manifest.json``, keyed by a hash of the campaign (its canonical form), the channel, the policy
-identity (run directory and checkpoint hash) and the chunking; a rerun skips the chunks recorded there.
+``OUT/manifest.json``, keyed by a hash of the campaign (its canonical form, the ship included), the channel,
+a vessel file's bytes, the policy identity (run directory and checkpoint hash) and the chunking; a rerun skips
+the chunks recorded there. The manifest records the ship sailed (``vessel``: name, source, a file's sha256): a
+rerun that would sail another ship is a :class:`CampaignVesselError`, never a mix of two ships' results.
 A recorded chunk whose files do not read back whole is computed again; a damaged manifest is an error that
 asks for ``--force`` (which chunks it recorded, and for which campaign, is unknown). Every file is written
 atomically (:func:`navsim.files.atomic_path`).
@@ -38,13 +40,37 @@ from navsim.files import LOCK_NAME, atomic_path, atomic_write_text
 MANIFEST_VERSION = 1
 
 
+class CampaignVesselError(CampaignFileError):
+    """A campaign directory holds results sailed by another ship than the one this campaign sails."""
+
+
+def _vessel_file(vessel: str) -> Path | None:
+    """The vessel TOML file a campaign's ``vessel`` names (None for a built-in ship; load_vessel's rule)."""
+    path = Path(vessel)
+    return path if path.suffix == ".toml" and path.is_file() else None
+
+
+def vessel_entry(vessel: str) -> dict[str, Any]:
+    """The manifest's record of the ship sailed: its name, the campaign's ``vessel`` setting (``source``) and, for
+    a vessel file, the sha256 of its bytes."""
+    from navsim.vessels import load_vessel
+
+    file = _vessel_file(vessel)
+    return {"name": load_vessel(vessel).name, "source": vessel,
+            "sha256": hashlib.sha256(file.read_bytes()).hexdigest() if file is not None else None}
+
+
 def campaign_key(spec: CampaignSpec, channel: Channel, policy_id: str) -> str:
-    """sha256 over the campaign's canonical form, the channel, the policy identity and the chunking."""
+    """sha256 over the campaign's canonical form (the ship's name or file path included), the channel, a vessel
+    file's bytes, the policy identity and the chunking."""
     h = hashlib.sha256()
     h.update(spec.digest().encode())
     h.update(f"|chunk={spec.conditions_per_chunk()}|channel={channel.name}|".encode())
     if channel.path is not None and Path(channel.path).is_file():
         h.update(Path(channel.path).read_bytes())
+    vessel_file = _vessel_file(spec.vessel)
+    if vessel_file is not None:  # an edited vessel file is another ship (a built-in is keyed by its name)
+        h.update(b"|vessel=" + vessel_file.read_bytes())
     h.update(f"|policy={policy_id}|manifest={MANIFEST_VERSION}".encode())
     return h.hexdigest()
 
@@ -64,6 +90,7 @@ def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, po
             raise CampaignFileError(f"{path}: damaged ({problem}); which chunks it records is unknown: use --force "
                                     f"to discard {out}'s results and compute the campaign again, or another --out")
         if not force:
+            _check_same_vessel(out, manifest, spec.vessel)
             raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, runs "
                                     f"per condition, channel, policy or chunking); use --force to replace them or "
                                     f"another --out")
@@ -73,9 +100,34 @@ def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, po
                                 f"choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"version": MANIFEST_VERSION, "key": key, "campaign": spec.to_dict(), "source": spec.source,
-                "channel": channel.name, "policy": policy_id, "chunks": {}}
+                "channel": channel.name, "vessel": vessel_entry(spec.vessel), "policy": policy_id, "chunks": {}}
     _write_json(path, manifest)
     return manifest
+
+
+def _check_same_vessel(out: Path, manifest: dict[str, Any], vessel: str) -> None:
+    """Refuse to reuse ``out`` when its manifest records another ship than ``vessel`` (a manifest from before the
+    ``vessel`` record: the campaign's own ``vessel`` setting)."""
+    recorded = manifest.get("vessel")
+    if not isinstance(recorded, dict):
+        campaign = manifest.get("campaign")
+        recorded = {"source": campaign.get("vessel") if isinstance(campaign, dict) else None, "sha256": None}
+    current = vessel_entry(vessel)
+    same_source = recorded.get("source") == current["source"]
+    same_bytes = recorded.get("sha256") is None or recorded.get("sha256") == current["sha256"]
+    if recorded.get("source") is None or (same_source and same_bytes):
+        return
+    edited = " (the vessel file was edited)" if same_source else ""
+    raise CampaignVesselError(f"{out}: holds the results of a campaign sailed by {_vessel_label(recorded)}; this one "
+                              f"sails {_vessel_label(current)}{edited}; a campaign never mixes ships: use --force to "
+                              f"replace them, or another --out")
+
+
+def _vessel_label(entry: dict[str, Any]) -> str:
+    source, name = entry.get("source"), entry.get("name")
+    if name is None or name == source:
+        return repr(source)
+    return f"{name!r} ({source})"
 
 
 _OUTPUT_FILES = ("manifest.json", "runs.csv", "runs.parquet", "conditions.csv", "tracks.npz", "envelope.npz",
