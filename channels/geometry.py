@@ -203,7 +203,12 @@ def legs_and_bends(center: np.ndarray, stations: np.ndarray) -> tuple[tuple[Leg,
     trim = math.radians(LEG_TRIM_TOLERANCE_DEG)
     straight_runs = []
     for a, b in runs:
-        reference = headings[a + int(np.argmax(lengths[a : b + 1]))]
+        # the length-weighted median heading of the run: the long straight segment of a file with arcs
+        # sampled finely, or the many equal short ones of a densely sampled (e.g. imported) centerline
+        offsets = wrap_angle(headings[a : b + 1] - headings[a])
+        order = np.argsort(offsets)
+        half = np.searchsorted(np.cumsum(lengths[a : b + 1][order]), 0.5 * lengths[a : b + 1].sum())
+        reference = headings[a] + offsets[order[min(int(half), b - a)]]
         while a < b and abs(wrap_angle(headings[a] - reference)) > trim:
             a += 1
         while b > a and abs(wrap_angle(headings[b] - reference)) > trim:

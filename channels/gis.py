@@ -469,7 +469,7 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
         if not is_number(given):
             defaults.append(f"waypoint_spacing_m = {WAYPOINT_SPACING_M:g} (default, paper sec. IV-C)")
     if derived:
-        defaults.append("centerline derived from the margins (midpoints at equal fractions of their lengths)")
+        defaults.append("centerline derived from the margins (the line midway between them, every 25 m)")
     title = props.get("title") if isinstance(props.get("title"), str) else f"{channel_name} (imported from {path.name})"
     source = props.get("source") if isinstance(props.get("source"), str) else f"GIS file {path.name}"
     notes = (f"Imported by `navsim channels import` from {path.name}.\nCRS {crs_text}: {crs_reason}.\n"

@@ -186,6 +186,19 @@ def test_two_lines_without_roles_and_derived_centerline(tmp_path: Path) -> None:
     assert back.length_m == pytest.approx(s.length_m, rel=2e-3)
 
 
+def test_porto_sudeste_margins_only_give_its_centerline_and_legs(tmp_path: Path) -> None:
+    ps = load_channel("porto-sudeste")
+    margins = [_line(_lonlat(ps.frame, getattr(ps, role)), role=role) for role in ("left_margin", "right_margin")]
+    back = import_channel(_write(tmp_path / "m.geojson", _collection(*margins)), depth_m=19.0).channel
+    from shapely.geometry import LineString, Point
+
+    true_center = LineString(ps.centerline)
+    assert max(true_center.distance(Point(p)) for p in back.centerline) < 0.05
+    # densely sampled legs are still found (leg reference = length-weighted median heading)
+    assert [round(leg.heading_deg, 1) for leg in back.legs] == [58.0, 85.0, 30.0]
+    assert [round(b.deflection_deg) for b in back.bends] == [27, -55]
+
+
 def test_derive_centerline_of_parallel_lines() -> None:
     left = np.array([[0.0, 100.0], [1000.0, 100.0]])
     right = np.array([[0.0, -100.0], [400.0, -100.0], [1000.0, -100.0]])

@@ -6,9 +6,11 @@ Formats (``navsim/fields/README.md`` has the details), chosen by the file suffix
 - ``.csv``: a header row naming at least ``x,y,u,v``, then one row per node of a regular grid, in any order.
 - ``.nc``, ``.nc4``, ``.cdf``, ``.netcdf``: NetCDF read through xarray (``pip install navsim[netcdf]``).
 
-Frames: x east, y north, metres (the same local frame as the channel); ``u`` east and ``v`` north
-components in m/s of the medium's velocity (water: towards where it flows; air: towards where it blows).
-Axes must be strictly increasing and evenly spaced.
+Frames: x east, y north, metres (the same local frame as the channel), or longitude/latitude or another CRS
+that the file names (CF conventions), resampled onto the channel's frame by :mod:`navsim.fields.geographic`;
+``u`` east and ``v`` north components in m/s of the medium's velocity (water: towards where it flows; air:
+towards where it blows), converted from a NetCDF ``units`` attribute. Axes must be evenly spaced and, in the
+local frame, strictly increasing.
 """
 
 from __future__ import annotations
