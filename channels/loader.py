@@ -18,7 +18,7 @@ import numpy as np
 
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import describe, is_number, kind_hint, read_toml
-from channels.model import WAYPOINT_SPACING_M, Bathymetry, Channel, Frame, TidalCurrentParams
+from channels.model import WAYPOINT_SPACING_M, Bathymetry, Channel, CurrentGrids, Frame, TidalCurrentParams
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -36,6 +36,14 @@ _TOP_KEYS = {
     "frame": ("table", _OPTIONAL),
     "tidal_current": ("table", _OPTIONAL),
     "bathymetry": ("table", _OPTIONAL),
+    "current_grids": ("table", _OPTIONAL),
+}
+_CURRENT_GRID_KEYS = {
+    "ebb": ("str", _OPTIONAL),
+    "flood": ("str", _OPTIONAL),
+    "reference_station_m": ("number", _OPTIONAL),
+    "variables": ("strpair", _OPTIONAL),
+    "coords": ("strpair", _OPTIONAL),
 }
 _BATHYMETRY_KEYS = {
     "dredged_depth_m": ("number", _OPTIONAL),
@@ -129,6 +137,13 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
         if "coords" in values:
             values["coords"] = tuple(values["coords"])
         bathymetry = Bathymetry(**values)
+    current_grids = None
+    if "current_grids" in top:
+        values = _checked_table(top["current_grids"], _CURRENT_GRID_KEYS, "current_grids.", label)
+        for key in ("variables", "coords"):
+            if key in values:
+                values[key] = tuple(values[key])
+        current_grids = CurrentGrids(**values)
     return Channel(
         name=top["name"],
         title=top["title"],
@@ -144,6 +159,7 @@ def channel_from_document(document: dict[str, Any], path: Path | None = None) ->
         tidal_current=tidal,
         bathymetry=bathymetry,
         path=path,
+        current_grids=current_grids,
     )
 
 

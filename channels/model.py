@@ -135,6 +135,27 @@ class TidalCurrentParams:
     grid_margin_m: float = 1000.0
 
 
+@dataclass(frozen=True)
+class CurrentGrids:
+    """A hydrodynamic model's current per tide (optional ``[current_grids]`` of a channel file), in place of the
+    synthetic pattern.
+
+    ``ebb`` and ``flood`` name grid files (NPZ, CSV or NetCDF, paths relative to the channel file; lon/lat or
+    another CRS is reprojected through ``[frame]``). A scenario of that tide sails the file's field scaled so that
+    its speed at ``reference_station_m`` (default: ``[tidal_current]``'s) is the scenario's current speed:
+    the spatial pattern is the model's, the strength the scenario's (as for the synthetic pattern).
+    """
+
+    ebb: str | None = None
+    flood: str | None = None
+    reference_station_m: float | None = None
+    variables: tuple[str, str] | None = None
+    coords: tuple[str, str] | None = None
+
+    def file_for(self, tide: str) -> str | None:
+        return {"ebb": self.ebb, "flood": self.flood}.get(tide)
+
+
 @dataclass(frozen=True, eq=False)
 class Channel:
     """A navigation channel: metadata, polylines (x east, y north, m) and derived geometry.
@@ -157,6 +178,7 @@ class Channel:
     tidal_current: TidalCurrentParams | None = None
     bathymetry: Bathymetry | None = None
     path: Path | None = None
+    current_grids: CurrentGrids | None = None
 
     #: Cumulative centerline length at each centerline vertex (K,), m.
     stations_m: np.ndarray = field(init=False, repr=False)
@@ -281,6 +303,8 @@ class Channel:
             _check_bathymetry(self.bathymetry, self.min_depth_m, fail)
         if self.frame is not None:
             _check_frame(self.frame, fail)
+        if self.current_grids is not None:
+            _check_current_grids(self.current_grids, self.tidal_current, length, fail)
 
     # ------------------------------------------------------------------ derived views
     @property
@@ -406,6 +430,27 @@ def _check_bathymetry(b: Bathymetry, min_depth_m: float, fail: FailFn) -> None:
         raise fail("bathymetry.grid", "must be a file name")
     if len(b.coords) != 2:
         raise fail("bathymetry.coords", f"must name two axes (east, north), got {list(b.coords)}")
+
+
+def _check_current_grids(g: CurrentGrids, tidal: TidalCurrentParams | None, length: float, fail: FailFn) -> None:
+    if g.ebb is None and g.flood is None:
+        raise fail("current_grids", "name a grid file for ebb, flood or both")
+    for key in ("ebb", "flood"):
+        value = getattr(g, key)
+        if value is not None and (not isinstance(value, str) or not value.strip()):
+            raise fail(f"current_grids.{key}", "must be a file name")
+    station = g.reference_station_m if g.reference_station_m is not None else (
+        tidal.reference_station_m if tidal is not None else None)
+    if station is None:
+        raise fail("current_grids.reference_station_m", "required without a [tidal_current] table: the station "
+                   "(m along the centerline) where a scenario's current speed applies")
+    if not (math.isfinite(station) and 0.0 <= station <= length):
+        raise fail("current_grids.reference_station_m", f"must be in [0, {length:.1f}] m (the centerline), "
+                   f"got {station!r}")
+    for key in ("variables", "coords"):
+        value = getattr(g, key)
+        if value is not None and len(value) != 2:
+            raise fail(f"current_grids.{key}", f"must name two (east, north), got {list(value)}")
 
 
 def _check_frame(frame: Frame, fail: FailFn) -> None:

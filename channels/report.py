@@ -44,6 +44,12 @@ def channel_report(channel: Channel) -> str:
         )
         lines.append(f"    flood towards {_direction_text(tidal.flood_towards_deg)}")
         lines.append(f"    ebb towards {_direction_text(tidal.ebb_towards_deg)}")
+    if channel.current_grids is not None:
+        g = channel.current_grids
+        station = (g.reference_station_m if g.reference_station_m is not None
+                   else channel.tidal_current.reference_station_m)
+        files = ", ".join(f"{tide} {getattr(g, tide)}" for tide in ("ebb", "flood") if getattr(g, tide) is not None)
+        lines.append(f"  model currents: {files}; scaled to the scenario's speed at station {station:.1f} m")
     return "\n".join(lines)
 
 

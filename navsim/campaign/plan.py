@@ -54,11 +54,13 @@ def check_runnable(spec: CampaignSpec, channel: Channel) -> None:
     if spec.randomisation.speed_kn * KNOT_MPS >= APPROACH_SPEED_MPS:
         raise CampaignFileError(f"{where}: randomisation.speed_kn: must be below the approach speed "
                                 f"({APPROACH_SPEED_MPS / KNOT_MPS:.2f} kn), got {spec.randomisation.speed_kn!r}")
-    if channel.tidal_current is None:
-        needs = [c.label for c in spec.conditions if c.tide != "none" and c.current_speed_kn * c.current_scale > 0]
-        if needs:
-            raise CampaignFileError(f"{where}: grid: condition {needs[0]} has a current, but channel "
-                                    f"{channel.name!r} has no [tidal_current] pattern")
+    grids = channel.current_grids
+    needs = [c.label for c in spec.conditions if c.tide != "none" and c.current_speed_kn * c.current_scale > 0
+             and channel.tidal_current is None and (grids is None or grids.file_for(c.tide) is None)]
+    if needs:
+        raise CampaignFileError(f"{where}: grid: condition {needs[0]} has a current, but channel "
+                                f"{channel.name!r} has no [tidal_current] pattern and no file for its tide in "
+                                "[current_grids]")
 
 
 def plan_runs(spec: CampaignSpec, condition_index: int) -> list[RunPlan]:

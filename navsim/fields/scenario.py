@@ -4,13 +4,15 @@ FieldSet so a batch can mix scenarios."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.errors import SimulationInputError
-from navsim.fields.grid import FieldGrid, FieldSet
+from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
 from navsim.fields.tidal import synthetic_tidal_current, uniform_wind
 
 
@@ -48,11 +50,14 @@ def current_field(channel: Channel, scenario: Scenario, unit_grids: dict | None 
             unit_grids[scenario.tide] = current_field(channel, unit)
         g = unit_grids[scenario.tide]
         return FieldGrid(g.x0, g.y0, g.dx, g.dy, g.values * speed, name=f"{scenario.name}:current")
+    if channel.current_grids is not None and channel.current_grids.file_for(scenario.tide) is not None:
+        unit = model_current_unit(channel, scenario.tide)
+        return FieldGrid(unit.x0, unit.y0, unit.dx, unit.dy, unit.values * speed, name=f"{scenario.name}:current")
     tc = channel.tidal_current
     if tc is None:
         raise SimulationInputError(
-            f"channel {channel.name!r} has no [tidal_current] section, so scenario {scenario.name!r} "
-            f"({scenario.tide} {speed} kn) has no current pattern; add one or load an external grid"
+            f"channel {channel.name!r} has no [tidal_current] section and no {scenario.tide} file in "
+            f"[current_grids], so scenario {scenario.name!r} ({scenario.tide} {speed} kn) has no current pattern"
         )
     return synthetic_tidal_current(
         channel.centerline,
@@ -68,6 +73,47 @@ def current_field(channel: Channel, scenario: Scenario, unit_grids: dict | None 
         margin_m=tc.grid_margin_m,
         name=f"{scenario.name}:current",
     )
+
+
+def current_grid_path(channel: Channel, tide: str) -> Path:
+    """The ``[current_grids]`` file of ``tide``, relative paths resolved against the channel file."""
+    name = channel.current_grids.file_for(tide) if channel.current_grids is not None else None
+    if name is None:
+        raise SimulationInputError(f"channel {channel.name!r} has no {tide} file in [current_grids]")
+    path = Path(name)
+    if not path.is_absolute() and channel.path is not None:
+        path = Path(channel.path).parent / path
+    return path
+
+
+def reference_point(channel: Channel) -> tuple[float, float, float]:
+    """(station m, x m, y m) of the point where a scenario's current speed applies to a ``[current_grids]`` file."""
+    g = channel.current_grids
+    station = g.reference_station_m if g is not None and g.reference_station_m is not None else (
+        channel.tidal_current.reference_station_m)
+    x = float(np.interp(station, channel.stations_m, channel.centerline[:, 0]))
+    y = float(np.interp(station, channel.stations_m, channel.centerline[:, 1]))
+    return float(station), x, y
+
+
+@lru_cache(maxsize=64)
+def model_current_unit(channel: Channel, tide: str) -> FieldGrid:
+    """The channel's ``[current_grids]`` field of ``tide`` on its local frame, scaled to 1 kn at the reference
+    point (reprojected through ``[frame]`` when the file is geographic; checked to cover the margins)."""
+    from navsim.fields.geographic import load_channel_field
+
+    g = channel.current_grids
+    path = current_grid_path(channel, tide)
+    loaded = load_channel_field(channel, path, variables=g.variables, coords=g.coords)
+    station, x, y = reference_point(channel)
+    speed = float(np.hypot(*loaded.grid.sample(np.array([x]), np.array([y]))[0]))
+    if not speed > 1e-6:
+        raise SimulationInputError(f"{path}: the current at the reference station ({station:g} m, x {x:.0f} m, "
+                                   f"y {y:.0f} m) is {speed:g} m/s: it cannot be scaled to a scenario's speed; "
+                                   "move current_grids.reference_station_m to where the current runs")
+    grid = loaded.grid
+    return FieldGrid(grid.x0, grid.y0, grid.dx, grid.dy, grid.values * (KNOT_MPS / speed),
+                     name=f"{channel.name}:{tide} model current at 1 kn")
 
 
 def build_scenario_fields(channel: Channel, scenarios: list[Scenario] | tuple[Scenario, ...]) -> ScenarioFields:
