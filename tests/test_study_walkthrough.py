@@ -64,9 +64,9 @@ def test_scenarios_sail_the_model_current_at_their_speed(study):
     assert checked.exit_code == 0 and "model currents: ebb my_ebb.nc, flood my_flood.nc" in checked.stdout
 
 
-def test_the_shipped_pilot_sails_the_imported_channel(study):
+def test_the_shipped_pilot_sails_the_imported_channel(study, tmp_path):
     result = invoke("evaluate", "--pilot", "general", "--channel", study / "my_channel.toml", "--scenarios", "E08",
-                    "--json")
+                    "--json", "--out", tmp_path / "eval")
     assert result.exit_code == 0, result.output
     transit = json.loads(result.stdout)["E08"]
     assert transit["fraction_reached"] == 1.0 and not transit["collided"], transit
