@@ -53,11 +53,12 @@ def _shade(ax: Axes, geometry, colour: str) -> None:
 
 
 def scenario_title(scenario: Scenario, current_label: str | None = None) -> str:
-    """One line: the scenario's current at the main curve (with ``current_label``, e.g. synthetic) and wind."""
+    """One line: the scenario's current at the channel's reference station (Porto Sudeste: the main curve), with
+    ``current_label`` (synthetic or model), and its wind."""
     if scenario.tide == "none" or scenario.effective_current_speed_kn == 0.0:
         current = "no current"
     else:
-        current = f"{scenario.tide} current {scenario.effective_current_speed_kn:.1f} kn at the main curve"
+        current = f"{scenario.tide} current {scenario.effective_current_speed_kn:.1f} kn at the reference station"
         if current_label:
             current += f" ({current_label})"
     wind = (f"wind {scenario.wind_speed_kn:.0f} kn from {scenario.wind_from_deg:03.0f} deg"
@@ -218,7 +219,8 @@ def channel_figure(
     """
     if scenario is not None and current_sampler is None and wind_vector is None:
         current_sampler, wind_vector = scenario_overlays(channel, scenario)
-        current_label = current_label or SYNTHETIC_CURRENT_LABEL
+        model = channel.current_grids.file_for(scenario.tide) if channel.current_grids is not None else None
+        current_label = current_label or (f"model current {model}, scaled" if model else SYNTHETIC_CURRENT_LABEL)
     x_min, y_min, x_max, y_max = channel.polygon.bounds
     ratio = (y_max - y_min + 1.0) / (x_max - x_min + 1.0)
     width = 12.0 if ratio < 1.0 else 8.5
