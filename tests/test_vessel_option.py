@@ -310,3 +310,20 @@ def test_bench_sails_the_vessel(monkeypatch):
     text = invoke("bench", "env", "--sizes", "1", "--min-time", "0.01")
     assert "vessel=suezmax" in text.stdout  # the paper's ship by default
     assert load_vessel("kvlcc2").beam_m == KVLCC2_BEAM_M
+
+
+
+def test_a_pilot_exported_from_a_vessel_file_run_keeps_the_ship(tmp_path):
+    from algorithms.pilots import export_pilot, load_pilot
+
+    original = vessel_file(tmp_path / "testship.toml")
+    data = original.read_bytes()
+    run_args = [a if a != "q-learning" else "ppo" for a in TINY_RUN]
+    result = invoke("train", *run_args, *NO_GROUNDING, "--vessel", original, "--out", tmp_path / "run")
+    assert result.exit_code == 0, result.output
+    original.unlink()
+    export_pilot(tmp_path / "run", tmp_path / "pilots" / "tanker", name="tanker", description="on a vessel file",
+                 checkpoint="latest")
+    assert (tmp_path / "pilots" / "tanker" / VESSEL_FILE).read_bytes() == data
+    _, resolved, info = load_pilot("tanker", root=tmp_path / "pilots")
+    assert load_vessel(resolved.run.vessel).name == "testship" and info.details["vessel"] == "testship"
