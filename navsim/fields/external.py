@@ -282,18 +282,10 @@ def load_field_grid(
         raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
     if quantity not in UNITS:
         raise SimulationInputError(f"quantity must be one of {', '.join(UNITS)}, got {quantity!r}")
-    raw = read_field(path, name=name, variables=variables, coords=coords)
-    factor = raw.si_factor(quantity)
-    if factor != 1.0:
-        raw.comps = (np.asarray(raw.comps[0], dtype=np.float64) * factor,
-                     np.asarray(raw.comps[1], dtype=np.float64) * factor)
-    source_crs = raw.source_crs()
-    if source_crs is None:
-        return _build(raw.path, raw.axes, raw.comps, raw.names, raw.name, fill_value)
-    from navsim.fields.geographic import reproject
+    from navsim.fields.geographic import load_on_frame
 
-    return reproject(raw, source_crs, frame, resolution_m=resolution_m, fill_value=fill_value,
-                     rotate=quantity == "velocity", owner=owner).grid
+    return load_on_frame(path, frame, name=name, variables=variables, coords=coords, resolution_m=resolution_m,
+                         fill_value=fill_value, quantity=quantity, owner=owner).grid
 
 
 def _load_npz(

@@ -194,13 +194,12 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
     return LoadedField(grid, text, source_crs, max_rotation)
 
 
-def load_channel_field(channel: Channel, path: str | Path, *, variables: tuple[str, str] | None = None,
-                       coords: tuple[str, str] | None = None, resolution_m: float | None = None,
-                       fill_value: float | None = None, quantity: str = "velocity") -> LoadedField:
-    """A current or wind grid file (any format of :func:`~navsim.fields.external.load_field_grid`) on the
-    channel's local frame, reprojected through its ``[frame]`` when the file is geographic, and checked to
-    cover the channel's margins (:func:`~navsim.fields.external.check_extent`)."""
-    raw = read_field(path, name="", variables=variables, coords=coords)
+def load_on_frame(path: str | Path, frame: Frame | None, *, name: str = "", variables=None, coords=None,
+                  resolution_m: float | None = None, fill_value: float | None = None, quantity: str = "velocity",
+                  owner: str = "") -> LoadedField:
+    """A grid file in SI units (``quantity``'s) on the local frame: read as is when its axes are local metres,
+    else reprojected through ``frame`` (:func:`reproject`; vectors rotated when ``quantity`` is a velocity)."""
+    raw = read_field(path, name=name, variables=variables, coords=coords)
     factor = raw.si_factor(quantity)
     if factor != 1.0:
         raw.comps = (np.asarray(raw.comps[0], dtype=np.float64) * factor,
@@ -208,10 +207,19 @@ def load_channel_field(channel: Channel, path: str | Path, *, variables: tuple[s
     source_crs = raw.source_crs()
     if source_crs is None:
         grid = _build(raw.path, raw.axes, raw.comps, raw.names, raw.name, fill_value)
-        loaded = LoadedField(grid, f"{raw.path}: grid in the local frame (m), read as is")
-    else:
-        loaded = reproject(raw, source_crs, channel.frame, resolution_m=resolution_m, fill_value=fill_value,
-                           rotate=quantity == "velocity", owner=channel.name)
+        return LoadedField(grid, f"{raw.path}: grid in the local frame (m), read as is")
+    return reproject(raw, source_crs, frame, resolution_m=resolution_m, fill_value=fill_value,
+                     rotate=quantity == "velocity", owner=owner)
+
+
+def load_channel_field(channel: Channel, path: str | Path, *, variables: tuple[str, str] | None = None,
+                       coords: tuple[str, str] | None = None, resolution_m: float | None = None,
+                       fill_value: float | None = None, quantity: str = "velocity") -> LoadedField:
+    """A current or wind grid file (any format of :func:`~navsim.fields.external.load_field_grid`) on the
+    channel's local frame, reprojected through its ``[frame]`` when the file is geographic, and checked to
+    cover the channel's margins (:func:`~navsim.fields.external.check_extent`)."""
+    loaded = load_on_frame(path, channel.frame, variables=variables, coords=coords, resolution_m=resolution_m,
+                           fill_value=fill_value, quantity=quantity, owner=channel.name)
     check_extent(loaded.grid, np.vstack([channel.left_margin, channel.right_margin]),
                  what=f"channel {channel.name!r}")
     return loaded
