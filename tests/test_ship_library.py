@@ -145,5 +145,8 @@ def test_vessels_validate_cli():
     shown = run("validate", "kcs")
     assert shown.exit_code == 0, shown.output
     assert "| tactical_diameter_L | 3.5" in shown.stdout and "| 2.64 |" in shown.stdout and "MARIN" in shown.stdout
-    assert "no model tests on record" in run("validate", "suezmax").stdout
+    from navsim.ship_validation import ManeuverRow, validation_table
+
+    table = validation_table("suezmax", [ManeuverRow("advance_L", 3.0)], against=None, source="")
+    assert "| advance_L | 3.00 | - | - |" in table and "no model tests on record" in table
     assert_one_line_error(run("validate", "kcs", "--published", "titanic"), "no published maneuvers for 'titanic'")
