@@ -24,8 +24,9 @@ import numpy as np
 
 from algorithms.apex.actor import ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
+from algorithms.apex.fused import FusedDQNStep
 from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, vessel_slice_env
-from algorithms.common.networks import hard_update, huber_td_loss, mlp, numpy_weights, set_torch_threads
+from algorithms.common.networks import hard_update, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
@@ -50,6 +51,8 @@ class ApexDQN(Learner):
         self.online = mlp(spec.obs_dim, config.hidden, spec.n_actions)
         self.target = copy.deepcopy(self.online)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate, eps=config.adam_eps)
+        self._update = FusedDQNStep(self.online, self.target, self.optimizer, double_q=config.double_q,
+                                    huber_delta=config.huber_delta, grad_clip_norm=config.grad_clip_norm)
         self.replay = PrioritizedReplay(config.replay_capacity, spec.obs_dim, alpha=config.priority_alpha,
                                         eps=config.priority_eps, extra_columns=REPLAY_EXTRA_COLUMNS)
         self.rng = np.random.default_rng(seed)
@@ -149,31 +152,10 @@ class ApexDQN(Learner):
         return IterationResult(self.env_steps, returns, lengths, diagnostics)
 
     def _train_step(self) -> tuple[float, float]:
-        """One gradient step on a prioritized batch (Algorithm 2, lines 5-9)."""
-        torch = self.torch
+        """One gradient step on a prioritized batch (Algorithm 2, lines 5-9; the arithmetic in ``fused.py``)."""
         c = self.config
         batch, indices, weights = self.replay.sample(c.batch_size, beta=c.priority_beta, rng=self.rng)
-        # torch.tensor copies: batches from Ray's object store are read-only views
-        obs = torch.tensor(batch["obs"])
-        next_obs = torch.tensor(batch["next_obs"])
-        actions = torch.tensor(batch["action"])
-        rewards = torch.tensor(batch["reward"])
-        discount = torch.tensor(batch["discount"])  # gamma^k, 0 after a terminal state
-        q = self.online(obs).gather(1, actions[:, None]).squeeze(1)
-        with torch.no_grad():
-            q_next_target = self.target(next_obs)
-            if c.double_q:
-                best = q_next_target.gather(1, self.online(next_obs).argmax(dim=1, keepdim=True)).squeeze(1)
-            else:
-                best = q_next_target.max(dim=1).values
-            g = rewards + discount * best  # Eq. 13 (n-step when n > 1)
-        td = g - q
-        loss = huber_td_loss(td, torch.tensor(weights), delta=c.huber_delta)
-        self.optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.online.parameters(), c.grad_clip_norm)
-        self.optimizer.step()
-        td_abs = td.detach().abs().numpy()
+        loss, td_abs = self._update.step(batch, weights)
         self.replay.update_priorities(indices, td_abs)  # learner's write-back (primary parameters)
         self.updates += 1
         self.trained_samples += c.batch_size
@@ -181,7 +163,7 @@ class ApexDQN(Learner):
             hard_update(self.target, self.online)  # theta- <- theta
             self.last_target_at = self.trained_samples
             self.target_updates += 1
-        return float(loss.item()), float(td_abs.mean())
+        return loss, float(td_abs.mean())
 
     # ------------------------------------------------------------------ checkpoints
     def _replay_state(self) -> dict[str, Any]:
@@ -214,11 +196,13 @@ class ApexDQN(Learner):
     def load_policy_state(self, state: dict[str, Any]) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["online"])
+        self._update.bind()
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
         self.optimizer.load_state_dict(state["optimizer"])
+        self._update.bind()  # the loaded moments are new tensors
         replay_state = state["replay"]
         if self.config.backend == "ray":
             self._pending_replay_state = replay_state
