@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from algorithms.runner import load_policy
-from channels.campaign import CampaignFileError, load_campaign, parse_campaign
+from channels.campaign import CAMPAIGN_DT_S, CampaignFileError, load_campaign, parse_campaign
 from channels.loader import load_channel
 from cli.campaign import campaign as campaign_cmd
 from navsim.campaign import (
@@ -104,7 +104,7 @@ def test_bad_campaign_file_exits_2_from_the_cli(tmp_path, autopilot_run):
 def test_campaign_file_defaults_grid_union_and_example():
     spec = parse_campaign({"grid": {"tide": "flood", "current_speed_kn": [0.4, 1.0], "wind_speed_kn": 20,
                                     "wind_from_deg": [250, 290], "current_scale": [1.0, 1.2]}})
-    assert len(spec.conditions) == 8 and spec.vessels_per_case == 10 and spec.dt_s == 0.1
+    assert len(spec.conditions) == 8 and spec.vessels_per_case == 10 and spec.dt_s == CAMPAIGN_DT_S == 1.0
     assert spec.conditions[0].label == "F04 w20/250" and spec.conditions[1].label == "F04 w20/250 x1.2"
     assert spec.acceptance.min_distance_for(47.85) == pytest.approx(23.925)
     assert spec.with_vessels_per_case(3).vessels_per_case == 3
@@ -219,7 +219,7 @@ def test_tiny_campaign_resumes_writes_everything_and_agrees_with_evaluate_policy
         condition = spec.conditions[row["condition_index"]]
         learner.reset_state()
         result = evaluate_policy(lambda o: learner.act(o), "porto-sudeste",
-                                 [condition_scenario(condition, row["run_wind_from_deg"])],
+                                 [condition_scenario(condition, row["run_wind_from_deg"])], dt=spec.dt_s,
                                  start_offsets=(row["lateral_offset_m"], math.radians(row["heading_offset_deg"]),
                                                 row["speed_offset_kn"] * KNOT_MPS))
         s, series = result.summaries[0], result.series[0]
