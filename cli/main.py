@@ -103,6 +103,43 @@ def bench() -> None:
     """Benchmarks that print throughput figures."""
 
 
+@bench.command("all")
+@click.option("--seconds", type=float, default=2.0, show_default=True, help="seconds of timing per measurement")
+@click.option("--campaign-runs", type=int, default=100, show_default=True,
+              help="randomised runs per condition of the Table 3 campaign (14 conditions)")
+@click.option("--main-job", is_flag=True, help="also train the README's main job (6e6 experiences, minutes)")
+@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
+@click.option("--json", "as_json", is_flag=True)
+@reports_errors
+def bench_all_cmd(seconds, campaign_runs, main_job, vessel, as_json):
+    """Every performance figure in one run, with the machine's description (record it in BENCHMARKS.md)."""
+    from algorithms.benchmarks import bench_all
+
+    if campaign_runs < 1:
+        raise NavsimError(f"--campaign-runs must be >= 1, got {campaign_runs}")
+    result = bench_all(seconds=seconds, campaign_runs_per_case=campaign_runs, main_job=main_job, vessel=vessel)
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+        return
+    m, p, c = result["machine"], result["physics_16384"], result["campaign"]
+    click.echo(f"{m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB; torch {m['torch']}, taichi {m['taichi']}; "
+               f"vessel {result['vessel']}")
+    click.echo(f"physics N=16384: {p['paper_transitions_per_s']:,.0f} transitions/s (paper model), "
+               f"{p['restricted_transitions_per_s']:,.0f} (restricted water); numpy reference "
+               f"{p['numpy_reference_transitions_per_s']:,.0f}")
+    click.echo(f"environment N=4096: {result['env_4096_transitions_per_s']:,.0f} transitions/s; one Gymnasium env: "
+               f"{result['gym_env_steps_per_s']:,.0f} steps/s")
+    click.echo(f"Ape-X learner: {result['apex_learner_updates_per_s']:,.0f} updates/s (batch 128); one actor: "
+               f"{result['apex_actor_experiences_per_s']:,.0f} experiences/s")
+    click.echo(f"campaign (Table 3 example, {c['transits']} transits, dt {c['dt_s']:g} s): "
+               f"{c['transits_per_min_simulation']:,.0f} transits/min of simulation, "
+               f"{c['transits_per_min_total']:,.0f} with statistics and files")
+    if "main_job" in result:
+        j = result["main_job"]
+        click.echo(f"main job: {j['train_s']:.0f} s for {j['experiences']:,} experiences; all 8 scenarios completed: "
+                   f"{j['completes_all_8']}")
+
+
 @bench.command("physics")
 @click.option("--sizes", default="1,64,1024,16384,65536", show_default=True, help="comma-separated batch sizes")
 @click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
