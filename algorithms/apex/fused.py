@@ -3,7 +3,8 @@
 The learner's update (Algorithm 2, lines 5-9: the n-step double-Q target, the IS-weighted Huber loss, gradient
 clipping by global norm and Adam) written as the handful of matrix products it is, instead of torch autograd:
 for the 7-64-32-5 network at batch 128 autograd's per-operation overhead is most of the cost (measured on this
-code's 2-core machine: forward + backward + Adam 0.82 ms in torch, 0.15 ms here). The parameters, the target
+code's 2-core machine: forward + backward 0.30 ms, Adam 0.40 ms and clipping 0.17 ms in torch; the whole step
+here, its three forward passes included, 0.44 ms). The parameters, the target
 network and Adam's moments stay torch tensors (numpy views share their memory), so checkpoints, exports and
 ``act`` see one set of weights, and ``optimizer.state_dict()`` keeps torch's format. The arithmetic is torch's:
 ``tests/test_apex_fused.py`` compares one step with ``torch.optim.Adam`` + ``clip_grad_norm_`` + autograd.
