@@ -10,6 +10,7 @@ experiences, then the eight paper scenarios at dt 0.1 s). Benchmarks print figur
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import tempfile
@@ -59,10 +60,7 @@ def bench_campaign(runs_per_case: int = 100, vessel: str = "suezmax") -> dict[st
     from navsim.campaign.run import run_campaign
     from navsim.env.batch import LearnerEnvInfo
 
-    spec = load_campaign(CAMPAIGN_EXAMPLE).with_vessels_per_case(runs_per_case)
-    import dataclasses
-
-    spec = dataclasses.replace(spec, vessel=vessel)
+    spec = dataclasses.replace(load_campaign(CAMPAIGN_EXAMPLE).with_vessels_per_case(runs_per_case), vessel=vessel)
     pilot = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
     with tempfile.TemporaryDirectory() as out:
         result = run_campaign(spec, lambda obs: pilot.act(obs, explore=False), channel="porto-sudeste",
