@@ -1,7 +1,10 @@
 """Checkpoint files: written atomically, read with ``torch.load(weights_only=True)`` only (format version 2).
 
-A checkpoint is ``{"version", "algo", "learner", "driver", "config"}``: the learner's state, the training
-driver's state (:class:`algorithms.trainer.TrainerState`) and the run's resolved settings.
+A checkpoint is ``{"version", "algo", "learner" | "policy", "driver", "config"}``: the learner's whole state
+(``learner``: what a resume needs, replay memory included) or only what greedy acting needs (``policy``:
+:meth:`Learner.policy_state`; best.pt and adopted.pt of the learners that can export it, since those are chosen
+policies, never resumed from), the training driver's state (:class:`algorithms.trainer.TrainerState`) and the
+run's resolved settings.
 """
 
 from __future__ import annotations
@@ -9,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from algorithms.base import Learner
+from algorithms.base import Learner, NoPolicyExportError
 from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
 
@@ -23,15 +26,26 @@ class CheckpointError(NavsimError):
     pass
 
 
-def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: ResolvedConfig) -> None:
+def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: ResolvedConfig, *,
+                    policy_only: bool = False) -> None:
     """Write atomically (temporary file + rename), so a crash mid-write never destroys the last checkpoint.
+
+    ``policy_only``: store :meth:`Learner.policy_state` instead of the whole state when the learner can export it
+    (a full Ape-X state holds the 4.8e5-experience replay: about 40 MB a file, 0.05 s to write, measured), else the
+    whole state.
 
     The payload is encoded to tensors and plain data (:mod:`algorithms.common.checkpoint_codec`), so that
     :func:`load_checkpoint` can read it with ``weights_only=True``; a state that holds anything else is refused.
     """
     from algorithms.common import checkpoint_codec
 
-    payload = {"version": CHECKPOINT_VERSION, "algo": resolved.algo, "learner": learner.state_dict(),
+    state = None
+    if policy_only:
+        try:
+            state = {"policy": learner.policy_state()}
+        except NoPolicyExportError:
+            state = None
+    payload = {"version": CHECKPOINT_VERSION, "algo": resolved.algo, **(state or {"learner": learner.state_dict()}),
                "driver": driver_state, "config": resolved.to_toml_dict()}
     try:
         checkpoint_codec.save(Path(path), payload)
@@ -87,7 +101,10 @@ def load_checkpoint(path: Path) -> dict:
     if version != CHECKPOINT_VERSION:
         raise CheckpointError(f"checkpoint {str(path)!r} has version {version}; this navsim reads version "
                               f"{CHECKPOINT_VERSION}")
-    for key, kind in (("algo", str), ("learner", dict), ("driver", dict), ("config", dict)):
+    if isinstance(data.get("learner"), dict) == isinstance(data.get("policy"), dict):
+        raise CheckpointError(f"checkpoint {str(path)!r} is malformed: it must hold exactly one of a 'learner' "
+                              f"state and a 'policy' state")
+    for key, kind in (("algo", str), ("driver", dict), ("config", dict)):
         if not isinstance(data.get(key), kind):
             raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {key!r} is missing or not a {kind.__name__}")
     for key in ("iteration", "env_steps"):
@@ -100,8 +117,16 @@ def load_checkpoint(path: Path) -> dict:
         raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {exc}") from None
 
 
-def restore_learner(learner: Learner, data: dict, path: Path) -> None:
-    """Load checkpoint ``data``'s learner state into ``learner``; a state that does not fit raises CheckpointError."""
+def restore_learner(learner: Learner, data: dict, path: Path, *, for_resume: bool = False) -> None:
+    """Load checkpoint ``data``'s learner (or policy) state into ``learner``; a state that does not fit raises
+    CheckpointError, and so does a policy-only checkpoint ``for_resume`` (it has no replay, optimiser or counters)."""
+    if "learner" not in data:
+        if for_resume:
+            raise CheckpointError(f"checkpoint {path} holds a chosen policy only (no replay memory, optimiser or "
+                                  f"counters) and cannot be resumed from; training resumes from checkpoints/latest.pt")
+        load_fitting(lambda: learner.load_policy_state(data["policy"]), CheckpointError,
+                     f"checkpoint {path} does not fit this learner")
+        return
     load_fitting(lambda: learner.load_state_dict(data["learner"]), CheckpointError,
                  f"checkpoint {path} does not fit this learner")
 

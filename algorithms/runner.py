@@ -53,7 +53,7 @@ from navsim.files import DirectoryLock
 __all__ = ["ADOPTION_FRACTION", "BASE_COLUMNS", "CHECKPOINT_VERSION", "CONVERT_COMMAND", "CheckpointError",
            "EnvFactory", "ResolvedConfig", "RunDirectoryError", "TrainResult", "TrainerState", "build_learner",
            "evaluate_fraction", "load_checkpoint", "load_policy", "load_run_config", "prepare_run_dir",
-           "resolve_config", "save_checkpoint", "train", "_truncate_metrics"]
+           "resolve_config", "restore_learner", "save_checkpoint", "train", "_truncate_metrics"]
 
 
 @dataclass

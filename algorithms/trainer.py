@@ -277,7 +277,7 @@ class Trainer:
         data = load_checkpoint(path)
         if data["algo"] != self.resolved.algo:
             raise CheckpointError(f"{path} is for {data['algo']!r}, not {self.resolved.algo!r}")
-        restore_learner(self.learner, data, path)
+        restore_learner(self.learner, data, path, for_resume=True)
         self.state = TrainerState.from_dict(data["driver"])
         truncate_metrics(self.metrics_path, int(self.state.iteration))
 
@@ -363,8 +363,10 @@ class Trainer:
         return self.out / "checkpoints" / f"{name}.pt"
 
     def save_checkpoint(self, name: str) -> None:
-        """checkpoints/NAME.pt (latest, best or adopted), written atomically."""
-        save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved)
+        """checkpoints/NAME.pt (latest, best or adopted), written atomically; best and adopted are chosen policies
+        and hold the policy alone where the learner can export it (``save_checkpoint(policy_only=True)``)."""
+        save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved,
+                        policy_only=name != "latest")
 
     def finish(self) -> None:
         """final_eval.json: the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's

@@ -23,7 +23,7 @@ from click.testing import CliRunner
 from test_qlearning import GAMMA, GOAL, ChainSpec, chain_obs, make_chain_env
 
 from algorithms import runner
-from algorithms.base import ConfigError, RunConfig
+from algorithms.base import ConfigError, Learner, RunConfig
 from algorithms.common import checkpoint_codec as codec
 from algorithms.common.array_forest import ArrayForest
 from algorithms.convert_checkpoint import convert
@@ -324,6 +324,20 @@ def test_every_learner_round_trips_through_the_safe_format(tmp_path, algo):
     clone = runner.build_learner(resolved)
     clone.load_state_dict(data["learner"])
     np.testing.assert_array_equal(clone.act(probe()), learner.act(probe()))
+    # best.pt / adopted.pt: the policy alone where the learner exports it (no replay), else the whole state
+    chosen = tmp_path / "best.pt"
+    runner.save_checkpoint(chosen, learner, {"iteration": 1, "env_steps": int(result.env_steps)}, resolved,
+                           policy_only=True)
+    data = runner.load_checkpoint(chosen)
+    exports = type(learner).policy_state is not Learner.policy_state
+    assert ("policy" in data) == exports and ("learner" in data) == (not exports)
+    again = runner.build_learner(resolved)
+    runner.restore_learner(again, data, chosen)
+    np.testing.assert_array_equal(again.act(probe()), learner.act(probe()))
+    if exports:
+        assert chosen.stat().st_size < path.stat().st_size
+        with pytest.raises(runner.CheckpointError, match="cannot be resumed from"):
+            runner.restore_learner(runner.build_learner(resolved), data, chosen, for_resume=True)
     learner.close()
 
 
@@ -340,7 +354,8 @@ def test_malformed_checkpoints_are_checkpoint_errors(tmp_path):
     cases = {
         "no version": ([1, 2], "not a navsim checkpoint"),
         "newer": (good | {"version": 3}, "has version 3"),
-        "no learner": ({k: v for k, v in good.items() if k != "learner"}, "'learner' is missing"),
+        "no learner": ({k: v for k, v in good.items() if k != "learner"}, "exactly one of a 'learner' state and a"),
+        "learner and policy": (good | {"policy": {}}, "exactly one of a 'learner' state and a 'policy'"),
         "bad algo": (good | {"algo": 5}, "'algo' is missing or not a str"),
         "bad driver": (good | {"driver": {"iteration": "1", "env_steps": 9}}, "driver 'iteration'"),
         "bad array": (good | {"learner": {"q": bad_array}}, "malformed encoded array"),
