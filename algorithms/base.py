@@ -74,6 +74,9 @@ class RunConfig:
     eval_scenario: str = "E10"  # paper IV-D: unseen, among the most critical
     eval_dt: float = EVAL_DT_S  # Delta T_eval, paper IV-C
     checkpoint_every_iterations: int = 50
+    #: the periodic evaluation in a process of its own while training goes on: "auto" (runs of 2e5 experiences or
+    #: more), "on", "off" (algorithms.background_eval; the same numbers as inline, only sooner)
+    eval_process: str = "auto"
     gamma: float = DEFAULT_GAMMA
     #: the observation set: "paper" (Tables 1/2 + context variable) or "extended" (navsim.env.spec)
     observation: str = DEFAULT_OBSERVATION

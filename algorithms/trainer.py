@@ -21,6 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from algorithms.background_eval import (
+    BackgroundEvalError,
+    BackgroundEvaluator,
+    EvalJob,
+    snapshot,
+    use_background_eval,
+)
 from algorithms.base import Learner, RunConfig
 from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner, save_checkpoint
 from algorithms.registry import get_learner_class
@@ -211,6 +218,9 @@ class Trainer:
         self._writer: csv.DictWriter | None = None
         self._tb = None
         self._bar = None
+        self._evaluator: BackgroundEvaluator | None = None
+        #: metrics rows not written yet: the row of an evaluation in flight and those after it
+        self._rows: collections.deque[dict[str, Any]] = collections.deque()
 
     # ------------------------------------------------------------------ the call
     def run(self, *, force: bool = False, resume: bool = False) -> TrainResult:
@@ -226,17 +236,22 @@ class Trainer:
         start = time.perf_counter() - float(self.state.wall_s)
         try:
             self.learner.setup(self.factory)
+            if use_background_eval(self.run_cfg, self.learner):
+                self._evaluator = BackgroundEvaluator(self.resolved)
             interrupted = self._loop(start)
         except KeyboardInterrupt:
             interrupted = True
         except NavsimError:
             # a learner failure (e.g. a lost Ray replay shard): leave a checkpoint to resume from, then report it
+            self._finish_evaluations()
             self._metrics_file.close()
             self.save_checkpoint("latest")
             self.learner.close()
             raise
         finally:
             signal.signal(signal.SIGTERM, previous_sigterm)
+            if not self._metrics_file.closed:
+                self._finish_evaluations()
             self._close_outputs()
         self.save_checkpoint("latest")
         if not interrupted:
@@ -250,14 +265,24 @@ class Trainer:
         """Iterate until the step budget; True when stopped early by ``stop_after_iterations``."""
         run = self.run_cfg
         iterations_this_call = 0
+        checkpoint_due_at: int | None = None
         while self.state.env_steps < run.steps:
             row = self.iterate(start)
+            self._collect_evaluation(block=False)
             if self.state.iteration % run.eval_every_iterations == 0:
-                self.evaluate(row)
-            self.record(row)
+                if self._evaluator is None:
+                    self.evaluate(row)
+                else:
+                    self._collect_evaluation(block=True)  # one evaluation in flight at a time
+                    self._submit_evaluation(row)
+            self._rows.append(row)
+            self._write_rows()
             iterations_this_call += 1
             if self.state.iteration % run.checkpoint_every_iterations == 0:
+                checkpoint_due_at = self.state.iteration
+            if checkpoint_due_at is not None and self._checkpoint_now(checkpoint_due_at):
                 self.save_checkpoint("latest")
+                checkpoint_due_at = None
             if self.stop_after_iterations is not None and iterations_this_call >= self.stop_after_iterations:
                 return True
         return False
@@ -331,18 +356,86 @@ class Trainer:
         kept; and, the first time the eval scenario reaches the adoption criterion (paper IV-D), adopted.pt,
         a record of when, never a selection."""
         s = self.state
-        fractions = evaluate_fractions(self.learner, self.run_cfg)
+        self._apply_evaluation(row, evaluate_fractions(self.learner, self.run_cfg), s.env_steps, s.wall_s)
+
+    def _apply_evaluation(self, row: dict[str, Any], fractions: dict[str, float], env_steps: int, wall_s: float,
+                          job: EvalJob | None = None) -> None:
+        """Record ``fractions`` of the policy at ``env_steps`` (the current learner's, or ``job``'s snapshot)."""
+        s = self.state
         s.last_eval = fractions[self.eval_column]
         row.update(fractions)
         s.best_eval = s.last_eval if s.best_eval is None else max(s.best_eval, s.last_eval)
         select = fractions[SELECT_COLUMN]
         if s.best_select is None or select >= s.best_select:
             s.best_select = select
-            self.save_checkpoint("best")
+            self.save_checkpoint("best", job)
         if s.last_eval >= ADOPTION_FRACTION and s.adopted_at_env_steps is None:
-            s.adopted_at_env_steps = s.env_steps
-            s.adopted_at_wall_s = s.wall_s
-            self.save_checkpoint("adopted")
+            s.adopted_at_env_steps = env_steps
+            s.adopted_at_wall_s = wall_s
+            self.save_checkpoint("adopted", job)
+
+    # ------------------------------------------------------------------ evaluation in the background
+    def _submit_evaluation(self, row: dict[str, Any]) -> None:
+        s = self.state
+        row["_eval_pending"] = True
+        self._evaluator.submit(EvalJob(s.iteration, s.env_steps, s.wall_s, snapshot(self.learner.policy_state()),
+                                       s.to_dict()))
+
+    def _collect_evaluation(self, *, block: bool) -> None:
+        """Apply a finished background evaluation as :meth:`evaluate` would have at its iteration (best.pt and
+        adopted.pt from the snapshot evaluated), and write the rows it held back."""
+        try:
+            done = None if self._evaluator is None else self._evaluator.collect(block)
+        except BackgroundEvalError as exc:  # evaluate that snapshot here, and every later one inline
+            print(f"{exc}; evaluating in the training process from now on", file=sys.stderr)
+            self._evaluator.close()
+            self._evaluator = None
+            done = (exc.job, self._evaluate_snapshot(exc.job.policy))
+        if done is None:
+            return
+        job, fractions = done
+        row = next(r for r in self._rows if r["iteration"] == job.iteration)
+        row.pop("_eval_pending")
+        self._apply_evaluation(row, fractions, job.env_steps, job.wall_s, job)
+        self._write_rows()
+
+    def _checkpoint_now(self, due_at: int) -> bool:
+        """Whether the checkpoint due since iteration ``due_at`` is written now. A checkpoint holds every
+        evaluation before it, so while a background evaluation is in flight it waits, up to the next evaluation
+        (then it waits for that evaluation's result)."""
+        if self._evaluator is None or self._evaluator.pending is None:
+            return True
+        if self.state.iteration - due_at >= self.run_cfg.eval_every_iterations - 1:
+            self._collect_evaluation(block=True)
+            return True
+        return False
+
+    def _evaluate_snapshot(self, policy: dict[str, Any]) -> dict[str, float]:
+        from algorithms.runner import build_learner
+
+        learner = build_learner(self.resolved)
+        learner.load_policy_state(policy)
+        return evaluate_fractions(learner, self.run_cfg)
+
+    def _finish_evaluations(self) -> None:
+        """At the end of a call: wait for the evaluation in flight (an interrupt or a failure of the evaluation
+        leaves its row without the evaluation columns), write every held row, stop the process."""
+        if self._evaluator is not None:
+            try:
+                self._collect_evaluation(block=True)
+            except KeyboardInterrupt:
+                print("interrupted while the last background evaluation ran: its metrics row has no evaluation",
+                      file=sys.stderr)
+            if self._evaluator is not None:
+                self._evaluator.close()
+                self._evaluator = None
+        for row in self._rows:
+            row.pop("_eval_pending", None)
+        self._write_rows()
+
+    def _write_rows(self) -> None:
+        while self._rows and not self._rows[0].get("_eval_pending"):
+            self.record(self._rows.popleft())
 
     def record(self, row: dict[str, Any]) -> None:
         """Append ``row`` to metrics.csv (flushed), TensorBoard and the progress bar."""
@@ -352,7 +445,7 @@ class Trainer:
         if self._tb is not None:
             for key, value in row.items():
                 if isinstance(value, (int, float)) and key != "iteration" and not math.isnan(float(value)):
-                    self._tb.add_scalar(key, value, s.env_steps)
+                    self._tb.add_scalar(key, value, row["env_steps"])
         if self._bar is not None:
             self._bar.update(s.env_steps - self._bar.n)
             self._bar.set_postfix(**{"sps": f"{row['env_steps_per_s']:.0f}", "R100": f"{row['reward_mean_100']:.2f}",
@@ -362,11 +455,18 @@ class Trainer:
     def checkpoint_path(self, name: str) -> Path:
         return self.out / "checkpoints" / f"{name}.pt"
 
-    def save_checkpoint(self, name: str) -> None:
+    def save_checkpoint(self, name: str, job: EvalJob | None = None) -> None:
         """checkpoints/NAME.pt (latest, best or adopted), written atomically; best and adopted are chosen policies
-        and hold the policy alone where the learner can export it (``save_checkpoint(policy_only=True)``)."""
-        save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved,
-                        policy_only=name != "latest")
+        and hold the policy alone where the learner can export it (``save_checkpoint(policy_only=True)``); with
+        ``job``, the snapshot a background evaluation judged, with the driver state of its iteration."""
+        if job is None:
+            save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved,
+                            policy_only=name != "latest")
+            return
+        s = self.state
+        driver = {**job.driver, "last_eval": s.last_eval,
+                  **{key: getattr(s, key) for key in _SET_LATER if getattr(s, key) is not None}}
+        save_checkpoint(self.checkpoint_path(name), self.learner, driver, self.resolved, policy=job.policy)
 
     def finish(self) -> None:
         """final_eval.json: the greedy policy at the end of the run, whatever the evaluation period (Fig. 15's
