@@ -5,12 +5,29 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import click
 
 from channels.errors import NavsimError
 from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
+
+
+@dataclass(frozen=True)
+class PolicyFactory:
+    """The campaign's policy, built where it sails (a Ray worker): picklable, unlike a loaded learner. Paths are
+    absolute; on a cluster, RUN_DIR must be readable at the same path on every node (or use --pilot)."""
+
+    run_dir: str | None
+    pilot: str | None
+    checkpoint: str | None
+
+    def __call__(self):
+        from cli.pilots import policy_source
+
+        learner = policy_source(self.run_dir, self.pilot, self.checkpoint).learner
+        return lambda obs: learner.act(obs, explore=False)
 
 
 @click.command("campaign")
@@ -32,18 +49,37 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 @click.option("--set", "sets", multiple=True,
               help="a physics setting, e.g. bank_effect=false [the run's]: depth_field, very_shallow_factors, "
                    "bank_effect, squat, shallow_resistance, grounding")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="sail the chunks one after another here, or as Ray tasks (one CPU each) on a Ray cluster")
+@click.option("--ray-address", "ray_address", default=None,
+              help="with --backend ray: join the Ray cluster at auto|HOST:PORT [start a local Ray with this "
+                   "machine's CPUs]")
+@click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True,
+              help="Taichi arch of the simulation (cuda: a CUDA GPU; with --backend ray, one GPU per task)")
 @reports_errors
 def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_dir, checkpoint, force, no_report,
-             as_json, sets) -> None:
+             as_json, sets, backend, ray_address, arch) -> None:
     """Sail every grid condition x N randomised runs of a policy (RUN_DIR or --pilot NAME) through the channel
-    (batched, dt = 0.1 s) and report swept paths, margin distances, success rates, rudder use and drift against
-    acceptance criteria.
+    (batched, at the campaign file's step: dt_s, 1 s unless it says otherwise) and report swept paths, margin
+    distances, success rates, rudder use and drift against acceptance criteria.
 
     The ship: --vessel NAME|FILE, else the campaign file's [campaign] vessel when it names one, else the ship the
     policy was trained on; the manifest and report record it, and a directory holding another ship's results is
     refused.
 
-    An interrupted campaign resumes: rerun the same command and finished chunks are skipped."""
+    The runs are sailed in chunks of whole conditions, each one batched simulation: one after another in this
+    process (--backend local), or each as a Ray task holding one CPU (--backend ray: a local Ray with this
+    machine's CPUs, or the cluster of --ray-address auto|HOST:PORT; a task whose worker dies is run again).
+    --arch cuda runs the simulation on a CUDA GPU.
+
+    An interrupted campaign resumes: rerun the same command (with either backend) and finished chunks are
+    skipped; both backends give the same results."""
+    if ray_address is not None and backend != "ray":
+        raise NavsimError("--ray-address joins a Ray cluster: it needs --backend ray")
+    if backend == "local":
+        from navsim.runtime import ensure_init
+
+        ensure_init(arch)  # Taichi once per process, before anything is built
     from channels.campaign import load_campaign
     from cli.pilots import policy_source
     from navsim.campaign import run_campaign, sailing_vessel
@@ -66,14 +102,20 @@ def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_d
                           "NAME|FILE")
     default_out = Path(run_dir) / f"campaign-{spec.name}" if run_dir else Path(f"campaign-{spec.name}")
     out = Path(out_dir) if out_dir else default_out
-    reset = getattr(learner, "reset_state", None)
+    if backend == "ray":  # each task loads the policy itself (a fresh one per chunk)
+        policy, reset = None, None
+        factory = PolicyFactory(str(Path(run_dir).resolve()) if run_dir else None, pilot,
+                                str(Path(checkpoint).resolve()) if checkpoint else None)
+    else:
+        policy, factory = lambda obs: learner.act(obs, explore=False), None
+        reset = getattr(learner, "reset_state", None)
     try:
         with interrupts_as_keyboard_interrupt():
-            result = run_campaign(spec, lambda obs: learner.act(obs, explore=False),
-                                  channel=channel or resolved.run.channel, out_dir=out, policy_id=source.policy_id,
-                                  policy_label=source.label, reset_policy=reset, force=force,
-                                  report=None if no_report else write_report, observation=source.observation,
-                                  rudder_set=source.rudder_set, **physics)
+            result = run_campaign(spec, policy, channel=channel or resolved.run.channel, out_dir=out,
+                                  policy_id=source.policy_id, policy_label=source.label, reset_policy=reset,
+                                  force=force, report=None if no_report else write_report,
+                                  observation=source.observation, rudder_set=source.rudder_set, backend=backend,
+                                  policy_factory=factory, ray_address=ray_address or "", arch=arch, **physics)
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)
@@ -91,6 +133,7 @@ def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_d
         click.echo(f"{c['condition']:<18} {c['runs']:>5} {100 * c['success_rate']:>9.1f} "
                    f"{100 * c['accepted_rate']:>9.1f} {c['p_below_acceptance']:>9.3f} {c['min_distance_p5_m']:>7.1f} "
                    f"{c['mean_abs_rudder_p50_deg']:>9.2f} {drift:>9.2f} {c['min_ukc_min_m']:>9.2f}")
-    click.echo(f"{result.n_runs} runs; {result.chunks_run} chunk(s) simulated in {result.sim_wall_s:.1f} s, "
+    summed = " (summed over the Ray tasks)" if backend == "ray" else ""
+    click.echo(f"{result.n_runs} runs; {result.chunks_run} chunk(s) simulated in {result.sim_wall_s:.1f} s{summed}, "
                f"{result.chunks_skipped} skipped (already done); total {result.wall_s:.1f} s; "
                f"results in {result.out_dir}")

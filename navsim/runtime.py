@@ -62,6 +62,8 @@ def ensure_init(arch: str | None = None, cpu_threads: int | None = None) -> Runt
     if requested_arch not in _ARCHES:
         raise RuntimeConfigError(f"unknown arch {requested_arch!r}; choose one of {', '.join(_ARCHES)}")
     threads = cpu_threads or int(os.environ.get("NAVSIM_THREADS", "0")) or (os.cpu_count() or 1)
+    if requested_arch == "cuda" and not cuda_available():
+        raise RuntimeConfigError(_NO_CUDA)  # before ti.init: the process can still start on the CPU
 
     ti_arch = ti.cpu if requested_arch == "cpu" else ti.cuda
     with contextlib.redirect_stdout(sys.stderr):
@@ -75,10 +77,26 @@ def ensure_init(arch: str | None = None, cpu_threads: int | None = None) -> Runt
             random_seed=0,
         )
     actual = "cuda" if ti.lang.impl.current_cfg().arch == ti.cuda else "cpu"
-    if actual != requested_arch:
-        raise RuntimeConfigError(f"arch {requested_arch!r} was requested but Taichi fell back to {actual!r}")
+    if actual != requested_arch:  # cuda_available() said yes, but ti.init still fell back
+        raise RuntimeConfigError(f"{_NO_CUDA} (Taichi fell back to {actual!r})")
     _active = RuntimeConfig(arch=actual, cpu_threads=threads)
     return _active
+
+
+_NO_CUDA = ("arch 'cuda' was requested but no CUDA GPU or CUDA driver was found on this machine; "
+            "use --arch cpu (or NAVSIM_ARCH=cpu)")
+
+
+def cuda_available() -> bool:
+    """Whether Taichi finds a CUDA driver and GPU on this machine (asked before ``ti.init``, without its warnings)."""
+    from taichi.lang.misc import is_arch_supported
+
+    with contextlib.redirect_stdout(sys.stderr):
+        ti.set_logging_level(ti.ERROR)  # "libcuda.so lib not found" is the answer here, not a warning
+        try:
+            return bool(is_arch_supported(ti.cuda))
+        finally:
+            ti.set_logging_level(ti.WARN)
 
 
 def active() -> RuntimeConfig | None:
@@ -86,4 +104,4 @@ def active() -> RuntimeConfig | None:
     return _active
 
 
-__all__ = ["ti", "ensure_init", "active", "RuntimeConfig"]
+__all__ = ["ti", "ensure_init", "active", "cuda_available", "RuntimeConfig"]

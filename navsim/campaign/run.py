@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,12 +14,13 @@ from typing import Any
 import numpy as np
 
 from channels.campaign import CampaignSpec
+from channels.errors import NavsimError
 from channels.loader import load_channel
 from channels.model import Channel
 from navsim.campaign.frame import StationFrame
 from navsim.campaign.plan import check_runnable, chunk_conditions
 from navsim.campaign.simulate import _run_chunk
-from navsim.campaign.statistics import _bin_edges, condition_summaries
+from navsim.campaign.statistics import _bin_edges, _ChunkOutput, condition_summaries
 from navsim.campaign.storage import (
     _chunk_done,
     _load_chunks,
@@ -31,6 +33,7 @@ from navsim.campaign.storage import (
 from navsim.evaluation import Policy
 from navsim.files import DirectoryLock
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
+from navsim.runtime import active, ensure_init
 from navsim.vessels import Vessel, load_vessel
 
 #: Draws the report of a finished campaign: ``(out_dir, *, spec, channel, vessel, rows, conditions, envelope,
@@ -83,9 +86,13 @@ def _file_names_vessel(spec: CampaignSpec) -> bool:
     return spec.vessel != CampaignSpec.vessel
 
 
+#: Where a campaign's chunks are sailed: in this process, or as Ray tasks (:mod:`navsim.campaign.ray_backend`).
+BACKENDS = ("local", "ray")
+
+
 def run_campaign(
     spec: CampaignSpec,
-    policy: Policy,
+    policy: Policy | None,
     *,
     channel: Channel | str,
     out_dir: str | os.PathLike[str],
@@ -100,6 +107,10 @@ def run_campaign(
     rudder_set: str = "paper",
     physics: PhysicsTerms = RESTRICTED_TERMS,
     grounding: bool = True,
+    backend: str = "local",
+    policy_factory: Callable[[], Policy] | None = None,
+    ray_address: str = "",
+    arch: str | None = None,
 ) -> CampaignResult:
     """Sail every condition x ``spec.vessels_per_case`` randomised runs and write the outputs to ``out_dir``.
 
@@ -115,22 +126,93 @@ def run_campaign(
     restricted-water terms and the grounding rule (part of the resume key). The ship is ``spec.vessel``
     (:func:`sailing_vessel` picks it for the CLI); a directory holding another ship's results is refused
     (:class:`navsim.campaign.storage.CampaignVesselError`).
+
+    ``backend``: ``"local"`` sails the chunks one after another in this process (with ``policy``, or when it is
+    None a fresh one per chunk from ``policy_factory()``); ``"ray"`` sails every chunk not yet done as a Ray task
+    (:mod:`navsim.campaign.ray_backend`) with a fresh policy from ``policy_factory`` (picklable, no arguments,
+    returns a policy; ``policy`` and ``reset_policy`` are not used), on the Ray of this process, else the cluster
+    at ``ray_address`` (``auto`` or HOST:PORT), else a local Ray with this machine's CPUs. Either backend writes
+    the same chunk files and manifest, and the resume key does not depend on it: a campaign interrupted on one
+    resumes on the other, and the results are the same. ``arch`` (cpu|cuda): the Taichi arch of the simulation
+    (local: initialised here, once per process; Ray: in each task; None: the active one, else ``NAVSIM_ARCH``,
+    else cpu).
     """
     t_start = time.perf_counter()
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if ray_address and backend != "ray":
+        raise NavsimError("--ray-address joins a Ray cluster: it needs --backend ray")
+    if backend == "ray" and policy_factory is None:
+        raise ValueError("the Ray backend builds the policy in each task: pass policy_factory=")
+    if backend == "local" and policy is None and policy_factory is None:
+        raise ValueError("pass a policy or a policy_factory")
+    if backend == "local" and arch is not None:
+        ensure_init(arch)  # before anything is built
     channel = channel if isinstance(channel, Channel) else load_channel(channel)
     vessel = load_vessel(spec.vessel)
     check_runnable(spec, channel)
     out = Path(out_dir)
+    if backend == "local":
+        sail = _local_sailor(policy, policy_factory, reset_policy, observation, rudder_set, physics, grounding)
+    else:
+        sail = _ray_sailor(policy_factory, ray_address, _task_arch(arch), observation, rudder_set, physics, grounding)
     with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
-        return _run_campaign_locked(spec, policy, channel, vessel, out, policy_id, policy_label, reset_policy,
-                                    force, show_progress, max_chunks, report, t_start, observation,
-                                    rudder_set, physics, grounding)
+        return _run_campaign_locked(spec, channel, vessel, out, policy_id, policy_label, force, show_progress,
+                                    max_chunks, report, t_start, sail, physics, grounding)
 
 
-def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, vessel: Vessel, out: Path,
-                         policy_id: str, policy_label: str, reset_policy: Callable[[], None] | None, force: bool,
-                         show_progress: bool | None, max_chunks: int | None, report: ReportWriter | None,
-                         t_start: float, observation: str = "paper", rudder_set: str = "paper",
+#: Sails the chunks ``todo`` (``[(c, condition indices)]``) of a campaign and yields ``(c, output)`` as each
+#: finishes: ``(spec, channel, vessel, frame, bins, acceptance_m, todo, on_finished, describe) -> iterator``;
+#: ``on_finished(runs)`` is the progress bar's update or None, ``describe(c)`` names the chunk being sailed.
+Sailor = Callable[..., Iterator[tuple[int, _ChunkOutput]]]
+
+
+def _local_sailor(policy: Policy | None, policy_factory: Callable[[], Policy] | None,
+                  reset_policy: Callable[[], None] | None, observation: str, rudder_set: str, physics: PhysicsTerms,
+                  grounding: bool) -> Sailor:
+    def sail(spec, channel, vessel, frame, bins, acceptance_m, todo, on_finished, describe):
+        for c, indices in todo:
+            describe(c)
+            if reset_policy is not None:
+                reset_policy()
+            chunk_policy = policy if policy is not None else policy_factory()  # a fresh one per chunk, as on Ray
+            yield c, _run_chunk(spec, channel, vessel, frame, bins, acceptance_m, chunk_policy, indices,
+                                on_finished, observation, rudder_set, physics, grounding)
+
+    return sail
+
+
+def _task_arch(arch: str | None) -> str:
+    """The arch the Ray tasks start Taichi with (they are new processes: this process's, else NAVSIM_ARCH/cpu)."""
+    return arch or (active().arch if active() is not None else None) or os.environ.get("NAVSIM_ARCH") or "cpu"
+
+
+def _ray_sailor(policy_factory: Callable[[], Policy], ray_address: str, arch: str, observation: str,
+                rudder_set: str, physics: PhysicsTerms, grounding: bool) -> Sailor:
+    from navsim.campaign.ray_backend import ChunkJob, RaySession
+
+    def sail(spec, channel, vessel, frame, bins, acceptance_m, todo, on_finished, describe):
+        if not todo:
+            return
+        session = RaySession.open(ray_address)
+        try:
+            session.check_arch(arch)
+            job = ChunkJob(spec, channel, vessel, frame, bins, acceptance_m, policy_factory, observation,
+                           rudder_set, physics, grounding, arch)
+            with contextlib.closing(session.run(job, todo)) as finished:  # closed: pending tasks cancelled
+                for c, result in finished:
+                    if on_finished is not None:
+                        on_finished(len(result.rows))
+                    yield c, result
+        finally:
+            session.close()
+
+    return sail
+
+
+def _run_campaign_locked(spec: CampaignSpec, channel: Channel, vessel: Vessel, out: Path, policy_id: str,
+                         policy_label: str, force: bool, show_progress: bool | None, max_chunks: int | None,
+                         report: ReportWriter | None, t_start: float, sail: Sailor,
                          physics: PhysicsTerms = RESTRICTED_TERMS, grounding: bool = True) -> CampaignResult:
     terms = ",".join(k for k, on in physics.as_dict().items() if on) + (",grounding" if grounding else "")
     key = campaign_key(spec, channel, f"{policy_id}|physics:{terms or 'paper'}")
@@ -142,21 +224,27 @@ def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, v
     done_runs = sum(manifest["chunks"][str(c)]["runs"] for c in range(len(chunks)) if _chunk_done(out, manifest, c))
     total_runs = len(spec.conditions) * spec.vessels_per_case
     bar = _progress_bar(total_runs, done_runs, show_progress)
-    chunks_run = chunks_skipped = 0
+    todo: list[tuple[int, list[int]]] = []
+    chunks_skipped = 0
+    for c, indices in enumerate(chunks):
+        if _chunk_done(out, manifest, c):
+            chunks_skipped += 1
+            continue
+        if max_chunks is not None and len(todo) >= max_chunks:
+            break
+        todo.append((c, indices))
+    chunks_run = 0
     sim_wall = 0.0
+
+    def describe(c: int) -> None:
+        if bar is not None:
+            bar.set_description(f"chunk {c + 1}/{len(chunks)}")
+
+    finished = sail(spec, channel, vessel, frame, bins, acceptance_m, todo, None if bar is None else bar.update,
+                    describe)
     try:
-        for c, indices in enumerate(chunks):
-            if _chunk_done(out, manifest, c):
-                chunks_skipped += 1
-                continue
-            if max_chunks is not None and chunks_run >= max_chunks:
-                break
-            if bar is not None:
-                bar.set_description(f"chunk {c + 1}/{len(chunks)}")
-            if reset_policy is not None:
-                reset_policy()
-            result = _run_chunk(spec, channel, vessel, frame, bins, acceptance_m, policy, indices,
-                                None if bar is None else bar.update, observation, rudder_set, physics, grounding)
+        for c, result in finished:
+            indices = chunks[c]
             _write_chunk(out, c, result)
             manifest["chunks"][str(c)] = {"conditions": [spec.conditions[i].label for i in indices],
                                           "runs": len(result.rows), "sim_wall_s": result.sim_wall_s,
@@ -166,6 +254,7 @@ def _run_campaign_locked(spec: CampaignSpec, policy: Policy, channel: Channel, v
             chunks_run += 1
             sim_wall += result.sim_wall_s
     finally:
+        finished.close()  # the Ray backend: cancel the tasks still pending, shut down a Ray it started
         if bar is not None:
             bar.close()
     complete = all(_chunk_done(out, manifest, c) for c in range(len(chunks)))
