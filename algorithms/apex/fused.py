@@ -40,11 +40,14 @@ class FusedDQNStep:
         self.bind()
 
     def bind(self) -> None:
-        """Numpy views of the parameters, the target's and Adam's moments; call again after a state load."""
+        """Numpy views of the parameters, the target's and Adam's moments; call again after a state load.
+
+        The parameters, their gradients and Adam's two moments each live in one flat float32 buffer (the torch
+        parameters and state tensors are views of it), so clipping and Adam are a dozen array operations on the
+        whole network rather than a dozen per layer."""
         import torch
 
         self.params = [p for p in self.online.parameters()]
-        self.w = [p.detach().numpy() for p in self.params]  # W0, b0, W1, b1, ...: weights (out, in)
         self.target_w = [p.detach().numpy() for p in self.target.parameters()]
         state = self.optimizer.state
         for p in self.params:
@@ -52,9 +55,33 @@ class FusedDQNStep:
                 state[p]["step"] = torch.tensor(0.0)
                 state[p]["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
                 state[p]["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
-        self.m = [state[p]["exp_avg"].numpy() for p in self.params]
-        self.v = [state[p]["exp_avg_sq"].numpy() for p in self.params]
-        self.steps = [state[p]["step"] for p in self.params]
+        counts = {float(state[p]["step"]) for p in self.params}
+        if len(counts) != 1:
+            raise ValueError(f"FusedDQNStep needs one Adam step count for every parameter, got {sorted(counts)}")
+        sizes = [p.numel() for p in self.params]
+        edges = np.concatenate([[0], np.cumsum(sizes)])
+
+        def flatten(tensors: list[Any]) -> tuple[np.ndarray, list[Any]]:
+            flat = torch.empty(int(edges[-1]), dtype=torch.float32)
+            views = []
+            for k, tensor in enumerate(tensors):
+                view = flat[edges[k]:edges[k + 1]].view_as(tensor)
+                view.copy_(tensor.detach())
+                views.append(view)
+            return flat.numpy(), views
+
+        self.flat_w, views = flatten(self.params)
+        for p, view in zip(self.params, views, strict=True):
+            p.data = view  # the module's parameters are now views of the flat buffer
+        self.flat_m, m_views = flatten([state[p]["exp_avg"] for p in self.params])
+        self.flat_v, v_views = flatten([state[p]["exp_avg_sq"] for p in self.params])
+        for p, m, v in zip(self.params, m_views, v_views, strict=True):
+            state[p]["exp_avg"], state[p]["exp_avg_sq"] = m, v
+        self.w = [p.detach().numpy() for p in self.params]  # W0, b0, W1, b1, ...: weights (out, in)
+        self.flat_g = np.zeros_like(self.flat_w)
+        self.g = [self.flat_g[edges[k]:edges[k + 1]].reshape(p.shape) for k, p in enumerate(self.params)]
+        self.steps = [state[p]["step"].numpy() for p in self.params]  # 0-d views: torch's step counters
+        self.t = counts.pop()
 
     @staticmethod
     def _forward(w: list[np.ndarray], x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -95,32 +122,33 @@ class FusedDQNStep:
         self._adam(grads)
         return loss, abs_td
 
-    def _backward(self, obs: np.ndarray, hidden: list[np.ndarray], upstream: np.ndarray) -> list[np.ndarray]:
-        grads: list[np.ndarray] = [None] * len(self.w)  # type: ignore[list-item]
+    def _backward(self, obs: np.ndarray, hidden: list[np.ndarray], upstream: np.ndarray) -> np.ndarray:
+        """The gradients, written into the flat gradient buffer (returned)."""
         d = upstream
         for k in range(len(self.w) - 2, -1, -2):
             below = hidden[k // 2 - 1] if k > 0 else obs
-            grads[k] = d.T @ below
-            grads[k + 1] = d.sum(axis=0)
+            np.matmul(d.T, below, out=self.g[k])
+            d.sum(axis=0, out=self.g[k + 1])
             if k > 0:
                 d = d @ self.w[k]
                 d *= below > 0.0
-        return grads
+        return self.flat_g
 
-    def _adam(self, grads: list[np.ndarray]) -> None:
-        """``clip_grad_norm_`` (global L2 norm) then torch's Adam step, in place on the parameters."""
-        total = math.sqrt(sum(float(np.dot(g.ravel(), g.ravel())) for g in grads))
+    def _adam(self, grad: np.ndarray) -> None:
+        """``clip_grad_norm_`` (global L2 norm) then torch's Adam step, in place on the flat parameters."""
+        total = math.sqrt(float(np.dot(grad, grad)))
         scale = min(self.clip / (total + 1e-6), 1.0)
+        if scale != 1.0:
+            grad *= np.float32(scale)
         group = self.optimizer.param_groups[0]
         lr, (beta1, beta2), eps = group["lr"], group["betas"], group["eps"]
-        for k, grad in enumerate(grads):
-            if scale != 1.0:
-                grad = grad * np.float32(scale)
-            self.steps[k] += 1.0
-            t = float(self.steps[k])
-            m, v = self.m[k], self.v[k]
-            m += (1.0 - beta1) * (grad - m)
-            v *= beta2
-            v += (1.0 - beta2) * grad * grad
-            denom = np.sqrt(v) / math.sqrt(1.0 - beta2**t) + eps
-            self.w[k] -= (lr / (1.0 - beta1**t)) * m / denom
+        self.t += 1.0
+        t = self.t
+        for step in self.steps:
+            step[...] = t
+        m, v = self.flat_m, self.flat_v
+        m += (1.0 - beta1) * (grad - m)
+        v *= beta2
+        v += (1.0 - beta2) * grad * grad
+        denom = np.sqrt(v) / math.sqrt(1.0 - beta2**t) + eps
+        self.flat_w -= (lr / (1.0 - beta1**t)) * m / denom
