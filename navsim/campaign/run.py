@@ -156,9 +156,13 @@ def run_campaign(
         sail = _local_sailor(policy, policy_factory, reset_policy, observation, rudder_set, physics, grounding)
     else:
         sail = _ray_sailor(policy_factory, ray_address, _task_arch(arch), observation, rudder_set, physics, grounding)
+    # a GPU's float rounding differs from the CPU's: a campaign is never finished on another arch than it began on
+    # (the key of a CPU campaign is the same as before the option existed)
+    sim_arch = _task_arch(arch)
+    key_suffix = "" if sim_arch == "cpu" else f"|arch:{sim_arch}"
     with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
-        return _run_campaign_locked(spec, channel, vessel, out, policy_id, policy_label, force, show_progress,
-                                    max_chunks, report, t_start, sail, physics, grounding)
+        return _run_campaign_locked(spec, channel, vessel, out, policy_id + key_suffix, policy_label, force,
+                                    show_progress, max_chunks, report, t_start, sail, physics, grounding)
 
 
 #: Sails the chunks ``todo`` (``[(c, condition indices)]``) of a campaign and yields ``(c, output)`` as each
