@@ -14,6 +14,9 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from navsim.errors import RuntimeConfigError
 
@@ -99,9 +102,79 @@ def cuda_available() -> bool:
             ti.set_logging_level(ti.WARN)
 
 
+class PreparedLaunch:
+    """A Taichi kernel launched again and again with the same array arguments, without Taichi's per-call argument
+    handling.
+
+    ``kernel(*args)`` spends, for one vessel, longer in Python than in the kernel (measured on this code's 2-core
+    machine: about 0.2 ms of argument handling for the environment kernel's 20 arguments). This builds the
+    kernel's launch context once (``ti.ndarray``s, C-contiguous numpy arrays, python numbers, as
+    ``Kernel.launch_kernel`` of Taichi 1.7 sets them) and, per call, sets only the scalars and launches. The
+    arrays are kept referenced; a call with any other array object prepares again. Only on the CPU (a GPU launch
+    copies host arrays per call); where the Taichi internals this relies on are missing (another Taichi version),
+    it falls back to the plain call. ``ti.ndarray`` arguments are set again before every launch (a launch does not
+    leave them reusable: measured, a second launch without it crashes).
+    """
+
+    def __init__(self, kernel_fn: Any) -> None:
+        self.kernel_fn = kernel_fn
+        self._arrays: tuple[Any, ...] | None = None
+        self._launch: Any = None
+
+    def __call__(self, *args: Any) -> None:
+        arrays = tuple(a for a in args if not isinstance(a, (int, float, np.generic)))
+        if self._launch is None or len(arrays) != len(self._arrays) or any(
+                a is not b for a, b in zip(arrays, self._arrays, strict=True)):
+            self._launch = self._prepare(args)
+            self._arrays = arrays
+        if self._launch is False:
+            self.kernel_fn(*args)
+            return
+        ctx, scalars, launch = self._launch
+        for index, setter in scalars:
+            setter((index,), args[index])
+        launch(ctx)
+
+    def _prepare(self, args: tuple[Any, ...]) -> Any:
+        if ti.lang.impl.current_cfg().arch != ti.cpu:  # a GPU launch copies host arrays per call: the plain call
+            return False
+        try:
+            kernel = self.kernel_fn._primal
+            key = kernel.ensure_compiled(*args)
+            t_kernel = kernel.compiled_kernels[key]
+            ctx = t_kernel.make_launch_context()
+            scalars = []
+            ndarrays = []
+            for i, v in enumerate(args):
+                if isinstance(v, ti.lang._ndarray.Ndarray):  # set again at every launch (it does not persist)
+                    ndarrays.append(((i,), v.arr))
+                elif isinstance(v, np.ndarray):
+                    if not v.flags.c_contiguous:
+                        return False
+                    ctx.set_arg_external_array_with_shape((i,), int(v.ctypes.data), v.nbytes, v.shape, 0)
+                elif isinstance(v, float):
+                    scalars.append((i, lambda index, value, c=ctx: c.set_arg_float(index, float(value))))
+                elif isinstance(v, int):
+                    scalars.append((i, lambda index, value, c=ctx: c.set_arg_int(index, int(value))))
+                else:
+                    return False
+            prog = ti.lang.impl.get_runtime().prog
+            compiled = prog.compile_kernel(prog.config(), prog.get_device_caps(), t_kernel)
+        except (AttributeError, KeyError, TypeError):  # another Taichi's internals: the plain call
+            return False
+        set_ndarray = ctx.set_arg_ndarray
+
+        def launch(c: Any) -> None:
+            for index, arr in ndarrays:
+                set_ndarray(index, arr)
+            prog.launch_kernel(compiled, c)
+
+        return ctx, scalars, launch
+
+
 def active() -> RuntimeConfig | None:
     """The active runtime config, or None before initialisation."""
     return _active
 
 
-__all__ = ["ti", "ensure_init", "active", "cuda_available", "RuntimeConfig"]
+__all__ = ["ti", "ensure_init", "active", "cuda_available", "PreparedLaunch", "RuntimeConfig"]

@@ -175,7 +175,7 @@ def test_best_checkpoint_follows_the_training_scenarios_and_keeps_the_latest_of_
     host.eval_column = "eval_fraction_E10"
     host.run_cfg = None
     host.learner = None
-    host.save_checkpoint = lambda name: saved.append((name, host.state.iteration))
+    host.save_checkpoint = lambda name, job=None: saved.append((name, host.state.iteration))
     for iteration in range(1, 5):
         host.state.iteration = iteration
         row: dict = {}

@@ -51,6 +51,7 @@ from navsim.geometry import ChannelGeometry, PackedGeometry
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.physics.kernels import NO_UKC
 from navsim.physics.simulator import BatchSimulator, substeps_for
+from navsim.runtime import PreparedLaunch
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
@@ -291,6 +292,7 @@ class BatchChannelEnv:
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
         self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
         self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim, self.rudder_levels, physics)
+        self._launch_step = PreparedLaunch(self._k.step)  # the same arrays every step: no per-call argument work
         self.record = record
         self.step_count = 0
         self._reset_done = False
@@ -336,7 +338,7 @@ class BatchChannelEnv:
         d = self.sim.device_arrays
         t0 = self.step_count * self.action_interval_s
         g = self.packed_geometry
-        self._k.step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
+        self._launch_step(d["state"], d["command"], d["field_ids"], d["params"], d["grids"], d["meta"],
                      d["depth_grids"], d["depth_meta"], d["diag"], g.geo_f, g.geo_i, self._vgeo, self._ep_i,
                      self._ep_f, self._actions, self._env_f, self._env_i, self._out,
                      self._rec, t0)

@@ -28,7 +28,7 @@ from navsim.physics.kernels import (
 )
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
-from navsim.runtime import ensure_init, ti
+from navsim.runtime import PreparedLaunch, ensure_init, ti
 from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
@@ -120,6 +120,7 @@ class BatchSimulator:
         self.n_substeps, self.h = substeps_for(self.control_interval_s, dt)
         self.dt = float(dt)
         self._k = physics_kernels(precision, terms)
+        self._launch_advance = PreparedLaunch(self._k.advance)  # the same arrays every call
 
         real = self._k.real
         self._state = ti.ndarray(real, shape=(self.n, STATE_WIDTH))
@@ -280,13 +281,13 @@ class BatchSimulator:
     def step(self, n_intervals: int = 1) -> None:
         """Advance every vessel by ``n_intervals`` control intervals (one kernel launch each)."""
         for _ in range(int(n_intervals)):
-            self._k.advance(self._state, self._command, self._field_ids, self._params, self._grids,
+            self._launch_advance(self._state, self._command, self._field_ids, self._params, self._grids,
                             self._meta, self._depth_grids, self._depth_meta, self._diag, self.n_substeps, self.h)
 
     def advance(self, duration_s: float) -> None:
         """Advance by an arbitrary duration (s) in RK4 steps no longer than ``dt`` (one launch)."""
         n, h = substeps_for(duration_s, self.dt)
-        self._k.advance(self._state, self._command, self._field_ids, self._params, self._grids,
+        self._launch_advance(self._state, self._command, self._field_ids, self._params, self._grids,
                         self._meta, self._depth_grids, self._depth_meta, self._diag, n, h)
 
     def sync(self) -> None:
