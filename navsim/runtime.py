@@ -102,6 +102,14 @@ def cuda_available() -> bool:
             ti.set_logging_level(ti.WARN)
 
 
+def serial_launch(n_items: int) -> bool:
+    """Whether a kernel's loop over ``n_items`` runs serially: for one item, or when the runtime has one CPU
+    thread. A parallel loop costs the thread pool's dispatch at every launch, also on one thread (measured on this
+    code's 2-core machine: about 0.1 ms against 6 µs for a serial loop), which one item or one thread never repays."""
+    config = ensure_init()
+    return config.arch == "cpu" and (n_items <= 1 or config.cpu_threads <= 1)
+
+
 class PreparedLaunch:
     """A Taichi kernel launched again and again with the same array arguments, without Taichi's per-call argument
     handling.
@@ -177,4 +185,4 @@ def active() -> RuntimeConfig | None:
     return _active
 
 
-__all__ = ["ti", "ensure_init", "active", "cuda_available", "PreparedLaunch", "RuntimeConfig"]
+__all__ = ["ti", "ensure_init", "active", "cuda_available", "PreparedLaunch", "RuntimeConfig", "serial_launch"]

@@ -6,7 +6,7 @@ import numpy as np
 
 from navsim.env.batch import BatchChannelEnv
 from navsim.physics.simulator import BatchSimulator
-from navsim.runtime import PreparedLaunch, ensure_init, ti
+from navsim.runtime import PreparedLaunch, active, ensure_init, serial_launch, ti
 
 
 def _pair(**kwargs) -> tuple[BatchChannelEnv, BatchChannelEnv]:
@@ -69,3 +69,17 @@ def test_other_arrays_prepare_again_and_what_cannot_be_prepared_falls_back():
     except ValueError:
         pass
     assert launch._launch is False
+
+
+def test_the_serial_loop_steps_exactly_as_the_parallel_one():
+    parallel, serial = _pair(autoreset=True)
+    parallel._launch_step = PreparedLaunch(parallel._k.step)
+    serial._launch_step = PreparedLaunch(serial._k.step_serial)
+    rng = np.random.default_rng(1)
+    parallel.reset(seed=4)
+    serial.reset(seed=4)
+    for _ in range(100):
+        actions = rng.integers(0, 5, parallel.num_envs)
+        for x, y in zip(parallel.step(actions)[:4], serial.step(actions)[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert serial_launch(1) and serial_launch(6) == (active().cpu_threads == 1)

@@ -51,7 +51,7 @@ from navsim.geometry import ChannelGeometry, PackedGeometry
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.physics.kernels import NO_UKC
 from navsim.physics.simulator import BatchSimulator, substeps_for
-from navsim.runtime import PreparedLaunch
+from navsim.runtime import PreparedLaunch, serial_launch
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
@@ -292,7 +292,8 @@ class BatchChannelEnv:
         self._rec = np.zeros((self.n if record else 1, checks_per_action, K.REC_WIDTH), dtype=self.dtype)
         self._actions = np.zeros(self.n, dtype=self.dtype if action_mode == "continuous" else np.int32)
         self._k = K.env_kernels(precision, action_mode == "continuous", self.obs_dim, self.rudder_levels, physics)
-        self._launch_step = PreparedLaunch(self._k.step)  # the same arrays every step: no per-call argument work
+        # the same arrays every step: no per-call argument work; one vessel or one thread: a serial loop
+        self._launch_step = PreparedLaunch(self._k.step_serial if serial_launch(self.n) else self._k.step)
         self.record = record
         self.step_count = 0
         self._reset_done = False

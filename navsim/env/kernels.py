@@ -391,6 +391,20 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                      ep_f, actions, env_f, env_i, out, rec, t0)
 
     @ti.kernel
+    def step_serial(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
+                    params: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
+                    dgrid: ti.types.ndarray(), dmeta: ti.types.ndarray(), diag: ti.types.ndarray(),
+                    gf: ti.types.ndarray(), gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
+                    ep_f: ti.types.ndarray(), actions: ti.types.ndarray(), env_f: ti.types.ndarray(),
+                    env_i: ti.types.ndarray(), out: ti.types.ndarray(), rec: ti.types.ndarray(), t0: real):
+        """:func:`step` as one serial loop: without the thread pool's dispatch (measured: about 0.1 ms a launch,
+        also on one thread), for one vessel or a runtime with one CPU thread (:func:`serial_launch`)."""
+        ti.loop_config(serialize=True)
+        for i in range(state.shape[0]):
+            step_one(i, state, command, field_ids, params, grids, meta, dgrid, dmeta, diag, gf, gi, vgeo[i], ep_i,
+                     ep_f, actions, env_f, env_i, out, rec, t0)
+
+    @ti.kernel
     def reset(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
               grids: ti.types.ndarray(), meta: ti.types.ndarray(), diag: ti.types.ndarray(), gf: ti.types.ndarray(),
               gi: ti.types.ndarray(), vgeo: ti.types.ndarray(), ep_i: ti.types.ndarray(),
@@ -405,4 +419,4 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                     env_f, out, O_OBS)
             out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
 
-    return SimpleNamespace(step=step, reset=reset, real=real)
+    return SimpleNamespace(step=step, step_serial=step_serial, reset=reset, real=real)

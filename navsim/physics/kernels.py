@@ -451,6 +451,17 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         for i in range(state.shape[0]):
             advance_one(i, state, command, field_ids, p, grids, meta, dgrid, dmeta, diag, n_substeps, h)
 
+    @ti.kernel
+    def advance_serial(state: ti.types.ndarray(), command: ti.types.ndarray(), field_ids: ti.types.ndarray(),
+                       p: ti.types.ndarray(), grids: ti.types.ndarray(), meta: ti.types.ndarray(),
+                       dgrid: ti.types.ndarray(), dmeta: ti.types.ndarray(), diag: ti.types.ndarray(),
+                       n_substeps: ti.i32, h: real):
+        """:func:`advance` as one serial loop (no thread-pool dispatch; navsim.runtime.serial_launch)."""
+        ti.loop_config(serialize=True)
+        for i in range(state.shape[0]):
+            advance_one(i, state, command, field_ids, p, grids, meta, dgrid, dmeta, diag, n_substeps, h)
+
     return SimpleNamespace(real=real, vec7=vec7, terms=terms, sample_field=sample_field, sample_depth=sample_depth,
                            bank_geometry=bank_geometry, derivatives=derivatives, rk4=rk4, advance_one=advance_one,
-                           advance=advance, load_state=load_state)
+                           advance=advance, advance_serial=advance_serial,
+                           load_state=load_state)

@@ -28,7 +28,7 @@ from navsim.physics.kernels import (
 )
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
-from navsim.runtime import PreparedLaunch, ensure_init, ti
+from navsim.runtime import PreparedLaunch, ensure_init, serial_launch, ti
 from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
@@ -120,7 +120,8 @@ class BatchSimulator:
         self.n_substeps, self.h = substeps_for(self.control_interval_s, dt)
         self.dt = float(dt)
         self._k = physics_kernels(precision, terms)
-        self._launch_advance = PreparedLaunch(self._k.advance)  # the same arrays every call
+        # the same arrays every call; one vessel or one thread: a serial loop
+        self._launch_advance = PreparedLaunch(self._k.advance_serial if serial_launch(self.n) else self._k.advance)
 
         real = self._k.real
         self._state = ti.ndarray(real, shape=(self.n, STATE_WIDTH))
