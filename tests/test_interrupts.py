@@ -289,7 +289,9 @@ def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_pa
     assert ok.returncode == 0, err
     duration = time.monotonic() - t0
     rng = random.Random(15122026)
-    hits = _kill_at_random_moments(args("killed"), [rng.uniform(0.15, 1.0) * duration for _ in range(3)])
+    # kills within the first half of the reference's duration: the reference also compiled every kernel the figures
+    # need for the first time, so a later (cached) run can end before a later kill moment (seen: 1 hit of 3)
+    hits = _kill_at_random_moments(args("killed"), [rng.uniform(0.1, 0.5) * duration for _ in range(3)])
     assert hits >= 2
     final = _navsim(*args("killed"))
     _, err = final.communicate(timeout=900)
