@@ -18,6 +18,7 @@ from click.testing import CliRunner
 ray = pytest.importorskip("ray")
 
 from cli_helpers import assert_one_line_error  # noqa: E402
+from test_campaign import TINY as CAMPAIGN_TINY  # noqa: E402
 
 from algorithms.runner import load_policy  # noqa: E402
 from channels.campaign import load_campaign  # noqa: E402
@@ -28,33 +29,8 @@ from navsim.runtime import cuda_available  # noqa: E402
 
 pytestmark = pytest.mark.ray
 
-#: two conditions x 3 runs, one condition per chunk: two chunks, two Ray tasks
-TINY = """
-[campaign]
-name = "tiny"
-vessels_per_case = 3
-chunk_conditions = 1
-
-[[grid]]
-tide = ["ebb"]
-current_speed_kn = [0.4]
-wind_speed_kn = [20.0]
-wind_from_deg = [0.0]
-
-[[grid]]
-tide = ["flood"]
-current_speed_kn = [0.7]
-wind_speed_kn = [20.0]
-wind_from_deg = [270.0]
-
-[randomisation]
-seed = 7
-lateral_offset_m = 20.0
-heading_deg = 3.0
-speed_kn = 0.3
-wind_direction_deg = 15.0
-max_reaction_delay_s = 20.0
-"""
+#: two conditions x 3 runs, one condition per chunk: two chunks, two Ray tasks (test_campaign's, with delays)
+TINY = CAMPAIGN_TINY + "max_reaction_delay_s = 20.0\n"
 
 TABLES = ("runs.csv", "conditions.csv")
 ARRAYS = ("tracks.npz", "envelope.npz")
