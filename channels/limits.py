@@ -1,0 +1,46 @@
+"""The stated bounds on every count, size and step navsim accepts, checked before anything is allocated or run.
+
+One source of truth for each limit (the reasons are in docs/limits.md). It lives in ``channels`` (the leftmost
+package) so that every layer checks against the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+from channels.errors import NavsimError
+
+#: vessels in one batch environment or simulator (Taichi fields of about 100 floats each: ~0.5 GB at the limit)
+MAX_BATCH_VESSELS = 1_048_576
+#: randomised runs per campaign condition
+MAX_VESSELS_PER_CASE = 100_000
+#: transits in one campaign (conditions x vessels per case)
+MAX_CAMPAIGN_TRANSITS = 1_000_000
+#: channels written by one ``navsim channels generate``
+MAX_GENERATED_CHANNELS = 10_000
+#: points of one line (a centerline, a margin, an imported GIS line) and of a whole imported file
+MAX_LINE_POINTS = 100_000
+#: cells of one grid (a current, wind or depth grid, read or built): 4096 x 4096
+MAX_GRID_CELLS = 16_777_216
+#: bytes of one input file read whole (TOML, GeoJSON, JSON, CSV)
+MAX_INPUT_FILE_BYTES = 256 * 1024 * 1024
+#: decompressed bytes of one NPZ member (a grid of MAX_GRID_CELLS float64 values, two components)
+MAX_NPZ_MEMBER_BYTES = MAX_GRID_CELLS * 8 * 2
+#: the smallest RK4 step, s (10,000 substeps per 10 s control interval)
+MIN_DT_S = 1e-3
+#: seeds are integers in [0, MAX_SEED] (numpy, torch and Taichi all take them)
+MAX_SEED = 2**31 - 1
+
+
+def check_count(value: object, what: str, limit: int, error_cls: type[NavsimError] = NavsimError,
+                minimum: int = 1) -> int:
+    """``value`` as an int in [minimum, limit]; else ``error_cls`` naming ``what``, the value and the limit."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            isinstance(value, float) and not (math.isfinite(value) and value == int(value))):
+        raise error_cls(f"{what} must be a whole number, got {value!r}")
+    number = int(value)
+    if number < minimum:
+        raise error_cls(f"{what} must be at least {minimum}, got {number}")
+    if number > limit:
+        raise error_cls(f"{what} = {number:,} exceeds the limit of {limit:,}")
+    return number
