@@ -1,5 +1,5 @@
-"""The files of a run directory that are not checkpoints: clearing it, config.toml, meta.json, metrics.csv and,
-for a run on a vessel file, vessel.toml (the run's copy of it).
+"""The files of a run directory that are not checkpoints: checking and clearing it (navsim's own files only),
+config.toml, meta.json, metrics.csv and, for a run on a vessel file, vessel.toml (the run's copy of it).
 
 Layout: see :mod:`algorithms.runner`.
 """
@@ -11,32 +11,96 @@ import dataclasses
 import hashlib
 import json
 import platform
-import shutil
 import time
 from pathlib import Path
 from typing import Any
 
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunDirectoryError, is_vessel_file
-from channels.files import read_bytes, read_text
-from navsim.files import LOCK_NAME, atomic_path, atomic_write_text
+from channels.files import read_bytes, read_text, read_toml
+from navsim.files import (
+    Layout,
+    atomic_path,
+    atomic_write_text,
+    clear_own_files,
+    describe_entries,
+    directory_state,
+    temporary_of,
+    unrecognised_entries,
+    write_failed,
+    write_marker,
+)
+
+#: What a run directory holds (layout: :mod:`algorithms.runner`): ``--force`` removes these names only.
+RUN_FILES = ("config.toml", "meta.json", "metrics.csv", VESSEL_FILE, "final_eval.json", "checkpoints/*.pt",
+             "tb/events.out.tfevents.*", "eval/evaluation.csv", "eval/evaluation.npz", "eval/evaluation.json")
 
 
-def prepare_run_dir(out: Path, *, force: bool) -> None:
-    """Create ``out``, or empty it with ``force`` (only a navsim run directory; the held lock stays)."""
-    if out.exists() and any(not p.name.startswith(LOCK_NAME) for p in out.iterdir()):
-        if not force:
-            raise RunDirectoryError(f"run directory {out} exists and is not empty; use --resume {out} to continue "
-                                    f"it or --force to overwrite it")
-        if not (out / "config.toml").is_file():
-            raise RunDirectoryError(f"refusing to --force over {out}: it is not a navsim run directory")
-        for entry in out.iterdir():  # everything but the lock this process holds
-            if entry.name.startswith(LOCK_NAME):
-                continue
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry)
-            else:
-                entry.unlink()
-    out.mkdir(parents=True, exist_ok=True)
+def is_navsim_run(directory: Path) -> bool:
+    """A run directory made before the marker: its config.toml is a navsim run configuration (``algo`` and
+    ``[run]``), a file no other program writes."""
+    path = Path(directory) / "config.toml"
+    try:
+        if not path.is_file() or path.is_symlink() or path.stat().st_size > 1_000_000:
+            return False
+        doc = read_toml(path, RunDirectoryError, "run configuration")
+    except (OSError, RunDirectoryError):
+        return False
+    return isinstance(doc.get("algo"), str) and isinstance(doc.get("run"), dict)
+
+
+#: The run directory's layout; a run's default campaign directories (``campaign-NAME``) are kept by ``--force``.
+RUN_LAYOUT = Layout("run directory", RUN_FILES, nested=("campaign-*",), recognise=is_navsim_run)
+
+
+def has_checkpoint(out: Path) -> bool:
+    """Whether the run directory holds a checkpoint (``checkpoints/*.pt``)."""
+    folder = Path(out) / "checkpoints"
+    return folder.is_dir() and any(p.is_file() and temporary_of(p.name) is None for p in folder.glob("*.pt"))
+
+
+def check_run_dir(out: Path, *, force: bool, resume: bool = False) -> str:
+    """Whether ``out`` may be written by this call, before anything in it is touched: its
+    :func:`navsim.files.directory_state`; RunDirectoryError when it may not.
+
+    A new run goes into a missing or empty directory, a run directory navsim made that holds no checkpoint (a
+    run that stopped before its first: started again without ``--force``), or with ``force`` one navsim made
+    that holds checkpoints. A directory navsim did not make is never used, whatever ``force`` says. A resumed
+    run needs a run directory (its config.toml) and its last checkpoint."""
+    out = Path(out)
+    state = directory_state(out, RUN_LAYOUT)
+    if resume:
+        if state == "own" or is_navsim_run(out):
+            if not (out / "checkpoints" / "latest.pt").is_file():
+                raise RunDirectoryError(f"{out}: the run stopped before its first checkpoint, nothing to resume; "
+                                        f"start it again (the same command without --resume; no --force needed)")
+            return state
+        raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
+    if state.startswith("other:"):
+        raise RunDirectoryError(f"refusing to use {out}: it is a {state[6:]} navsim made, not a run directory; "
+                                f"choose another --out")
+    if state == "foreign":
+        found = describe_entries(unrecognised_entries(out, RUN_LAYOUT), out)
+        raise RunDirectoryError(f"refusing to use {out}: it is not empty and navsim did not make it (it holds "
+                                f"{found}); choose another --out (--force replaces only a run directory navsim made)")
+    if state in ("own", "legacy") and has_checkpoint(out) and not force:
+        raise RunDirectoryError(f"run directory {out} exists and is not empty; use --resume {out} to continue it "
+                                f"or --force to overwrite it")
+    return state
+
+
+def prepare_run_dir(out: Path, *, force: bool) -> list[Path]:
+    """Create ``out``, or clear a run directory navsim made (see :func:`check_run_dir`), and mark it as navsim's;
+    return the entries kept (everything navsim did not write). Only the run layout's names are removed (the held
+    lock stays)."""
+    out = Path(out)
+    state = check_run_dir(out, force=force)
+    kept = clear_own_files(out, RUN_LAYOUT) if state in ("own", "legacy") else []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(out, exc, "cannot create the run directory") from None
+    write_marker(out, RUN_LAYOUT)
+    return kept
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,6 +13,9 @@ Run directory layout::
     RUN/checkpoints/adopted.pt the first policy whose evaluation reached 95 % of the channel (paper IV-D)
     RUN/final_eval.json      the evaluation of the final policy (and when the policy was first adopted)
     RUN/tb/                  TensorBoard events, when tensorboard is installed
+    RUN/.navsim-dir.json     the marker: navsim made this directory. ``--force`` clears only a directory navsim made,
+                             and only the names above (anything else is kept); a run that stopped before its first
+                             checkpoint is started again without ``--force`` (docs/output_safety.md)
 
 A run killed with SIGKILL loses at most one checkpoint interval: ``--resume`` continues from the last
 checkpoint, first truncating metrics.csv to the rows that checkpoint covers (no duplicated or lost rows).
@@ -23,6 +26,7 @@ The work is done in :mod:`algorithms.run_config` (settings), :mod:`algorithms.ch
 
 from __future__ import annotations
 
+import errno
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -38,7 +42,7 @@ from algorithms.checkpoints import (
 )
 from algorithms.registry import get_learner_class
 from algorithms.run_config import ResolvedConfig, RunDirectoryError, load_run_config, resolve_config
-from algorithms.run_dir import pin_vessel, prepare_run_dir
+from algorithms.run_dir import RUN_LAYOUT, check_run_dir, pin_vessel, prepare_run_dir
 from algorithms.run_dir import truncate_metrics as _truncate_metrics
 from algorithms.trainer import (
     ADOPTION_FRACTION,
@@ -48,6 +52,7 @@ from algorithms.trainer import (
     TrainResult,
     evaluate_fraction,
 )
+from channels.errors import NavsimError
 from navsim.files import DirectoryLock
 
 __all__ = ["ADOPTION_FRACTION", "BASE_COLUMNS", "CHECKPOINT_VERSION", "CONVERT_COMMAND", "CheckpointError",
@@ -143,13 +148,31 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
     out = Path(out)
     if resume and not (out / "config.toml").is_file():
         raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
-    with DirectoryLock(out, what="run directory"):
-        vessel_copy = None
-        if not resume:  # a vessel file: the run sails its own copy, RUN/vessel.toml
-            resolved, vessel_copy = pin_vessel(resolved, out)
-        # before its copy is written, a new run's vessel file is the one pin_vessel read
-        learner = build_learner(resolved) if vessel_copy is None else build_learner(resolved, vessel_copy.vessel)
-        factory = EnvFactory.for_run(resolved.run)
-        trainer = Trainer(resolved, out, learner, factory, quiet=quiet, stop_after_iterations=stop_after_iterations,
-                          command=command, vessel_copy=vessel_copy)
-        return trainer.run(force=force, resume=resume)
+    # the directory is checked before anything in it is touched, again under the lock, and only then are a killed
+    # writer's temporaries removed (only the run layout's names)
+    lock = DirectoryLock(out, what="run directory", layout=RUN_LAYOUT,
+                         check=lambda: check_run_dir(out, force=force, resume=resume))
+    try:
+        with lock:
+            vessel_copy = None
+            if not resume:  # a vessel file: the run sails its own copy, RUN/vessel.toml
+                resolved, vessel_copy = pin_vessel(resolved, out)
+            # before its copy is written, a new run's vessel file is the one pin_vessel read
+            learner = (build_learner(resolved) if vessel_copy is None
+                       else build_learner(resolved, vessel_copy.vessel))
+            factory = EnvFactory.for_run(resolved.run)
+            trainer = Trainer(resolved, out, learner, factory, quiet=quiet,
+                              stop_after_iterations=stop_after_iterations, command=command, vessel_copy=vessel_copy)
+            return trainer.run(force=force, resume=resume)
+    except OSError as exc:
+        if isinstance(exc, NavsimError) or exc.errno not in _WRITE_ERRNOS:
+            raise
+        raise RunDirectoryError(f"{exc.filename or out}: a write failed ({exc.strerror or exc}); files are left as "
+                                f"they were written last: free the space or fix the permissions, then "
+                                f"`navsim train --resume {out}` (or start again without --resume before the first "
+                                f"checkpoint)") from None
+
+
+#: errno values of a failed write (a full disk or quota, a read-only or unwritable file system, an I/O error)
+_WRITE_ERRNOS = frozenset(getattr(errno, name) for name in ("ENOSPC", "EDQUOT", "EROFS", "EACCES", "EPERM", "EIO",
+                                                            "EFBIG") if hasattr(errno, name))

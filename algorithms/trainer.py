@@ -289,8 +289,14 @@ class Trainer:
 
     # ------------------------------------------------------------------ setup
     def start(self, *, force: bool) -> None:
-        """A new run: prepare the directory, write vessel.toml (a run on a vessel file), config.toml and meta.json."""
-        prepare_run_dir(self.out, force=force)
+        """A new run: prepare the directory, write vessel.toml (a run on a vessel file), config.toml and meta.json.
+        What navsim did not write in the directory is kept (and named, unless quiet)."""
+        from navsim.files import describe_entries
+
+        kept = prepare_run_dir(self.out, force=force)
+        if kept and not self.quiet:
+            print(f"note: kept {len(kept)} entries navsim did not write in {self.out}: "
+                  f"{describe_entries(kept, self.out)}", file=sys.stderr)
         if self.vessel_copy is not None:
             write_vessel_copy(self.vessel_copy)
         write_config(self.out, self.resolved)

@@ -141,13 +141,21 @@ def test_atomic_path_leaves_the_old_file_on_failure(tmp_path):
 
 
 def test_taking_the_lock_removes_temporaries_a_killed_writer_left(tmp_path):
+    from navsim.campaign.storage import CAMPAIGN_LAYOUT
+    from navsim.files import write_marker
+
     (tmp_path / "chunks").mkdir()
     leftovers = [tmp_path / "campaign_success.tmp-22113.png", tmp_path / "chunks" / "chunk-0003.tmp-7.json"]
     own = tmp_path / f"tracks.tmp-{os.getpid()}.npz"
-    keep = [tmp_path / "runs.csv", tmp_path / "notes.tmp-draft.txt", own]
+    # a temporary of a name the campaign does not write is not navsim's (docs/output_safety.md)
+    keep = [tmp_path / "runs.csv", tmp_path / "notes.tmp-draft.txt", own, tmp_path / "chunks" / "mine.tmp-7.csv"]
     for path in leftovers + keep:
         path.write_text("x")
-    with DirectoryLock(tmp_path):
+    with DirectoryLock(tmp_path):  # a lock without a layout removes nothing
+        pass
+    assert all(p.exists() for p in leftovers + keep)
+    write_marker(tmp_path, CAMPAIGN_LAYOUT)
+    with DirectoryLock(tmp_path, layout=CAMPAIGN_LAYOUT):
         pass
     assert not any(p.exists() for p in leftovers) and all(p.exists() for p in keep)
 
