@@ -219,6 +219,11 @@ def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> Cam
     head = _table(document, "campaign", where)
     _no_unknown(head, _CAMPAIGN_KEYS, where, "campaign.")
     name = _string(head.get("name", "campaign"), "campaign.name", where, allow_empty=False)
+    if (len(name) > 100 or ".." in name or name != name.strip() or not name[0].isalnum()  # it names campaign-NAME/
+            or not all(ch.isalnum() or ch in "._+- " for ch in name)):
+        raise CampaignFileError(f"{where}: campaign.name: {name!r:.80} is not a plain name (letters, digits, '.', "
+                                f"'_', '+', '-' and spaces, starting with a letter or digit, no '..', at most 100 "
+                                f"characters); it names the output directory campaign-NAME")
     description = _string(head.get("description", ""), "campaign.description", where)
     vessel = _string(head.get("vessel", "suezmax"), "campaign.vessel", where, allow_empty=False)
     n = _check_int(head.get("vessels_per_case", CampaignSpec.vessels_per_case), "campaign.vessels_per_case", 1,

@@ -22,6 +22,7 @@ from navsim.campaign.plan import check_runnable, chunk_conditions
 from navsim.campaign.simulate import _run_chunk
 from navsim.campaign.statistics import _bin_edges, _ChunkOutput, condition_summaries
 from navsim.campaign.storage import (
+    CAMPAIGN_LAYOUT,
     _chunk_done,
     _load_chunks,
     _open_manifest,
@@ -29,6 +30,7 @@ from navsim.campaign.storage import (
     _write_json,
     _write_outputs,
     campaign_key,
+    check_campaign_dir,
 )
 from navsim.evaluation import Policy
 from navsim.files import DirectoryLock
@@ -160,7 +162,9 @@ def run_campaign(
     # (the key of a CPU campaign is the same as before the option existed)
     sim_arch = _task_arch(arch)
     key_suffix = "" if sim_arch == "cpu" else f"|arch:{sim_arch}"
-    with DirectoryLock(out, what="campaign directory"):  # one writer per campaign directory
+    # one writer per campaign directory; a directory navsim did not make is refused before anything in it is
+    # touched, and only then are a killed writer's temporaries removed (the campaign layout's names only)
+    with DirectoryLock(out, what="campaign directory", layout=CAMPAIGN_LAYOUT, check=lambda: check_campaign_dir(out)):
         return _run_campaign_locked(spec, channel, vessel, out, policy_id + key_suffix, policy_label, force,
                                     show_progress, max_chunks, report, t_start, sail, physics, grounding)
 

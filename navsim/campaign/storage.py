@@ -16,7 +16,6 @@ import csv
 import hashlib
 import json
 import math
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,18 @@ from navsim.campaign.statistics import (
     _ChunkOutput,
     envelope_percentiles,
 )
-from navsim.files import LOCK_NAME, atomic_path, atomic_write_text
+from navsim.files import (
+    MARKER_NAME,
+    Layout,
+    atomic_path,
+    atomic_write_text,
+    clear_own_files,
+    describe_entries,
+    directory_state,
+    unrecognised_entries,
+    write_failed,
+    write_marker,
+)
 
 #: Layout version of ``manifest.json`` (part of the resume key).
 MANIFEST_VERSION = 1
@@ -75,30 +85,73 @@ def campaign_key(spec: CampaignSpec, channel: Channel, policy_id: str) -> str:
     return h.hexdigest()
 
 
+def _recognise_campaign(out: Path) -> bool:
+    """A campaign directory made before the marker: its manifest.json reads as a campaign manifest, or (a damaged
+    manifest) it sits beside campaign chunk files."""
+    path = out / "manifest.json"
+    if not path.is_file() or path.is_symlink():
+        return False
+    return _read_manifest(path)[0] is not None or any((out / "chunks").glob("chunk-[0-9]*.*"))
+
+
+_OUTPUT_FILES = ("manifest.json", "runs.csv", "runs.parquet", "conditions.csv", "tracks.npz", "envelope.npz",
+                 "report.md")
+#: What a campaign directory holds: ``--force`` removes these names only (and anything else is kept).
+CAMPAIGN_LAYOUT = Layout("campaign directory", _OUTPUT_FILES + ("campaign_*.png", "chunks/chunk-*.json",
+                                                               "chunks/chunk-*.npz"), recognise=_recognise_campaign)
+
+
+def check_campaign_dir(out: Path) -> str:
+    """Refuse ``out`` before anything in it is touched when it is not a campaign directory navsim made (nor
+    empty); return its :func:`navsim.files.directory_state`. A directory with a campaign manifest made before
+    the marker is accepted (to resume; ``--force`` needs it to hold only a campaign's files)."""
+    state = directory_state(out, CAMPAIGN_LAYOUT)
+    if state.startswith("other:"):
+        raise CampaignFileError(f"{out}: is a {state[6:]} navsim made, not a campaign directory; choose another "
+                                f"--out")
+    if state == "foreign" and not _recognise_campaign(out):
+        found = describe_entries(unrecognised_entries(out, CAMPAIGN_LAYOUT), out)
+        raise CampaignFileError(f"{out}: exists, is not empty and is not a campaign directory (no manifest.json; it "
+                                f"holds {found}); choose another --out (--force replaces only a campaign directory "
+                                f"navsim made)")
+    return state
+
+
 def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, policy_id: str,
                    force: bool) -> dict[str, Any]:
     """The manifest of ``out`` for campaign ``key``: the one there, or a new one (``force`` removes another
-    campaign's outputs first). A damaged manifest (not UTF-8, not JSON, or not the manifest layout) is an error
-    without ``force``: which chunks it recorded, and for which campaign, is unknown, so they are neither reused
-    nor deleted; with ``force`` the outputs are removed and the campaign starts over."""
+    campaign's outputs first, only in a campaign directory navsim made). A damaged manifest (not UTF-8, not
+    JSON, or not the manifest layout) is an error without ``force``: which chunks it recorded, and for which
+    campaign, is unknown, so they are neither reused nor deleted; with ``force`` the outputs are removed and the
+    campaign starts over. Only the campaign layout's names are ever removed."""
     path = out / "manifest.json"
+    state = check_campaign_dir(out)
     if path.is_file():
         manifest, problem = _read_manifest(path)
         if manifest is not None and manifest.get("key") == key and not force:
+            write_marker(out, CAMPAIGN_LAYOUT)
             return manifest
         if problem and not force:
-            raise CampaignFileError(f"{path}: damaged ({problem}); which chunks it records is unknown: use --force "
-                                    f"to discard {out}'s results and compute the campaign again, or another --out")
+            advice = (f"use --force to discard {out}'s results and compute the campaign again, or another --out"
+                      if state in ("own", "legacy") else f"navsim cannot tell that it made {out} (no {MARKER_NAME}): "
+                      f"move the manifest away to compute the campaign again there, or use another --out")
+            raise CampaignFileError(f"{path}: damaged ({problem}); which chunks it records is unknown: {advice}")
         if not force:
             _check_same_vessel(out, manifest, spec.vessel)
             raise CampaignFileError(f"{out}: holds the results of another campaign (different campaign file, runs "
                                     f"per condition, channel, policy or chunking); use --force to replace them or "
                                     f"another --out")
+    if force and state not in ("own", "legacy", "empty"):
+        found = describe_entries(unrecognised_entries(out, CAMPAIGN_LAYOUT), out)
+        raise CampaignFileError(f"refusing to --force over {out}: navsim cannot tell that it made it (no "
+                                f"{MARKER_NAME}, and it holds {found}); move those away or use another --out")
+    if force:
         _remove_outputs(out)
-    elif out.exists() and any(not p.name.startswith(LOCK_NAME) for p in out.iterdir()) and not force:
-        raise CampaignFileError(f"{out}: exists, is not empty and is not a campaign directory (no manifest.json); "
-                                f"choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(out, exc, "cannot create the campaign directory") from None
+    write_marker(out, CAMPAIGN_LAYOUT)
     manifest = {"version": MANIFEST_VERSION, "key": key, "campaign": spec.to_dict(), "source": spec.source,
                 "channel": channel.name, "vessel": vessel_entry(spec.vessel), "policy": policy_id, "chunks": {}}
     _write_json(path, manifest)
@@ -130,17 +183,9 @@ def _vessel_label(entry: dict[str, Any]) -> str:
     return f"{name!r} ({source})"
 
 
-_OUTPUT_FILES = ("manifest.json", "runs.csv", "runs.parquet", "conditions.csv", "tracks.npz", "envelope.npz",
-                 "report.md")
-
-
-def _remove_outputs(out: Path) -> None:
-    """Delete a previous campaign's files (only the ones a campaign writes)."""
-    shutil.rmtree(out / "chunks", ignore_errors=True)
-    for name in _OUTPUT_FILES:
-        (out / name).unlink(missing_ok=True)
-    for png in out.glob("campaign_*.png"):
-        png.unlink()
+def _remove_outputs(out: Path) -> list[Path]:
+    """Delete a previous campaign's files (only the names a campaign writes); return the entries kept."""
+    return clear_own_files(out, CAMPAIGN_LAYOUT)
 
 
 def _read_manifest(path: Path) -> tuple[dict[str, Any] | None, str]:
@@ -181,6 +226,11 @@ def _read_chunk(out: Path, c: int) -> tuple[list[dict[str, Any]], np.ndarray, li
         raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, not valid JSON") from None
     if not (isinstance(rows, list) and all(isinstance(r, dict) and set(RUN_COLUMNS) <= set(r) for r in rows)):
         raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, expected a list of per-run rows")
+    for i, row in enumerate(rows):
+        for column in RUN_COLUMNS:
+            if not _CELL_CHECKS[column](row[column]):
+                raise CampaignFileError(f"{rows_path}: chunk {c}: damaged, row {i} {column} = {row[column]!r:.40} "
+                                        f"is not {_CELL_KINDS[column]}")
     arrays = read_npz(arrays_path, lambda problem: CampaignFileError(f"{arrays_path}: chunk {c}: {problem}"))
     damaged = f"{arrays_path}: chunk {c}: damaged"
     if not {"extents", "track_offsets", "track_data"} <= set(arrays):
@@ -194,13 +244,39 @@ def _read_chunk(out: Path, c: int) -> tuple[list[dict[str, Any]], np.ndarray, li
     return rows, extents, np.split(track_data, offsets[1:-1])
 
 
+#: The per-run columns that are not numbers (every other one is an int or a float, NaN included).
+_TEXT_COLUMNS = ("condition", "tide", "reason", "min_margin_side")
+_BOOL_COLUMNS = ("reached_end", "collided", "below_acceptance_distance", "rudder_within_criteria",
+                 "drift_within_criteria", "success", "accepted", "below_min_ukc")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_flag(value: Any) -> bool:
+    return isinstance(value, (bool, int, float))
+
+
+def _is_label(value: Any) -> bool:
+    return isinstance(value, (str, int, float))
+
+
+#: What a chunk's per-run cell must be to be read back: a number for the numeric columns (the statistics
+#: compute on them: a string or null there is a damaged chunk), true/false (or 0/1) for the flags, text or a
+#: number for the labels (only printed); lists and objects never.
+_CELL_CHECKS = {c: _is_number for c in RUN_COLUMNS} | {c: _is_label for c in _TEXT_COLUMNS} | {
+    c: _is_flag for c in _BOOL_COLUMNS}
+_CELL_KINDS = {c: "a number" for c in RUN_COLUMNS} | {c: "text" for c in _TEXT_COLUMNS} | {
+    c: "true or false" for c in _BOOL_COLUMNS}
+
+
 def _write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json.dumps(data, indent=1, allow_nan=True))
 
 
 def _write_chunk(out: Path, c: int, result: _ChunkOutput) -> None:
     directory = out / "chunks"
-    directory.mkdir(parents=True, exist_ok=True)
     lengths = [len(t) for t in result.tracks]
     with atomic_path(directory / f"chunk-{c:04d}.npz") as tmp:
         np.savez_compressed(tmp, extents=result.extents, track_data=np.concatenate(result.tracks),
