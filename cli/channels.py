@@ -66,21 +66,45 @@ def show_command(channel_name: str, scenario_name: str | None, scenario_file: Pa
                  geojson: Path | None, geojson_local: Path | None) -> None:
     """Draw CHANNEL_NAME (built-in name or .toml): margins, centerline, way-points, partitions; with
     --scenario also its current vectors (the synthetic flood/ebb pattern) and wind arrow."""
+    from navsim.files import atomic_path, atomic_write_text, check_not_input, check_output_file
     from paper_figures.channel_plot import channel_figure
 
     if scenario_file is not None and scenario_name is None:
         raise click.UsageError("--scenario-file needs --scenario NAME")
     channel = load_channel(channel_name)
     scenario = get_scenario(scenario_name, file=scenario_file) if scenario_name else None
+    output = output or Path(f"{channel.name}.png")
+    fmt = figure_format(output)  # a named error for an unknown format, before anything is drawn
+    inputs = [channel.path, scenario_file] + ([scenario_name] if scenario_name and scenario_name.endswith(".toml")
+                                              else [])
+    for path, what in ((output, "figure"), (geojson, "GeoJSON file"), (geojson_local, "GeoJSON file")):
+        if path is not None:
+            check_output_file(path, what)
+            check_not_input(path, inputs, what)
     # the GeoJSON documents first: a channel without a [frame] fails before any file is written
     documents = [(path, to_geojson(channel, coordinates=kind))
                  for path, kind in ((geojson, "lonlat"), (geojson_local, "local")) if path is not None]
-    output = output or Path(f"{channel.name}.png")
-    channel_figure(channel, scenario=scenario).savefig(output)
+    with atomic_path(output) as tmp:
+        channel_figure(channel, scenario=scenario).savefig(tmp, format=fmt)
     click.echo(f"wrote {output}")
     for path, document in documents:
-        path.write_text(json.dumps(document, indent=1), encoding="utf-8")
+        atomic_write_text(path, json.dumps(document, indent=1))
         click.echo(f"wrote {path} ({document['properties']['coordinates'].split(';')[0]})")
+
+
+def figure_format(path: Path) -> str:
+    """The image format matplotlib writes for ``path``'s extension; a NavsimError naming the known ones."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from channels.errors import NavsimError
+
+    known = FigureCanvasBase.get_supported_filetypes()
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in known:
+        what = f"extension {path.suffix!r} is not an image format matplotlib writes" if path.suffix else \
+            "no extension to choose the image format by"
+        raise NavsimError(f"{path}: {what}; use one of {', '.join('.' + k for k in sorted(known))}")
+    return fmt
 
 
 @channels.command("import")
@@ -104,8 +128,10 @@ def import_command(file: Path, out: Path, crs: str | None, origin: str | None, n
     GeoPackage. Lines by their `role` property (left_margin, right_margin, centerline; buoy Points with an
     `order`), or exactly two role-less LineStrings as the margins; see channels/README.md."""
     from channels.gis import import_channel
-    from navsim.files import atomic_write_text
+    from navsim.files import atomic_write_text, check_not_input, check_output_file
 
+    check_output_file(out, "channel file")  # before the import's work
+    check_not_input(out, [file], "channel file")
     imported = import_channel(file, crs=crs, origin=origin, name=name, depth_m=depth_m, provenance=provenance,
                               waypoint_spacing_m=waypoint_spacing_m, out_label=str(out))
     atomic_write_text(out, imported.text)
@@ -136,8 +162,11 @@ def import_field_command(grid: Path, channel_name: str, out: Path, variables: st
     channel's local frame, check that it covers the channel, and write it as NPZ."""
     from navsim.fields.external import save_field_grid_npz
     from navsim.fields.geographic import load_channel_field
+    from navsim.files import check_not_input, check_output_file
 
     channel = load_channel(channel_name)
+    check_output_file(out, "field grid")  # before the reprojection's work
+    check_not_input(out, [grid, channel.path], "field grid")
     names = tuple(v.strip() for v in variables.split(",")) if variables else None
     loaded = load_channel_field(channel, grid, variables=names, resolution_m=resolution_m, fill_value=fill_value)
     written = save_field_grid_npz(loaded.grid, out)
@@ -162,15 +191,21 @@ def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_
     """Write COUNT random channel files (2-6 legs, 10-90 deg bends, 3-15 ship lengths radius, 3.5-6 beams wide,
     synthetic tide), each valid for `navsim channels check`; navigable ones only unless told otherwise."""
     from channels.generate import GeneratorSettings, generate_channels
-    from navsim.files import atomic_write_text
+    from navsim.files import atomic_write_text, write_failed, write_marker
     from navsim.maneuvers import steady_turning_radius_m
     from navsim.vessels import load_vessel
 
+    check_generated_dir(out_dir)  # before any work: a directory navsim did not make is never written into
     ship = load_vessel(vessel)
     radius = steady_turning_radius_m(vessel)
     settings = GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=radius)
     made, rejected = generate_channels(seed, count, settings, navigable_only=not include_unnavigable)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_generated_dir(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(out_dir, exc, "cannot create the directory") from None
+    write_marker(out_dir, _generated_layout())
     for channel in made:
         load_channel_text_check(channel.toml, channel.name)
         atomic_write_text(out_dir / f"{channel.name}.toml", channel.toml)
@@ -183,6 +218,38 @@ def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_
     atomic_write_text(out_dir / "generated.json", json.dumps(summary, indent=1))
     click.echo(f"wrote {len(made)} channel files to {out_dir} (seed {seed}); steady turning radius of {vessel} at "
                f"the largest rudder level: {radius:.0f} m; {rejected} candidate(s) rejected as not navigable")
+
+
+def _recognise_generated(directory: Path) -> bool:
+    """A directory ``channels generate`` wrote before the marker: its generated.json is the summary it writes."""
+    path = directory / "generated.json"
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8")) if path.is_file() and not path.is_symlink() else None
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(summary, dict) and isinstance(summary.get("channels"), list) and "seed" in summary
+
+
+def _generated_layout():
+    """The names ``channels generate`` writes in its output directory."""
+    from navsim.files import Layout
+
+    return Layout("generated channels directory", ("gen-s*-*.toml", "generated.json"), recognise=_recognise_generated)
+
+
+def check_generated_dir(out_dir: Path) -> None:
+    """Refuse an output directory of ``channels generate`` that navsim did not make (not empty, no marker)."""
+    from navsim.files import OutputError, describe_entries, directory_state, unrecognised_entries
+
+    layout = _generated_layout()
+    state = directory_state(out_dir, layout)
+    if state.startswith("other:"):
+        raise OutputError(f"{out_dir}: is a {state[6:]} navsim made, not a directory of generated channels; "
+                          f"choose another --out")
+    if state == "foreign":
+        found = describe_entries(unrecognised_entries(out_dir, layout), out_dir)
+        raise OutputError(f"{out_dir}: exists, is not empty and navsim did not make it (it holds {found}); "
+                          f"choose another --out (an empty or new directory)")
 
 
 def load_channel_text_check(text: str, name: str) -> None:

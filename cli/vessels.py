@@ -100,6 +100,9 @@ def new_command(out_path, name, like, length_m, beam_m, draft_m, block_coeff, pr
         if missing:
             raise VesselFileError(f"missing {', '.join(missing)} (or --like NAME to start from a ship's particulars)")
         particulars = Particulars(**given)
+    from navsim.files import check_not_input
+
+    check_not_input(out_path, [v for v in (like, parent) if v and v.endswith(".toml")], "vessel file")
     text = estimate_vessel_toml(particulars, name=name, method=method, parent=parent,
                                 channel_depth_m=channel_depth_m, channel_speed_mps=channel_speed_mps)
     write_vessel(Path(out_path), text, force=force)

@@ -78,7 +78,6 @@ def write_table(path: str | Path, columns: Mapping[str, Sequence | np.ndarray], 
     lengths = {name: len(values) for name, values in columns.items()}
     if len(set(lengths.values())) > 1:
         raise ValueError(f"{path.name}: columns of different lengths {lengths}")
-    path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         for key, value in meta.items():
             text = str(value).replace("\n", " ")
@@ -126,7 +125,6 @@ def read_table(path: str | Path) -> Table:
 def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> Path:
     """Write ``arrays`` and ``meta`` (JSON-serialisable) to a compressed NPZ; returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if "meta_json" in arrays:
         raise ValueError("'meta_json' is reserved for the metadata")
     with atomic_path(path) as tmp:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from channels.errors import NavsimError
-from navsim.files import DirectoryLock
+from navsim.files import DirectoryLock, Layout, describe_entries, directory_state, unrecognised_entries, write_marker
 from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.figure_runs import Log, RunPlan, estimates, load_run, plan_runs, train_missing
@@ -99,6 +99,29 @@ FIGURES: tuple[FigureSpec, ...] = (
                fig_training.fig27_wall_time, fig_training.SIZES["fig27"], runs=ALL),
 )
 FIGURE_KEYS = tuple(s.key for s in FIGURES)
+
+
+def _recognise_figures(directory: Path) -> bool:
+    """A figures directory made before the marker: it holds a figure of this module (``figNN_<subject>.png``)."""
+    return any(p.is_file() for p in Path(directory).glob("fig[0-9][0-9]_*.png"))
+
+
+#: What a figures directory holds: the figures and their data files, the README and the cached transits
+#: (:mod:`paper_figures.transits`). Nothing is ever cleared in it; a file of another name is never written.
+FIGURES_LAYOUT = Layout("figures directory", ("fig[0-9][0-9]_*", "README.md", "evaluation.csv", "evaluation.json",
+                                              "evaluation.npz"), recognise=_recognise_figures)
+
+
+def check_figures_dir(out_dir: Path) -> None:
+    """Refuse a figures directory that navsim did not make (not empty, no marker, not the figures' names only):
+    its README.md and files of the figures' names would be replaced."""
+    state = directory_state(out_dir, FIGURES_LAYOUT)
+    if state.startswith("other:"):
+        raise FiguresError(f"{out_dir}: is a {state[6:]} navsim made, not a figures directory; choose another --out")
+    if state == "foreign":
+        found = describe_entries(unrecognised_entries(out_dir, FIGURES_LAYOUT), out_dir)
+        raise FiguresError(f"{out_dir}: exists, is not empty and navsim did not make it (it holds {found}); choose "
+                           f"another --out (a new or empty directory, or one navsim made)")
 
 
 @dataclass
@@ -196,10 +219,14 @@ def make_figures(profile: Profile | str = "quick", *, runs_dir: str | Path | Non
             log(line)
     if plan_only:
         return report
+    check_figures_dir(out_dir)  # before hours of training: a directory navsim did not make is refused
     report.trained = train_missing(profile, report.plans, log)
     report.seconds["train"] = time.perf_counter() - t0
 
-    with DirectoryLock(out_dir, what="figures directory"):  # one writer; removes a killed writer's leftovers
+    # one writer; checked again under the lock, then a killed writer's leftovers (of the figures' names) removed
+    with DirectoryLock(out_dir, what="figures directory", layout=FIGURES_LAYOUT,
+                       check=lambda: check_figures_dir(out_dir)):
+        write_marker(out_dir, FIGURES_LAYOUT)
         _evaluate_and_draw(profile, report, specs, readme, wanted, runs_dir, out_dir, log)
     report.seconds["total"] = time.perf_counter() - t0
     return report

@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,8 +30,19 @@ from algorithms.base import Learner
 from algorithms.checkpoints import load_fitting
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
 from channels.errors import NavsimError
-from channels.files import describe, read_toml
-from navsim.files import atomic_path, atomic_write_text
+from channels.files import describe, read_bytes, read_toml
+from navsim.files import (
+    Layout,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_not_input,
+    clear_own_files,
+    describe_entries,
+    directory_state,
+    unrecognised_entries,
+    write_failed,
+    write_marker,
+)
 
 PILOTS_DIR = Path(__file__).resolve().parent
 PILOT_FILE = "pilot.toml"
@@ -141,10 +151,10 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     if not name or not all(c.isalnum() or c in "-_" for c in name):
         raise PilotError(f"pilot name {name!r}: use letters, digits, '-' and '_'")
     path = Path(checkpoint) if Path(checkpoint).suffix == ".pt" else run_dir / "checkpoints" / f"{checkpoint}.pt"
+    check_not_input(out, [run_dir], "pilot folder")  # before anything is loaded or written
+    state_of_out = _check_pilot_folder(out, force)
     learner, resolved = load_policy(run_dir, path)
     state = learner.policy_state()
-    if out.exists() and any(out.iterdir()) and not force:
-        raise PilotError(f"{out} exists and is not empty; pass --force to replace the pilot there")
     if command is None:
         meta_path = run_dir / "meta.json"
         try:
@@ -153,14 +163,20 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
             command = None
         if not command:
             raise PilotError(f"{run_dir}/meta.json records no training command; give it with --command")
-    out.mkdir(parents=True, exist_ok=True)
+    config = read_bytes(run_dir / CONFIG_FILE, PilotError, "run configuration")
+    vessel = read_bytes(run_dir / VESSEL_FILE, PilotError, "vessel file") if (run_dir / VESSEL_FILE).is_file() else None
     buffer = io.BytesIO()  # saved in memory first: a file's own name would enter its bytes (its archive name)
     torch.save({"format": WEIGHTS_FORMAT, "version": WEIGHTS_VERSION, "algo": resolved.algo, "policy": state}, buffer)
-    with atomic_path(out / WEIGHTS_FILE) as tmp:
-        Path(tmp).write_bytes(buffer.getvalue())
-    shutil.copyfile(run_dir / CONFIG_FILE, out / CONFIG_FILE)
-    if (run_dir / VESSEL_FILE).is_file():  # a run on a vessel file: the pilot keeps the run's copy beside its config
-        shutil.copyfile(run_dir / VESSEL_FILE, out / VESSEL_FILE)
+    kept = clear_own_files(out, PILOT_LAYOUT) if state_of_out in ("own", "legacy") else []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(out, exc, "cannot create the pilot folder") from None
+    write_marker(out, PILOT_LAYOUT)
+    atomic_write_bytes(out / WEIGHTS_FILE, buffer.getvalue())
+    atomic_write_bytes(out / CONFIG_FILE, config)
+    if vessel is not None:  # a run on a vessel file: the pilot keeps the run's copy beside its config
+        atomic_write_bytes(out / VESSEL_FILE, vessel)
     from algorithms.checkpoints import load_checkpoint
 
     driver = load_checkpoint(path)["driver"]
@@ -173,7 +189,42 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
               **(extra or {})}
     atomic_write_text(out / PILOT_FILE, _to_toml(fields))
+    if kept:
+        import sys
+
+        print(f"note: kept {len(kept)} entries navsim did not write in {out}: {describe_entries(kept, out)}",
+              file=sys.stderr)
     return out
+
+
+def _recognise_pilot(directory: Path) -> bool:
+    """A pilot folder made before the marker: its pilot.toml names a pilot (``name`` and ``algo``)."""
+    path = Path(directory) / PILOT_FILE
+    try:
+        doc = read_toml(path, PilotError, "pilot file") if path.is_file() and not path.is_symlink() else {}
+    except PilotError:
+        return False
+    return isinstance(doc.get("name"), str) and isinstance(doc.get("algo"), str)
+
+
+#: What a pilot folder holds: ``pilots export --force`` replaces these names only.
+PILOT_LAYOUT = Layout("pilot folder", (PILOT_FILE, CONFIG_FILE, WEIGHTS_FILE, VESSEL_FILE), recognise=_recognise_pilot)
+
+
+def _check_pilot_folder(out: Path, force: bool) -> str:
+    """Whether ``out`` may receive a pilot: missing or empty, or with ``force`` a pilot folder navsim made (its
+    :func:`navsim.files.directory_state`); PilotError otherwise."""
+    state = directory_state(out, PILOT_LAYOUT)
+    if state == "empty":
+        return state
+    if state in ("own", "legacy"):
+        if not force:
+            raise PilotError(f"{out} exists and is not empty; pass --force to replace the pilot there")
+        return state
+    what = f"a {state[6:]} navsim made" if state.startswith("other:") else (
+        f"not a pilot folder navsim made (it holds {describe_entries(unrecognised_entries(out, PILOT_LAYOUT), out)})")
+    raise PilotError(f"{out} exists and is not empty: it is {what}; choose another --out (--force replaces only a "
+                     f"pilot folder)")
 
 
 def weights_digest(state: dict[str, Any]) -> str:

@@ -276,12 +276,13 @@ def estimate_vessel(p: Particulars, **kwargs) -> Vessel:
 
 
 def write_vessel(path: Path, text: str, *, force: bool = False) -> None:
-    """Write a vessel file; an existing file is kept unless ``force``."""
-    if path.exists() and not force:
-        raise VesselFileError(f"{path} exists: pass --force to replace it")
+    """Write a vessel file atomically; an existing file is kept unless ``force``, and a special file (a FIFO, a
+    device, a link) is never replaced (:func:`navsim.files.check_output_file`)."""
+    from navsim.files import atomic_write_text, check_output_file
+
     if path.suffix != ".toml":
         raise VesselFileError(f"{path}: a vessel file must end in .toml")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".toml.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    if (path.exists() or path.is_symlink()) and not force:
+        raise VesselFileError(f"{path} exists: pass --force to replace it")
+    check_output_file(path, "vessel file")
+    atomic_write_text(path, text)
