@@ -24,15 +24,16 @@ from navsim.files import (
     clear_own_files,
     describe_entries,
     directory_state,
-    temporary_of,
     unrecognised_entries,
     write_failed,
     write_marker,
 )
 
 #: What a run directory holds (layout: :mod:`algorithms.runner`): ``--force`` removes these names only.
-RUN_FILES = ("config.toml", "meta.json", "metrics.csv", VESSEL_FILE, "final_eval.json", "checkpoints/*.pt",
-             "tb/events.out.tfevents.*", "eval/evaluation.csv", "eval/evaluation.npz", "eval/evaluation.json")
+CHECKPOINT_NAMES = ("latest.pt", "best.pt", "adopted.pt")
+RUN_FILES = ("config.toml", "meta.json", "metrics.csv", VESSEL_FILE, "final_eval.json",
+             *(f"checkpoints/{name}" for name in CHECKPOINT_NAMES), "tb/events.out.tfevents.*", "eval/evaluation.csv",
+             "eval/evaluation.npz", "eval/evaluation.json")
 
 
 def is_navsim_run(directory: Path) -> bool:
@@ -53,9 +54,8 @@ RUN_LAYOUT = Layout("run directory", RUN_FILES, nested=("campaign-*",), recognis
 
 
 def has_checkpoint(out: Path) -> bool:
-    """Whether the run directory holds a checkpoint (``checkpoints/*.pt``)."""
-    folder = Path(out) / "checkpoints"
-    return folder.is_dir() and any(p.is_file() and temporary_of(p.name) is None for p in folder.glob("*.pt"))
+    """Whether the run directory holds a checkpoint (latest.pt, best.pt or adopted.pt in ``checkpoints/``)."""
+    return any((Path(out) / "checkpoints" / name).is_file() for name in CHECKPOINT_NAMES)
 
 
 def check_run_dir(out: Path, *, force: bool, resume: bool = False) -> str:
