@@ -148,19 +148,19 @@ def train(resolved: ResolvedConfig, out: str | Path, *, force: bool = False, res
     out = Path(out)
     if resume and not (out / "config.toml").is_file():
         raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
+    vessel_copy = None
+    if not resume:  # a vessel file: the run sails its own copy, RUN/vessel.toml
+        resolved, vessel_copy = pin_vessel(resolved, out)
+    # before its copy is written, a new run's vessel file is the one pin_vessel read; the settings are checked here,
+    # before the directory (a bad setting is named first, whatever the directory holds)
+    learner = build_learner(resolved) if vessel_copy is None else build_learner(resolved, vessel_copy.vessel)
+    factory = EnvFactory.for_run(resolved.run)
     # the directory is checked before anything in it is touched, again under the lock, and only then are a killed
     # writer's temporaries removed (only the run layout's names)
     lock = DirectoryLock(out, what="run directory", layout=RUN_LAYOUT,
                          check=lambda: check_run_dir(out, force=force, resume=resume))
     try:
         with lock:
-            vessel_copy = None
-            if not resume:  # a vessel file: the run sails its own copy, RUN/vessel.toml
-                resolved, vessel_copy = pin_vessel(resolved, out)
-            # before its copy is written, a new run's vessel file is the one pin_vessel read
-            learner = (build_learner(resolved) if vessel_copy is None
-                       else build_learner(resolved, vessel_copy.vessel))
-            factory = EnvFactory.for_run(resolved.run)
             trainer = Trainer(resolved, out, learner, factory, quiet=quiet,
                               stop_after_iterations=stop_after_iterations, command=command, vessel_copy=vessel_copy)
             return trainer.run(force=force, resume=resume)
