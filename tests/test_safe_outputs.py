@@ -495,6 +495,25 @@ def test_campaign_force_only_over_a_campaign_directory_navsim_made(tmp_path):
     assert read_marker(own)["kind"] == "campaign directory"
 
 
+def test_a_campaign_directory_from_before_the_marker(tmp_path):
+    """A manifest made before the marker: resumed as it is (other files and all); --force only when it holds
+    nothing but a campaign's files."""
+    storage, spec, channel, key = _campaign(tmp_path)
+    old = tmp_path / "old"
+    storage._open_manifest(old, key, spec, channel, "policy", False)
+    (old / MARKER_NAME).unlink()
+    (old / "notes.md").write_text("mine\n")
+    before = tree(tmp_path)
+    with pytest.raises(CampaignFileError, match="refusing to --force.*notes.md"):
+        storage._open_manifest(old, "another key", spec, channel, "policy", True)
+    assert tree(tmp_path) == before
+    assert storage._open_manifest(old, key, spec, channel, "policy", False)["key"] == key  # resumed
+    assert read_marker(old)["kind"] == "campaign directory" and (old / "notes.md").read_text() == "mine\n"
+    (old / "notes.md").unlink()
+    (old / MARKER_NAME).unlink()
+    assert storage._open_manifest(old, "another key", spec, channel, "policy", True)["key"] == "another key"
+
+
 def test_campaign_refuses_a_run_directory_as_output(trained_run):
     storage, spec, channel, key = _campaign(None)
     before = tree(trained_run)
@@ -570,6 +589,21 @@ def test_channels_generate_refuses_a_directory_navsim_did_not_make(tmp_path):
     before = tree(tmp_path)
     assert_one_line_error(invoke("channels", "generate", "--count", "1", "--out", out), "navsim did not make it")
     assert tree(tmp_path) == before
+
+
+def test_channels_generate_accepts_its_own_directories(tmp_path):
+    from cli.channels import _generated_layout, check_generated_dir
+
+    legacy = tmp_path / "legacy"  # written before the marker: generated.json says what it is
+    legacy.mkdir()
+    (legacy / "gen-s0-0000.toml").write_text("x")
+    (legacy / "generated.json").write_text(json.dumps({"seed": 0, "channels": []}))
+    check_generated_dir(legacy)
+    (legacy / "notes.txt").write_text("mine\n")
+    with pytest.raises(OutputError, match="notes.txt"):
+        check_generated_dir(legacy)
+    write_marker(legacy, _generated_layout())  # marked: navsim's, whatever else it holds
+    check_generated_dir(legacy)
 
 
 def test_vessels_new_refuses_special_files_and_its_input(tmp_path):

@@ -143,8 +143,9 @@ def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, po
                                     f"another --out")
     if force and state not in ("own", "legacy", "empty"):
         found = describe_entries(unrecognised_entries(out, CAMPAIGN_LAYOUT), out)
-        raise CampaignFileError(f"refusing to --force over {out}: navsim cannot tell that it made it (no "
-                                f"{MARKER_NAME}, and it holds {found}); move those away or use another --out")
+        raise CampaignFileError(f"refusing to --force over {out}: it has no {MARKER_NAME} (made before navsim "
+                                f"marked its directories, or not by navsim) and holds what a campaign does not write "
+                                f"({found}); move those away or use another --out")
     if force:
         _remove_outputs(out)
     try:
