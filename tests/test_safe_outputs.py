@@ -282,6 +282,21 @@ def test_atomic_writes_never_replace_a_special_file(tmp_path, kind):
     assert tree(tmp_path) == before
 
 
+@settings(max_examples=40, deadline=None, derandomize=True, database=None)
+@given(name=st.text(st.characters(exclude_characters="/\x00", exclude_categories=("Cs",)), min_size=1, max_size=40)
+       .filter(lambda n: n not in (".", "..") and len(n.encode()) < 200),
+       old=st.one_of(st.none(), st.binary(max_size=20)))
+def test_an_atomic_write_leaves_exactly_its_file(name, old):
+    """Whatever the name (dots, spaces, unicode, a temporary-like name), the directory then holds that one file with
+    the new bytes: nothing else is created, and no temporary is left."""
+    with tempfile.TemporaryDirectory() as tmp:
+        target = Path(tmp) / name
+        if old is not None:
+            target.write_bytes(old)
+        navsim.files.atomic_write_bytes(target, b"new")
+        assert os.listdir(tmp) == [name] and target.read_bytes() == b"new"
+
+
 def test_a_device_is_refused_without_being_opened():
     for device in ("/dev/null", "/dev/zero"):
         with pytest.raises(OutputError, match="character device"):
