@@ -322,6 +322,18 @@ def test_channels_import_refuses_a_special_output(tmp_path, lonlat_geojson, kind
     assert tree(tmp_path) == before
 
 
+def test_channels_import_field_checks_its_output_before_reading(tmp_path):
+    os.mkfifo(tmp_path / "f.npz")
+    grid = tmp_path / "grid.npz"
+    grid.write_bytes(b"not read: the output is checked first")
+    before = tree(tmp_path)
+    assert_one_line_error(invoke("channels", "import-field", grid, "--channel", "porto_sudeste", "--out",
+                                 tmp_path / "f.npz"), "FIFO")
+    assert_one_line_error(invoke("channels", "import-field", grid, "--channel", "porto_sudeste", "--out", grid),
+                          "also an input")
+    assert tree(tmp_path) == before
+
+
 def test_channels_import_never_overwrites_its_input(tmp_path, lonlat_geojson):
     source = tmp_path / "X.geojson"
     source.write_bytes(lonlat_geojson.read_bytes())
