@@ -44,3 +44,15 @@ def check_count(value: object, what: str, limit: int, error_cls: type[NavsimErro
     if number > limit:
         raise error_cls(f"{what} = {number:,} exceeds the limit of {limit:,}")
     return number
+
+# --- physical inputs (issue 27, h3)
+#: the fastest approach speed of a maneuver or a captive run, kn: above any displacement ship's service speed
+#: (container ships 24-26 kn) and inside the MMG models' range (Froude numbers of displacement hulls)
+MAX_SHIP_SPEED_KN = 30.0
+#: RK4 substeps of one control interval (interval / dt): 10 s at MIN_DT_S is 10,000; this bounds longer intervals
+MAX_SUBSTEPS_PER_INTERVAL = 1_000_000
+#: grid spacing of a channel's synthetic current grid and parametric bathymetry grid, m: finer than 1 m resolves
+#: nothing a 100-400 m hull feels; coarser than 1 km loses the channel (a 200 m wide trench in one cell)
+GRID_RESOLUTION_RANGE_M = (1.0, 1000.0)
+#: the largest grid margin beyond a channel, m (a ship that strays 50 km off the channel is no longer in it)
+MAX_GRID_MARGIN_M = 50_000.0

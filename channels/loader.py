@@ -107,6 +107,7 @@ def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None =
     """
     path = channel_path(name_or_path)
     channel = channel_from_document(read_toml(path, ChannelFileError, "channel file"), path)
+    check_grid_files(channel)
     if beam_m is not None:
         if not (isinstance(beam_m, (int, float)) and math.isfinite(beam_m) and beam_m > 0):
             raise NavsimError(f"beam_m must be a finite number > 0, got {beam_m!r}")
@@ -116,6 +117,67 @@ def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None =
                 f"vessel beam {beam_m:g} m"
             )
     return channel
+
+
+#: the suffixes of the grid formats (the readers of ``navsim.fields.external``) and, for NetCDF, the first bytes
+#: of a classic (``CDF``) or a NetCDF-4 (HDF5) file
+_NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf")
+_NETCDF_MAGIC = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF\r\n\x1a\n")
+#: the axis names a grid file may use when a channel file names none (``navsim.fields.external.AUTO_COORDS``)
+_AUTO_COORDS = (("x", "y"), ("lon", "lat"), ("longitude", "latitude"))
+
+
+def check_grid_files(channel: Channel) -> None:
+    """Every grid file a channel names (``[bathymetry] grid``, ``[current_grids]``) exists and reads as the grid it
+    should be: an NPZ with the variable and the two axes, a CSV whose header names them, a NetCDF file by its
+    signature. A :class:`ChannelFileError` names the channel file, the key and the problem."""
+    label = str(channel.path) if channel.path is not None else channel.name
+    base = Path(channel.path).parent if channel.path is not None else Path.cwd()
+    b = channel.bathymetry
+    if b is not None and b.grid is not None:
+        given = None if tuple(b.coords) == ("x", "y") else tuple(b.coords)
+        _check_grid_file(base / b.grid, (b.variable,), given, f"{label}: bathymetry.grid")
+    g = channel.current_grids
+    if g is not None:
+        for tide in ("ebb", "flood"):
+            name = g.file_for(tide)
+            if name is not None:
+                _check_grid_file(base / name, g.variables or ("u", "v"), g.coords, f"{label}: current_grids.{tide}")
+
+
+def _check_grid_file(path: Path, variables: tuple[str, ...], coords: tuple[str, ...] | None, where: str) -> None:
+    from channels.files import read_npz, read_text
+
+    def fail(problem: str) -> ChannelFileError:
+        return ChannelFileError(f"{where}: {path}: {problem}")
+
+    if not path.exists():
+        raise fail("no such grid file")
+    if not path.is_file():
+        raise fail("not a regular file")
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        names: set[str] = set(read_npz(path, fail))
+    elif suffix == ".csv":
+        text = read_text(path, ChannelFileError, "grid file", "CSV")
+        header = next((line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")), "")
+        names = {h.strip() for h in header.split(",")}
+    elif suffix in _NETCDF_SUFFIXES:
+        try:
+            with path.open("rb") as handle:
+                head = handle.read(8)
+        except OSError as exc:
+            raise fail(f"cannot read it ({exc.strerror or type(exc).__name__})") from None
+        if not head.startswith(_NETCDF_MAGIC):
+            raise fail("not a NetCDF file (no CDF or HDF5 signature)")
+        return  # its variables are read (through xarray) when the field is built
+    else:
+        raise fail(f"unknown grid format {suffix or '(no suffix)'!r}; expected .npz, .csv or "
+                   f"{', '.join(_NETCDF_SUFFIXES)}")
+    axes = coords or next((pair for pair in _AUTO_COORDS if set(pair) <= names), _AUTO_COORDS[0])
+    missing = [n for n in (*axes, *variables) if n not in names]
+    if missing:
+        raise fail(f"lacks {', '.join(missing)} (found {', '.join(sorted(names)) or 'nothing'})")
 
 
 def channel_from_document(document: dict[str, Any], path: Path | None = None) -> Channel:

@@ -39,6 +39,7 @@ from channels.geometry import (
     segment_distances,
     wrap_angle,
 )
+from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M
 
 __all__ = ["GEOMETRY_TOLERANCE_M", "LEG_HEADING_TOLERANCE_DEG", "LEG_MIN_LENGTH_M", "LEG_TRIM_TOLERANCE_DEG",
            "MAX_COORDINATE_M", "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "DirectionSpec", "FailFn", "Frame",
@@ -249,6 +250,7 @@ class Channel:
                 "geometry.left_margin/right_margin",
                 "the left margin lies to starboard of the right one (left = port side looking towards the end)",
             )
+        _check_orientation(center, left, right, fail)
         tolerant_polygon = polygon.buffer(GEOMETRY_TOLERANCE_M)
         if not tolerant_polygon.covers(center_line):
             outside = shapely.get_coordinates(center_line.difference(tolerant_polygon))[0]
@@ -299,8 +301,13 @@ class Channel:
 
         if self.tidal_current is not None:
             _check_tidal(self.tidal_current, length, fail)
+            _check_grid_size("tidal_current", self.tidal_current.grid_resolution_m,
+                             self.tidal_current.grid_margin_m, center, fail)
         if self.bathymetry is not None:
             _check_bathymetry(self.bathymetry, self.min_depth_m, fail)
+            if self.bathymetry.grid is None:  # the parametric cross-section is sampled on this grid
+                _check_grid_size("bathymetry", self.bathymetry.grid_resolution_m, self.bathymetry.grid_margin_m,
+                                 np.vstack([left, right]), fail)
         if self.frame is not None:
             _check_frame(self.frame, fail)
         if self.current_grids is not None:
@@ -379,6 +386,38 @@ def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarra
     return array
 
 
+def _check_orientation(center: np.ndarray, left: np.ndarray, right: np.ndarray, fail: FailFn) -> None:
+    """The centerline runs from the entrance (the margins' first points) to the end (their last points).
+
+    The margins' order is fixed by the polygon checks (left = port looking towards the end); a centerline that
+    starts nearer the margins' end line than their entrance line, and ends nearer the entrance line, runs
+    end -> entrance (its stations, way-points and the tidal reference would be measured from the wrong end)."""
+    entrance, end = LineString([left[0], right[0]]), LineString([left[-1], right[-1]])
+    first, last = Point(center[0]), Point(center[-1])
+    if first.distance(end) < first.distance(entrance) and last.distance(entrance) < last.distance(end):
+        raise fail("geometry.centerline", f"runs end -> entrance: its first point ({center[0][0]:.1f}, "
+                   f"{center[0][1]:.1f}) is at the margins' end and its last at their entrance; order it from the "
+                   "entrance to the end, as the margins are")
+
+
+def _check_range(value: float, low: float, high: float, field_name: str, unit: str, fail: FailFn) -> None:
+    if not (math.isfinite(value) and low <= value <= high):
+        raise fail(field_name, f"must be in [{low:g}, {high:g}] {unit}, got {value!r}")
+
+
+def _check_grid_size(table: str, resolution_m: float, margin_m: float, points: np.ndarray, fail: FailFn) -> None:
+    """The grid spacing (m) and margin (m) of a field grid in range, and its nodes over the channel's bounding box
+    plus the margin at most ``MAX_GRID_CELLS`` (counted in floats, before any integer conversion)."""
+    _check_range(resolution_m, *GRID_RESOLUTION_RANGE_M, f"{table}.grid_resolution_m", "m", fail)
+    _check_range(margin_m, 0.0, MAX_GRID_MARGIN_M, f"{table}.grid_margin_m", "m", fail)
+    span = points.max(axis=0) - points.min(axis=0) + 2.0 * margin_m
+    nx, ny = (math.floor(float(v) / resolution_m) + 2 for v in span)
+    if nx * ny > MAX_GRID_CELLS:
+        raise fail(f"{table}.grid_resolution_m", f"{resolution_m:g} m with grid_margin_m {margin_m:g} m gives a "
+                   f"{nx:,} x {ny:,} grid, more than MAX_GRID_CELLS = {MAX_GRID_CELLS:,} cells; use a coarser "
+                   "resolution or a smaller margin")
+
+
 def _check_direction(spec: DirectionSpec, field_name: str, fail: FailFn) -> None:
     if isinstance(spec, (int, float)):
         pairs: tuple[tuple[float, float], ...] = ((0.0, float(spec)),)
@@ -403,22 +442,18 @@ def _check_tidal(params: TidalCurrentParams, length_m: float, fail: FailFn) -> N
     s_ref = params.reference_station_m
     if not (math.isfinite(s_ref) and 0.0 <= s_ref <= length_m):
         raise fail("tidal_current.reference_station_m", f"must lie on the channel, 0-{length_m:.1f} m, got {s_ref!r}")
-    for key in ("decay_length_m", "grid_resolution_m"):
-        value = getattr(params, key)
-        if not (math.isfinite(value) and value > 0):
-            raise fail(f"tidal_current.{key}", f"must be a finite number > 0, got {value!r}")
-    if not (math.isfinite(params.grid_margin_m) and params.grid_margin_m >= 0):
-        raise fail("tidal_current.grid_margin_m", f"must be a finite number >= 0, got {params.grid_margin_m!r}")
+    if not (math.isfinite(params.decay_length_m) and params.decay_length_m > 0):
+        raise fail("tidal_current.decay_length_m", f"must be a finite number > 0, got {params.decay_length_m!r}")
     if not (math.isfinite(params.min_speed_ratio) and 0.0 <= params.min_speed_ratio <= 1.0):
         raise fail("tidal_current.min_speed_ratio", f"must be in [0, 1], got {params.min_speed_ratio!r}")
 
 
 def _check_bathymetry(b: Bathymetry, min_depth_m: float, fail: FailFn) -> None:
-    for key in ("dredged_depth_m", "grid_resolution_m"):
-        value = getattr(b, key)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise fail(f"bathymetry.{key}", f"must be a finite number > 0, got {value!r}")
-    for key in ("outside_depth_m", "bank_slope", "grid_margin_m"):
+    if b.dredged_depth_m is not None and not (math.isfinite(b.dredged_depth_m) and b.dredged_depth_m > 0):
+        raise fail("bathymetry.dredged_depth_m", f"must be a finite number > 0, got {b.dredged_depth_m!r}")
+    _check_range(b.grid_resolution_m, *GRID_RESOLUTION_RANGE_M, "bathymetry.grid_resolution_m", "m", fail)
+    _check_range(b.grid_margin_m, 0.0, MAX_GRID_MARGIN_M, "bathymetry.grid_margin_m", "m", fail)
+    for key in ("outside_depth_m", "bank_slope"):
         value = getattr(b, key)
         if value is not None and not (math.isfinite(value) and value >= 0):
             raise fail(f"bathymetry.{key}", f"must be a finite number >= 0, got {value!r}")

@@ -199,7 +199,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     result.save(target)
     keys = ("fraction_reached", "collided", "min_margin_distance_m", "max_drift_deg", "rudder_changes", "min_ukc_m",
             "limited_steps")
-    report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason,
+    report = {s.scenario: {k: getattr(s, k) for k in keys} | {"reason": s.reason, "success": s.success,
                                                                "rudder_changes_per_min": s.rudder_changes_per_min,
                                                                "mean_abs_rudder_deg": s.mean_abs_rudder_deg}
               for s in result.summaries}
@@ -217,12 +217,12 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
         return
     click.echo(f"vessel {ship.name}" + ("" if ship == trained else f" (the policy was trained on {trained.name})"))
     click.echo(f"{'scenario':<10} {'fraction':>8} {'collided':>8} {'min margin m':>12} {'max drift':>9} "
-               f"{'rudder chg':>10} {'min UKC m':>9} {'reason':>12}")
+               f"{'rudder chg':>10} {'min UKC m':>9} {'reason':>14}")
     for name, r in report.items():
         ukc = "-" if r["min_ukc_m"] is None else f"{r['min_ukc_m']:.2f}"
         click.echo(f"{name:<10} {r['fraction_reached']:>8.3f} {str(r['collided']):>8} "
                    f"{r['min_margin_distance_m']:>12.1f} {r['max_drift_deg']:>9.2f} {r['rudder_changes']:>10d} "
-                   f"{ukc:>9} {r['reason']:>12}")
+                   f"{ukc:>9} {r['reason']:>14}")
     limited = {name: r["limited_steps"] for name, r in report.items() if r["limited_steps"]}
     if limited:
         counts = ", ".join(f"{name}: {n}" for name, n in limited.items())

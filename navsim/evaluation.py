@@ -38,6 +38,22 @@ SERIES_COLUMNS = ("t_s", "x_m", "y_m", "heading_deg", "cog_deg", "sog_mps", "dri
                   "control_step")
 
 
+#: the reason of a transit that reached the channel end with its keel below the bottom on the way (the physics
+#: computed an under-keel clearance <= 0 but ``grounding`` was off): it sailed through ground, never a success
+REASON_UKC_BELOW_ZERO = "ukc_below_zero"
+#: the reasons of a transit that reached the channel end (whether or not it succeeded)
+REACHED_END_REASONS = ("channel_end", REASON_UKC_BELOW_ZERO)
+
+
+def transit_success(reason: str, collided: bool, min_ukc_m: float | None) -> bool:
+    """The one rule of a successful transit, used by every report (evaluation, campaign, generalisation): it
+    reached the channel end (reason ``channel_end``, so no collision, grounding, non-finite state or time limit),
+    did not collide and, where an under-keel clearance was computed, kept it above 0 m all the way."""
+    if reason != "channel_end" or collided:
+        return False
+    return min_ukc_m is None or (isinstance(min_ukc_m, (int, float)) and min_ukc_m > 0.0)
+
+
 @dataclass
 class TransitSummary:
     """One vessel's full-channel transit."""
@@ -59,6 +75,11 @@ class TransitSummary:
     min_ukc_m: float | None = None
     #: RK4 steps in which a restricted-water input was limited to its range of validity (navsim.physics.confined)
     limited_steps: int = 0
+
+    @property
+    def success(self) -> bool:
+        """:func:`transit_success` of this transit."""
+        return transit_success(self.reason, self.collided, self.min_ukc_m)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -209,14 +230,18 @@ def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray,
     duration = float(out[K.O_LENGTH]) * action_interval_s
     changes = int(out[K.O_CHANGES])
     at = _min_margin_location(series)
+    reason = REASON_NAMES[int(out[K.O_REASON])]
+    ukc = min_ukc(out)
+    if reason == "channel_end" and ukc is not None and not ukc > 0.0:
+        reason = REASON_UKC_BELOW_ZERO  # grounding off: the end was reached through ground
     return TransitSummary(
         scenario=scenario, fraction_reached=float(out[K.O_FRACTION]), collided=bool(out[K.O_COLLIDED] > 0.5),
-        reason=REASON_NAMES[int(out[K.O_REASON])], min_margin_distance_m=float(out[K.O_MIN_MARGIN]),
+        reason=reason, min_margin_distance_m=float(out[K.O_MIN_MARGIN]),
         min_margin_at_t_s=at[0], min_margin_at_x_m=at[1], min_margin_at_y_m=at[2],
         max_drift_deg=math.degrees(float(out[K.O_MAX_DRIFT])), rudder_changes=changes, duration_s=duration,
         rudder_changes_per_min=changes / max(duration / 60.0, 1e-9),
         mean_abs_rudder_deg=float(np.nanmean(np.abs(series[:, 8]))) if len(series) else math.nan,
-        min_ukc_m=min_ukc(out), limited_steps=int(out[K.O_LIMITED]))
+        min_ukc_m=ukc, limited_steps=int(out[K.O_LIMITED]))
 
 
 def min_ukc(out: np.ndarray) -> float | None:

@@ -4,8 +4,9 @@ The suite: :data:`SUITE_COUNT` generated channels of seed :data:`SUITE_SEED` (a 
 never use), navigable by the rule of :mod:`channels.generate` for the vessel, plus the built-in Porto Sudeste
 and s-curve. Conditions: the paper's Tables 3/4 ranges (``in_range``: ebb and flood at 0.4-1.0 kn with a 20 kn
 wind) and beyond them (``beyond_range``: 1.2-1.5 kn with 25-30 kn); full channel, dt = 0.1 s (paper IV-C).
-Each transit counts as a success when it reaches the channel end without collision, and as a safe success
-when its minimum hull-to-margin distance is also at least half a beam (the paper's criterion, IV-D).
+Each transit counts as a success by :func:`navsim.evaluation.transit_success` (the channel end reached without
+collision, grounding or a non-finite state, and above the bottom all the way), and as a safe success when its
+minimum hull-to-margin distance is also at least half a beam (the paper's criterion, IV-D).
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ class Transit:
     suite: str
     channel: str
     scenario: str
+    #: the transit's success (navsim.evaluation.transit_success; the name is the stored column's)
     reached_end: bool
     collided: bool
     min_margin_m: float
@@ -102,10 +104,9 @@ def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, r
                                      action_mode=action_mode, observation=observation,
                                      rudder_set=rudder_set, **extra)
             for s in result.summaries:
-                transits.append(Transit(pilot, suite, item.channel.name, s.scenario, s.reason == "channel_end"
-                                        and not s.collided, bool(s.collided), float(s.min_margin_distance_m),
-                                        float(s.rudder_changes_per_min), item.sharpest_bend_deg, item.min_radius_m,
-                                        item.width_m))
+                transits.append(Transit(pilot, suite, item.channel.name, s.scenario, s.success, bool(s.collided),
+                                        float(s.min_margin_distance_m), float(s.rudder_changes_per_min),
+                                        item.sharpest_bend_deg, item.min_radius_m, item.width_m))
     return transits
 
 

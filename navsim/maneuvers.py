@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from channels.limits import MAX_SHIP_SPEED_KN, MIN_DT_S
 from navsim.env.spec import APPROACH_SPEED_MPS, RUDDER_LEVELS
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import KNOT_MPS
@@ -21,6 +22,11 @@ from navsim.physics.simulator import BatchSimulator
 from navsim.vessels import load_vessel
 
 DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step; TD changes < 0.1 % from 2 s to 0.25 s (measured on this code)
+#: the RK4 step of a maneuver, s: from the simulator's smallest step to 10 s (one step per maneuver sample)
+MANEUVER_DT_RANGE_S = (max(MIN_DT_S, 0.01), 10.0)
+#: the largest speed over the approach speed a maneuver may reach: under a fixed shaft speed a turn or a zig-zag only
+#: adds drag, so a ship never outruns its straight-running speed (20 % for numerics); beyond it the state is absurd
+MAX_MANEUVER_SPEED_RATIO = 1.2
 
 
 class _JsonResult:
@@ -83,8 +89,11 @@ def imo_zigzag_limits(lpp_m: float, speed_mps: float, angle_deg: float) -> dict[
 
 
 def _start(vessel_name: str, speed_kn: float, depth_m: float, n: int, dt: float) -> tuple[BatchSimulator, float]:
-    if not (math.isfinite(speed_kn) and speed_kn > 0):
-        raise SimulationInputError(f"speed must be a positive number of knots, got {speed_kn}")
+    if not (isinstance(speed_kn, (int, float)) and math.isfinite(speed_kn) and 0 < speed_kn <= MAX_SHIP_SPEED_KN):
+        raise SimulationInputError(f"speed_kn must be in (0, {MAX_SHIP_SPEED_KN:g}] kn, got {speed_kn!r}")
+    low, high = MANEUVER_DT_RANGE_S
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and low <= dt <= high):
+        raise SimulationInputError(f"maneuver dt must be in [{low:g}, {high:g}] s, got {dt!r}")
     vessel = load_vessel(vessel_name)
     sim = BatchSimulator(n, vessel, depth_m=depth_m, dt=dt, control_interval_s=dt, precision="float64")
     u0 = speed_kn * KNOT_MPS
@@ -94,6 +103,20 @@ def _start(vessel_name: str, speed_kn: float, depth_m: float, n: int, dt: float)
     sim.set_state(state)
     sim.set_rps(np.full(n, rps))
     return sim, rps
+
+
+def _check_state(sim: BatchSimulator, t: float, u0: float, what: str) -> np.ndarray:
+    """The vessel's state after a step; a named error when it is not finite or faster than the ship can go."""
+    s = sim.state_numpy()[0]
+    if not (sim.valid[0] and np.all(np.isfinite(s))):
+        raise SimulationInputError(f"{what}: the state became non-finite at t = {t:g} s (no IMO verdict; check the "
+                                   "vessel's coefficients and dt)")
+    ratio = math.hypot(s[3], s[4]) / u0
+    if ratio > MAX_MANEUVER_SPEED_RATIO:
+        raise SimulationInputError(f"{what}: the speed reached {ratio:.4g} times the approach speed at t = {t:g} s "
+                                   f"(limit {MAX_MANEUVER_SPEED_RATIO:g}: under a fixed shaft speed a maneuver only "
+                                   "slows a ship), an invalid state; no IMO verdict (check the vessel's coefficients)")
+    return s
 
 
 def _crossing(t: np.ndarray, values: np.ndarray, level: float) -> float:
@@ -125,10 +148,11 @@ def turning_circle(
     rows = [np.concatenate([[0.0], sim.state_numpy()[0]])]
     steps = int(max_time_s / dt)
     t = 0.0
+    u0 = speed_kn * KNOT_MPS
     for _ in range(steps):
         sim.step()
         t += dt
-        s = sim.state_numpy()[0]
+        s = _check_state(sim, t, u0, f"turning circle of {vessel}")
         rows.append(np.concatenate([[t], s]))
         if sign * s[2] > 2.0 * math.pi + math.pi / 2:  # 450 deg of turn: steady state reached
             break
@@ -141,11 +165,11 @@ def turning_circle(
     advance_m = float(np.interp(t90, track[:, 0], track[:, 2]))
     transfer_m = float(sign * np.interp(t90, track[:, 0], track[:, 1]))
     tactical_m = float(sign * np.interp(t180, track[:, 0], track[:, 1]))
-    u0 = speed_kn * KNOT_MPS
     steady = float(np.hypot(track[-1, 4], track[-1, 5]) / u0)
     L = v.lpp_m
     criteria = {"advance_max_L": 4.5, "tactical_diameter_max_L": 5.0}
     ok = advance_m / L <= criteria["advance_max_L"] and tactical_m / L <= criteria["tactical_diameter_max_L"]
+    ok = ok and _plausible(advance_m, transfer_m, tactical_m, steady)
     radius = float(np.hypot(track[-1, 4], track[-1, 5]) / max(abs(track[-1, 6]), 1e-12))
     return TurningResult(vessel, speed_kn, rudder_deg, depth_m, rps, advance_m, transfer_m, tactical_m,
                          advance_m / L, transfer_m / L, tactical_m / L, steady, bool(ok), criteria, track, radius)
@@ -171,10 +195,11 @@ def zigzag(
     rows = [np.concatenate([[0.0], sim.state_numpy()[0], [command]])]
     reversals = 0
     t = 0.0
+    u0 = speed_kn * KNOT_MPS
     for _ in range(int(max_time_s / dt)):
         sim.step()
         t += dt
-        s = sim.state_numpy()[0]
+        s = _check_state(sim, t, u0, f"zig-zag of {vessel}")
         psi = s[2]
         if (command > 0 and psi >= a) or (command < 0 and psi <= -a):
             command = -command
@@ -192,7 +217,13 @@ def zigzag(
     os2 = float(-psi_deg[switch[1]:switch[2]].min() - angle_deg)
     criteria = imo_zigzag_limits(v.lpp_m, speed_kn * KNOT_MPS, angle_deg)
     ok = os1 <= criteria["overshoot1_max_deg"] and os2 <= criteria.get("overshoot2_max_deg", math.inf)
+    ok = ok and _plausible(os1, os2)
     return ZigzagResult(vessel, speed_kn, angle_deg, depth_m, rps, os1, os2, bool(ok), criteria, track)
+
+
+def _plausible(*values: float) -> bool:
+    """Every index finite (an IMO verdict is given only on a finite result)."""
+    return all(math.isfinite(v) for v in values)
 
 
 def steady_turning_radius_m(vessel: str = "suezmax", *, rudder_fraction: float = max(RUDDER_LEVELS),

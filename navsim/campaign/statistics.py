@@ -22,7 +22,7 @@ from navsim.campaign.frame import StationFrame, hull_corner_offsets
 from navsim.campaign.plan import RunPlan
 from navsim.campaign.policy import AMIDSHIPS
 from navsim.env.spec import T_TRANSITION_S
-from navsim.evaluation import SERIES_COLUMNS, TransitSummary
+from navsim.evaluation import REACHED_END_REASONS, SERIES_COLUMNS, TransitSummary
 from navsim.vessels import Vessel
 
 #: Column index of each recorded series column, by name.
@@ -114,7 +114,7 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
         ordered = control & ~np.isnan(action)
         actions = np.concatenate([[AMIDSHIPS], action[ordered]])
         order_t = ser[ordered, COL["t_s"]][np.diff(actions) != 0]
-        reached = s.reason == "channel_end"
+        reached = s.reason in REACHED_END_REASONS
         straight_drift = _nanmax(drift[~in_bend])
         bend_drift = _nanmax(drift[in_bend])
         peak = _nanmax(rudder)
@@ -124,7 +124,7 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
         below = s.min_margin_distance_m < acceptance_m
         ukc = math.nan if s.min_ukc_m is None else s.min_ukc_m
         below_ukc = bool(ukc < a.min_ukc_m)
-        success = reached and not s.collided
+        success = s.success  # navsim.evaluation.transit_success: the end reached, no collision, UKC > 0
         corners_port = _nanmin(extents[v, :, 0])
         corners_stbd = _nanmax(extents[v, :, 1])
         rows.append({

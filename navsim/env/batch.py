@@ -194,6 +194,9 @@ class BatchChannelEnv:
             raise SimulationInputError(f"rudder_change_deg must be a finite number >= 0, got {rudder_change_deg!r}")
         if not (isinstance(checks_per_action, int) and checks_per_action >= 1):
             raise SimulationInputError(f"checks_per_action must be a positive integer, got {checks_per_action!r}")
+        check_s = float(action_interval_s) / checks_per_action
+        # dt against MIN_DT_S and the control interval, before any channel, field or simulator is built
+        substeps, h = substeps_for(check_s, dt, control_interval_s=float(action_interval_s))
         many = isinstance(channel, (list, tuple))
         self.channels = [c if isinstance(c, Channel) else load_channel(c) for c in (channel if many else [channel])]
         if not self.channels:
@@ -204,6 +207,8 @@ class BatchChannelEnv:
             raise SimulationInputError(f"a mixed-channel batch needs one water depth, the channels have "
                                        f"{sorted(depths)} m")
         self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
+        if not physics.depth_field:
+            _check_depth_above_draft(self.channels, self.vessel)
         self.scenarios = _resolve_scenarios(scenarios)
         self.n = int(n_vessels)
         n_ch = len(self.channels)
@@ -257,9 +262,7 @@ class BatchChannelEnv:
             cur, wind = self.scenario_fields.ids_for(names, self.vessel_channels)
         self.sim.set_field_ids(cur, wind)
         self.checks_per_action = checks_per_action
-        check_s = self.action_interval_s / checks_per_action
         per_action = T_TRANSITION_S / self.action_interval_s  # default limits are in 10 s actions
-        substeps, h = substeps_for(check_s, dt)
         n_seg = self.geometry.n_segments
         min_seg = int(self.packed_geometry.n_segments.min())
         if mode == "segment":
@@ -458,6 +461,18 @@ class BatchChannelEnv:
             raise SimulationInputError(f"continuous action {a[bad]} for vessel {bad} is outside [-1, 1] (a fraction "
                                        f"of the maximum rudder angle, {self.vessel.max_angle_deg:g} deg)")
         return a.astype(self.dtype)
+
+
+def _check_depth_above_draft(channels: Sequence[Channel], vessel: Vessel) -> None:
+    """Without a depth field the physics sails one nominal depth and never grounds: a channel whose depth (m) is
+    not above the ship's draft (m) would be sailed through ground, so it is refused before anything is built."""
+    for c in channels:
+        if c.min_depth_m <= vessel.draft_m:
+            label = str(c.path) if c.path is not None else repr(c.name)
+            raise SimulationInputError(
+                f"channel {label}: geometry.min_depth_m {c.min_depth_m:g} m is not above the draft of {vessel.name} "
+                f"({vessel.draft_m:g} m) and the physics has no depth field (depth_field=false) to ground it: every "
+                "transit would sail through ground; use a deeper channel or --set depth_field=true")
 
 
 def _scaled_limit(steps_of_10s: int, per_action: float) -> int:

@@ -18,6 +18,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M
 from channels.model import Channel
 from navsim.errors import SimulationInputError
 from navsim.fields.external import check_extent, load_field_grid
@@ -54,12 +55,19 @@ def _parametric(channel: Channel) -> FieldGrid:
     spec = channel.depth_spec
     res, margin = spec.grid_resolution_m, spec.grid_margin_m
     pts = np.vstack([channel.left_margin, channel.right_margin])
+    low, high = GRID_RESOLUTION_RANGE_M
+    if not (low <= res <= high and 0.0 <= margin <= MAX_GRID_MARGIN_M):
+        raise SimulationInputError(f"channel {channel.name!r}: bathymetry grid_resolution_m {res!r} must be in "
+                                   f"[{low:g}, {high:g}] m and grid_margin_m {margin!r} in "
+                                   f"[0, {MAX_GRID_MARGIN_M:g}] m")
     x0, y0 = pts.min(axis=0) - margin
     x1, y1 = pts.max(axis=0) + margin
-    nx, ny = int(math.ceil((x1 - x0) / res)) + 1, int(math.ceil((y1 - y0) / res)) + 1
-    if nx * ny > 40_000_000:
-        raise SimulationInputError(f"channel {channel.name!r}: bathymetry grid of {nx} x {ny} nodes at {res:g} m is "
-                                   "too large; raise bathymetry.grid_resolution_m")
+    nx_f, ny_f = math.ceil((x1 - x0) / res) + 1.0, math.ceil((y1 - y0) / res) + 1.0  # floats: no overflow
+    if not nx_f * ny_f <= MAX_GRID_CELLS:
+        raise SimulationInputError(f"channel {channel.name!r}: bathymetry grid of {nx_f:.0f} x {ny_f:.0f} nodes at "
+                                   f"{res:g} m exceeds MAX_GRID_CELLS = {MAX_GRID_CELLS:,}; raise "
+                                   "bathymetry.grid_resolution_m")
+    nx, ny = int(nx_f), int(ny_f)
     xs, ys = x0 + res * np.arange(nx), y0 + res * np.arange(ny)
     gx, gy = np.meshgrid(xs, ys)
     polygon = _open_polygon(channel, 1.5 * margin + 2.0 * res)  # to the grid's edge beyond each end

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import KNOT_MPS, FieldGrid, current_vector_towards, wind_vector_from
 
@@ -32,8 +33,9 @@ __all__ = [
     "uniform_wind",
 ]
 
-#: Largest grid (nx * ny nodes) :func:`synthetic_tidal_current` builds unless told otherwise.
-DEFAULT_MAX_NODES = 2_000_000
+#: Largest grid (nx * ny nodes) :func:`synthetic_tidal_current` builds unless told otherwise (at most
+#: ``channels.limits.MAX_GRID_CELLS``; smaller, for the node-to-centreline projection's time).
+DEFAULT_MAX_NODES = min(2_000_000, MAX_GRID_CELLS)
 
 #: A direction in degrees, or a table of ``(station_m, deg)`` pairs (piecewise linear in station).
 DirectionSpec = float | Sequence[tuple[float, float]]
@@ -218,8 +220,18 @@ def synthetic_tidal_current(
         direction, sign, what = towards_deg, -1.0, "towards_deg"
     stations, deg = _direction_table(direction, what)
 
-    lo = np.floor((line.min(axis=0) - margin_m) / resolution_m).astype(np.int64)
-    hi = np.ceil((line.max(axis=0) + margin_m) / resolution_m).astype(np.int64)
+    low, high = GRID_RESOLUTION_RANGE_M
+    _check(low <= resolution_m <= high, f"resolution_m must be in [{low:g}, {high:g}] m, got {resolution_m}")
+    _check(margin_m <= MAX_GRID_MARGIN_M, f"margin_m must be at most {MAX_GRID_MARGIN_M:g} m, got {margin_m}")
+    lo_f = np.floor((line.min(axis=0) - margin_m) / resolution_m)
+    hi_f = np.ceil((line.max(axis=0) + margin_m) / resolution_m)
+    nx_f, ny_f = (hi_f - lo_f + 1.0).tolist()  # counted in floats: the int64 cast below cannot overflow
+    if not nx_f * ny_f <= max_nodes:
+        raise SimulationInputError(
+            f"synthetic current {name!r}: a {nx_f:.0f} x {ny_f:.0f} grid at resolution_m={resolution_m} with "
+            f"margin_m={margin_m} exceeds max_nodes={max_nodes}; use a coarser resolution or a smaller margin"
+        )
+    lo, hi = lo_f.astype(np.int64), hi_f.astype(np.int64)
     nx, ny = (hi - lo + 1).tolist()
     if nx * ny > max_nodes:
         raise SimulationInputError(

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from channels.limits import MAX_SUBSTEPS_PER_INTERVAL, MIN_DT_S
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import FieldGrid, FieldSet
 from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS, PhysicsTerms, column_weight
@@ -53,13 +54,29 @@ def _as_numpy(values: Any, name: str) -> np.ndarray:
         raise SimulationInputError(f"{name}: cannot convert {type(values).__name__} to an array") from exc
 
 
-def substeps_for(interval_s: float, dt: float) -> tuple[int, float]:
-    """Number of RK4 substeps and their length so that they tile ``interval_s`` with steps <= ``dt``."""
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+def substeps_for(interval_s: float, dt: float, control_interval_s: float | None = None) -> tuple[int, float]:
+    """Number of RK4 substeps and their length so that they tile ``interval_s`` (s) with steps <= ``dt`` (s).
+
+    ``dt`` must lie in [``MIN_DT_S``, ``control_interval_s``] (default: ``interval_s``), and the substeps of one
+    interval number at most ``MAX_SUBSTEPS_PER_INTERVAL`` (``channels.limits``); else a named error, before any
+    work.
+    """
+    if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0):
         raise SimulationInputError(f"integration step dt must be a positive number of seconds, got {dt!r}")
-    if not (math.isfinite(interval_s) and interval_s > 0):
+    if not (isinstance(interval_s, (int, float)) and math.isfinite(interval_s) and interval_s > 0):
         raise SimulationInputError(f"interval must be a positive number of seconds, got {interval_s!r}")
-    n = max(1, math.ceil(interval_s / dt - 1e-9))
+    control = interval_s if control_interval_s is None else control_interval_s
+    if dt < MIN_DT_S:
+        raise SimulationInputError(f"integration step dt = {dt:g} s is below the smallest step MIN_DT_S = "
+                                   f"{MIN_DT_S:g} s")
+    if dt > control:
+        raise SimulationInputError(f"integration step dt = {dt:g} s is longer than the control interval "
+                                   f"({control:g} s)")
+    ratio = interval_s / dt
+    if not ratio <= MAX_SUBSTEPS_PER_INTERVAL:
+        raise SimulationInputError(f"{interval_s:g} s in steps of dt = {dt:g} s is {ratio:.3g} RK4 substeps, more "
+                                   f"than the limit of {MAX_SUBSTEPS_PER_INTERVAL:,} per interval")
+    n = max(1, math.ceil(ratio - 1e-9))
     return n, interval_s / n
 
 
@@ -287,7 +304,7 @@ class BatchSimulator:
 
     def advance(self, duration_s: float) -> None:
         """Advance by an arbitrary duration (s) in RK4 steps no longer than ``dt`` (one launch)."""
-        n, h = substeps_for(duration_s, self.dt)
+        n, h = substeps_for(duration_s, self.dt, control_interval_s=math.inf)
         self._launch_advance(self._state, self._command, self._field_ids, self._params, self._grids,
                         self._meta, self._depth_grids, self._depth_meta, self._diag, n, h)
 

@@ -122,10 +122,22 @@ class Vessel:
 
 
 _SECTIONS = ("particulars", "added_mass", "hull", "propeller", "rudder", "wind", "engine")
-#: Keys that must be > 0 (sizes, densities, speeds, rudder limits and lag; divisors in the model).
+#: Keys that must be > 0 (sizes, densities, speeds, rudder limits and lag: divisors in the model; added masses,
+#: resistance and bollard thrust: signs of the physics).
 _POSITIVE = ("lpp_m", "loa_m", "beam_m", "draft_m", "displacement_m3", "block_coefficient",
              "yaw_radius_of_gyration_lpp", "water_density", "design_speed_mps", "propeller_diameter_m",
-             "rudder_span_m", "rudder_area_m2", "max_angle_deg", "max_rate_deg_s", "time_constant_s")
+             "rudder_span_m", "rudder_area_m2", "max_angle_deg", "max_rate_deg_s", "time_constant_s",
+             "mx", "my", "jz", "R0", "k0")
+#: Why each sign-constrained coefficient must be > 0 (the physical reason, named in the error).
+_POSITIVE_REASONS = {
+    "mx": "an added mass is positive", "my": "an added mass is positive",
+    "jz": "an added moment of inertia is positive",
+    "R0": "the straight-running resistance R'_0 = -X'_0 opposes the motion",
+    "k0": "the propeller's thrust at J = 0, K_T(0) = k0, is positive",
+}
+#: Accepted water density, kg/m^3: fresh water at 0-40 deg C (992-1000) to hypersaline sea water at 0 deg C
+#: (about 1032 at 40 g/kg), ITTC 7.5-02-01-03 (2011), with a margin.
+WATER_DENSITY_RANGE_KG_M3 = (990.0, 1050.0)
 
 
 def vessel_from_dict(data: dict[str, Any], source: str) -> Vessel:
@@ -158,7 +170,12 @@ def vessel_from_dict(data: dict[str, Any], source: str) -> Vessel:
             if number is None:
                 raise VesselFileError(f"{source}: [{section}] {key} must be a finite number, got {describe(value)}")
             if key in _POSITIVE and number <= 0:
-                raise VesselFileError(f"{source}: [{section}] {key} must be > 0, got {value!r}")
+                why = f" ({_POSITIVE_REASONS[key]})" if key in _POSITIVE_REASONS else ""
+                raise VesselFileError(f"{source}: [{section}] {key} must be > 0{why}, got {value!r}")
+            low, high = WATER_DENSITY_RANGE_KG_M3
+            if key == "water_density" and not low <= number <= high:
+                raise VesselFileError(f"{source}: [{section}] water_density must be in [{low:g}, {high:g}] kg/m^3 "
+                                      f"(fresh to sea water), got {value!r}")
             flat[key] = number
     missing = names - set(flat) - {"rps_60pct_restricted"}
     if missing:
