@@ -402,7 +402,8 @@ def _check_orientation(center: np.ndarray, left: np.ndarray, right: np.ndarray, 
 
 def _check_range(value: float, low: float, high: float, field_name: str, unit: str, fail: FailFn) -> None:
     if not (math.isfinite(value) and low <= value <= high):
-        raise fail(field_name, f"must be in [{low:g}, {high:g}] {unit}, got {value!r}")
+        raise fail(field_name, f"must be a finite number {'> 0' if low > 0 else '>= 0'}, in [{low:g}, {high:g}] "
+                               f"{unit}, got {value!r}")
 
 
 def _check_grid_size(table: str, resolution_m: float, margin_m: float, points: np.ndarray, fail: FailFn) -> None:
