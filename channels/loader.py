@@ -128,21 +128,16 @@ _AUTO_COORDS = (("x", "y"), ("lon", "lat"), ("longitude", "latitude"))
 
 
 def check_grid_files(channel: Channel) -> None:
-    """Every grid file a channel names (``[bathymetry] grid``, ``[current_grids]``) exists and reads as the grid it
-    should be: an NPZ with the variable and the two axes, a CSV whose header names them, a NetCDF file by its
-    signature. A :class:`ChannelFileError` names the channel file, the key and the problem."""
+    """The ``[bathymetry] grid`` file (the depth every transit samples) exists and reads as the grid it should be:
+    an NPZ with the variable and the two axes, a CSV whose header names them, a NetCDF file by its signature. A
+    :class:`ChannelFileError` names the channel file, the key and the problem. (``[current_grids]`` files are
+    read when a scenario of their tide needs them.)"""
     label = str(channel.path) if channel.path is not None else channel.name
     base = Path(channel.path).parent if channel.path is not None else Path.cwd()
     b = channel.bathymetry
     if b is not None and b.grid is not None:
         given = None if tuple(b.coords) == ("x", "y") else tuple(b.coords)
         _check_grid_file(base / b.grid, (b.variable,), given, f"{label}: bathymetry.grid")
-    g = channel.current_grids
-    if g is not None:
-        for tide in ("ebb", "flood"):
-            name = g.file_for(tide)
-            if name is not None:
-                _check_grid_file(base / name, g.variables or ("u", "v"), g.coords, f"{label}: current_grids.{tide}")
 
 
 def _check_grid_file(path: Path, variables: tuple[str, ...], coords: tuple[str, ...] | None, where: str) -> None:

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from channels.limits import MAX_SHIP_SPEED_KN
 from navsim.errors import SimulationInputError
 from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
 from navsim.physics import reference
@@ -25,6 +26,8 @@ from navsim.vessels import Vessel, load_vessel
 
 #: lateral reach (m) and spacing of the towing tank's depth grid
 TANK_HALF_WIDTH_M = 5000.0
+#: the deepest water of a captive run, m (the deepest ocean is about 11 km)
+MAX_DEPTH_M = 11_000.0
 TANK_SPACING_M = 1.0
 
 
@@ -51,9 +54,11 @@ def captive(vessel: Vessel | str = "suezmax", *, speed_kn: float, depth_m: float
     for name, value in checks.items():
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
             raise SimulationInputError(f"{name} must be a finite number, got {value!r}")
-    if speed_kn <= 0 or depth_m <= v.draft_m:
-        raise SimulationInputError(f"need speed_kn > 0 and depth_m above the draft ({v.draft_m:g} m), got "
-                                   f"{speed_kn!r} kn and {depth_m!r} m")
+    if not 0 < speed_kn <= MAX_SHIP_SPEED_KN:
+        raise SimulationInputError(f"speed_kn must be in (0, {MAX_SHIP_SPEED_KN:g}] kn, got {speed_kn!r}")
+    if depth_m <= v.draft_m or depth_m > MAX_DEPTH_M:
+        raise SimulationInputError(f"need depth_m above the draft ({v.draft_m:g} m) and at most {MAX_DEPTH_M:g} m, "
+                                   f"got {depth_m!r} m")
     if bank_slope < 0 or not 0 <= outside_depth_m < depth_m:
         raise SimulationInputError("bank_slope must be >= 0 and outside_depth_m in [0, depth_m)")
     if bank_distance_m is not None and not (math.isfinite(bank_distance_m) and bank_distance_m > 0.5 * v.beam_m):

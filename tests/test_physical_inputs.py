@@ -105,6 +105,14 @@ def test_maneuver_speed_property(speed):
             turning_circle("kvlcc2", speed_kn=speed)
 
 
+def test_captive_and_validate_bound_the_speed():
+    assert_one_line_error(invoke("captive", "--vessel", "kvlcc2", "--speed-kn", "1e300", "--depth", "30"),
+                          "speed_kn must be in (0, 30] kn")
+    assert_one_line_error(invoke("captive", "--vessel", "kvlcc2", "--speed-kn", "7", "--depth", "1e300"),
+                          "at most 11000 m")
+    assert_one_line_error(invoke("vessels", "validate", "kvlcc2", "--speed-kn", "1e300"), "speed_kn must be in")
+
+
 def test_maneuver_dt_out_of_range_is_a_named_error():
     for dt in ("1e-6", "0", "1e300", "nan"):
         assert_one_line_error(invoke("maneuver", "zigzag", "--dt", dt), "maneuver dt must be in")
