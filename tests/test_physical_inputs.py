@@ -338,6 +338,14 @@ def test_tidal_grid_cast_cannot_overflow():
     assert grid.nx > 2 and grid.ny > 2
 
 
+@pytest.mark.parametrize("spacing", [math.inf, math.nan, 0.0, -1.0])
+def test_field_grid_spacing_must_be_finite_and_positive(spacing):
+    from navsim.fields.grid import FieldGrid
+
+    with pytest.raises(SimulationInputError, match="grid spacing must be finite and positive"):
+        FieldGrid(0.0, 0.0, spacing, 1.0, np.zeros((2, 2, 2)))
+
+
 def test_bathymetry_grid_cast_cannot_overflow():
     """A Channel built in code is checked the same; the depth builder refuses on its own too."""
     from navsim.fields.bathymetry import _parametric

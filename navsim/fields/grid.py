@@ -45,9 +45,9 @@ class FieldGrid:
             raise SimulationInputError(f"field {self.name!r}: values must have shape (ny, nx, 2), got {v.shape}")
         if not np.all(np.isfinite(v)):
             raise SimulationInputError(f"field {self.name!r}: values contain NaN or inf")
-        if not (self.dx > 0 and self.dy > 0):
+        if not (math.isfinite(self.dx) and math.isfinite(self.dy) and self.dx > 0 and self.dy > 0):
             raise SimulationInputError(
-                f"field {self.name!r}: grid spacing must be positive (dx={self.dx}, dy={self.dy})"
+                f"field {self.name!r}: grid spacing must be finite and positive (dx={self.dx}, dy={self.dy})"
             )
         object.__setattr__(self, "values", v)
 
