@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import Polygon
 
 #: Leg detection: a run of centerline segments whose headings stay within this of the run's first heading.
 LEG_HEADING_TOLERANCE_DEG = 0.5
@@ -115,10 +115,8 @@ def readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """Distances (A, B) between segments p0[a]-p1[a] (A, 2) and q0[b]-q1[b] (B, 2), m."""
-    p0, p1 = p0[:, None, :], p1[:, None, :]
-    q0, q1 = q0[None, :, :], q1[None, :, :]
+def pair_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distances between segments p0-p1 and q0-q1, m, element by element (the arrays broadcast; last axis 2)."""
 
     def point_to_segment(pt: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         ab = b - a
@@ -142,6 +140,51 @@ def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     d3, d4 = cross(s, p0 - q0), cross(s, p1 - q0)
     proper = (d1 * d2 < 0) & (d3 * d4 < 0)
     return np.where(proper, 0.0, d)
+
+
+def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distances (A, B) between segments p0[a]-p1[a] (A, 2) and q0[b]-q1[b] (B, 2), m (all pairs: small inputs)."""
+    return pair_distances(p0[:, None, :], p1[:, None, :], q0[None, :, :], q1[None, :, :])
+
+
+def segment_lines(polyline: np.ndarray) -> np.ndarray:
+    """The segments of ``polyline`` (K, 2) as K - 1 two-point shapely LineStrings."""
+    return shapely.linestrings(np.stack([polyline[:-1], polyline[1:]], axis=1))
+
+
+def near_segment_pairs(p0: np.ndarray, p1: np.ndarray, polyline: np.ndarray, reach_m: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a, b), sorted by a then b, of segment p0[a]-p1[a] and segment b of ``polyline`` whose
+    :func:`pair_distances` is at most ``reach_m`` (m): an STRtree proposes the candidates (a little beyond the
+    reach), the exact distance decides, so the result equals the all-pairs one in O((A + B) log B) time."""
+    if len(p0) == 0 or len(polyline) < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    tree = shapely.STRtree(segment_lines(polyline))
+    slack = 1e-6 * reach_m + 1e-6
+    a, b = tree.query(shapely.linestrings(np.stack([p0, p1], axis=1)), predicate="dwithin", distance=reach_m + slack)
+    keep = pair_distances(p0[a], p1[a], polyline[b], polyline[b + 1]) <= reach_m
+    a, b = a[keep], b[keep]
+    order = np.lexsort((b, a))
+    return a[order].astype(np.int64), b[order].astype(np.int64)
+
+
+def nearest_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance (P,) from each of ``points`` (P, 2) to ``polyline`` (K, 2), m: the values of
+    ``shapely.distance(LineString(polyline), points)`` (the same GEOS point-to-segment distance) from a
+    nearest-segment search in an STRtree, O(P log K) instead of GEOS's P x K."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    tree = shapely.STRtree(segment_lines(polyline))
+    _, distances = tree.query_nearest(shapely.points(points), return_distance=True, all_matches=False)
+    return np.asarray(distances, dtype=np.float64)
+
+
+def polyline_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The smallest distance between polylines ``a`` and ``b`` (K, 2 each), m: the value of
+    ``LineString(a).distance(LineString(b))`` (the same GEOS segment-to-segment distance) from a nearest-segment
+    search per segment of ``a`` in an STRtree of ``b``'s, O(K log K) instead of GEOS's loop over all pairs."""
+    tree = shapely.STRtree(segment_lines(b))
+    _, distances = tree.query_nearest(segment_lines(a), return_distance=True, all_matches=False)
+    return float(np.min(distances))
 
 
 def fit_circle(points: np.ndarray) -> tuple[float, float, float]:
@@ -265,8 +308,7 @@ def legs_and_bends(center: np.ndarray, stations: np.ndarray) -> tuple[tuple[Leg,
 
 def max_margin_offset(centerline: np.ndarray, left_margin: np.ndarray, right_margin: np.ndarray) -> float:
     """Largest distance from a margin vertex to the centerline, m (about half the widest width)."""
-    vertices = shapely.points(np.vstack([left_margin, right_margin]))
-    return float(np.max(shapely.distance(LineString(centerline), vertices)))
+    return float(np.max(nearest_distances(np.vstack([left_margin, right_margin]), centerline)))
 
 
 def margin_index(waypoints: np.ndarray, left_margin: np.ndarray, right_margin: np.ndarray,
@@ -275,10 +317,10 @@ def margin_index(waypoints: np.ndarray, left_margin: np.ndarray, right_margin: n
     wp = waypoints
 
     def csr(margin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        near = segment_distances(wp[:-1], wp[1:], margin[:-1], margin[1:]) <= reach_m
-        offsets = np.concatenate([[0], np.cumsum(near.sum(axis=1))]).astype(np.int64)
-        indices = np.nonzero(near)[1].astype(np.int32)
-        return readonly(offsets), readonly(indices)
+        rows, cols = near_segment_pairs(wp[:-1], wp[1:], margin, reach_m)
+        counts = np.bincount(rows, minlength=len(wp) - 1)
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        return readonly(offsets), readonly(cols.astype(np.int32))
 
     left_offsets, left_indices = csr(left_margin)
     right_offsets, right_indices = csr(right_margin)

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from channels.errors import ChannelFileError, NavsimError
-from channels.files import decode_utf8, describe, is_number, read_bytes
+from channels.files import check_regular_file, decode_utf8, describe, finite_float, is_number, read_bytes
+from channels.limits import MAX_INPUT_FILE_BYTES, MAX_LINE_POINTS
 
 __all__ = ["GEOJSON_SUFFIXES", "ROLES", "ImportedChannel", "LineFeature", "classify", "derive_centerline",
            "frame_projection", "import_channel", "lonlat_to_local", "local_to_lonlat", "read_features",
@@ -100,7 +101,21 @@ def projected_crs(text: str, label: str, key: str = "crs"):
     if not crs.is_projected or not units <= {"metre", "meter"}:
         raise ChannelFileError(f"{label}: {key}: {text!r} ({crs.name}) is not a projected CRS in metres; the local "
                                "frame needs one (e.g. a UTM zone, EPSG:326ZZ north / EPSG:327ZZ south)")
+    for source, target in (("EPSG:4326", crs), (crs, "EPSG:4326")):
+        transformer(source, target, label, key, text)  # e.g. +proj=merc +k=1e-300: a CRS, but no projection
     return crs
+
+
+def transformer(source: Any, target: Any, label: str, key: str = "crs", text: str | None = None):
+    """``pyproj.Transformer.from_crs(source, target, always_xy=True)``; a CRS PROJ cannot project with (a scale
+    factor of 0, a parameter out of range) raises ChannelFileError naming ``key`` instead of ProjError."""
+    pyproj = _pyproj()
+    try:
+        return pyproj.Transformer.from_crs(source, target, always_xy=True)
+    except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:
+        shown = text if text is not None else str(target if source == "EPSG:4326" else source)
+        raise ChannelFileError(f"{label}: {key}: {shown[:80]!r} cannot be used as a projection "
+                               f"({' '.join(str(exc).split())[:120]})") from None
 
 
 def frame_projection(frame: Any, label: str) -> tuple[Any, float, float]:
@@ -116,9 +131,8 @@ def frame_projection(frame: Any, label: str) -> tuple[Any, float, float]:
 
 def local_to_lonlat(frame: Any, xy: np.ndarray, label: str) -> np.ndarray:
     """Local-frame points (..., 2) (x east, y north, m) as WGS 84 (lon, lat) in deg, through ``frame``."""
-    pyproj = _pyproj()
     crs, e0, n0 = frame_projection(frame, label)
-    to_lonlat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    to_lonlat = transformer(crs, "EPSG:4326", label, "frame.crs", frame.crs)
     pts = np.asarray(xy, dtype=np.float64)
     lon, lat = to_lonlat.transform(pts[..., 0] + e0, pts[..., 1] + n0)
     return np.stack([np.asarray(lon), np.asarray(lat)], axis=-1)
@@ -126,9 +140,8 @@ def local_to_lonlat(frame: Any, xy: np.ndarray, label: str) -> np.ndarray:
 
 def lonlat_to_local(frame: Any, lonlat: np.ndarray, label: str) -> np.ndarray:
     """WGS 84 (lon, lat) points (..., 2), deg, in the local frame of ``frame`` (x east, y north, m)."""
-    pyproj = _pyproj()
     crs, e0, n0 = frame_projection(frame, label)
-    to_crs = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    to_crs = transformer("EPSG:4326", crs, label, "frame.crs", frame.crs)
     pts = np.asarray(lonlat, dtype=np.float64)
     e, n = to_crs.transform(pts[..., 0], pts[..., 1])
     return np.stack([np.asarray(e) - e0, np.asarray(n) - n0], axis=-1)
@@ -152,6 +165,8 @@ def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
         raise ChannelFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
         raise ChannelFileError(f"{path}: not valid JSON: nested too deeply") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (sys.get_int_max_str_digits)
+        raise ChannelFileError(f"{path}: not valid JSON ({' '.join(str(exc).split())[:120]})") from None
     if not isinstance(document, dict) or document.get("type") != "FeatureCollection":
         found = document.get("type") if isinstance(document, dict) else type(document).__name__
         raise ChannelFileError(f"{path}: not a GeoJSON FeatureCollection (type {found!r}); RFC 7946 sec. 3.3")
@@ -171,7 +186,11 @@ def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
     features = document.get("features")
     if not isinstance(features, list):
         raise ChannelFileError(f"{path}: features: must be a list of GeoJSON Features, got {describe(features)}")
+    if len(features) > MAX_LINE_POINTS:
+        raise ChannelFileError(f"{path}: {len(features):,} features, above the limit of {MAX_LINE_POINTS:,} points "
+                               "in one file (MAX_LINE_POINTS)")
     out = []
+    total = 0
     for k, feature in enumerate(features):
         if not isinstance(feature, dict) or feature.get("type") != "Feature":
             raise ChannelFileError(f"{path}: feature {k}: not a GeoJSON Feature ({describe(feature)})")
@@ -186,8 +205,12 @@ def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
         if kind == "MultiLineString" and isinstance(raw, list) and len(raw) == 1:
             kind, raw = "LineString", raw[0]
         if kind == "LineString":
+            total += len(raw) if isinstance(raw, list) else 0
+            _check_points(len(raw) if isinstance(raw, list) else 0, total, path, k)
             coords = _positions(raw, path, k)
         elif kind == "Point":
+            total += 1
+            _check_points(1, total, path, k)
             coords = _positions([raw], path, k)
         else:
             parts = f" with {len(raw)} parts" if kind == "MultiLineString" and isinstance(raw, list) else ""
@@ -195,6 +218,17 @@ def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
                                    "is made of LineStrings (margins, centerline) and Points (buoys)")
         out.append(_feature(path, k, str(kind), coords, props))
     return out, properties
+
+
+def _check_points(line_points: int, total: int, path: Path, k: int) -> None:
+    """Refuse a feature of more than MAX_LINE_POINTS positions, or a file of more than that many in all, before
+    its positions are converted."""
+    if line_points > MAX_LINE_POINTS:
+        raise ChannelFileError(f"{path}: feature {k}: {line_points:,} positions, above the limit of "
+                               f"{MAX_LINE_POINTS:,} points per line (MAX_LINE_POINTS); simplify the line first")
+    if total > MAX_LINE_POINTS:
+        raise ChannelFileError(f"{path}: feature {k}: more than {MAX_LINE_POINTS:,} positions in the file "
+                               "(MAX_LINE_POINTS); simplify the lines first")
 
 
 def _positions(raw: object, path: Path, k: int) -> np.ndarray:
@@ -206,7 +240,11 @@ def _positions(raw: object, path: Path, k: int) -> np.ndarray:
         if not (isinstance(position, list) and len(position) in (2, 3) and all(is_number(v) for v in position)):
             raise ChannelFileError(f"{path}: feature {k}: position {j} must be [longitude, latitude] numbers, got "
                                    f"{describe(position)}")
-        pairs.append((float(position[0]), float(position[1])))
+        lon, lat = finite_float(position[0]), finite_float(position[1])
+        if lon is None or lat is None:  # NaN, inf, or an integer too large for a float (400 digits)
+            raise ChannelFileError(f"{path}: feature {k}: position {j} is not a pair of finite numbers: "
+                                   f"{describe(position)}")
+        pairs.append((lon, lat))
     return _checked_lonlat(np.array(pairs), f"{path}: feature {k}")
 
 
@@ -243,6 +281,7 @@ def _read_ogr(path: Path) -> list[LineFeature]:
 
     if not path.exists():
         raise ChannelFileError(f"{path}: no such GIS file")
+    check_regular_file(path, ChannelFileError, "GIS file", MAX_INPUT_FILE_BYTES)
     try:
         meta, _, wkb, field_data = pyogrio.raw.read(path)
     except Exception as exc:  # noqa: BLE001 - GDAL raises many kinds; each becomes one line naming the file
@@ -250,11 +289,24 @@ def _read_ogr(path: Path) -> list[LineFeature]:
     if not meta.get("crs"):
         raise ChannelFileError(f"{path}: the layer has no coordinate reference system (a Shapefile needs its .prj)")
     pyproj = _pyproj()
-    to_lonlat = pyproj.Transformer.from_crs(pyproj.CRS.from_user_input(meta["crs"]), "EPSG:4326", always_xy=True)
+    try:
+        layer_crs = pyproj.CRS.from_user_input(meta["crs"])
+    except pyproj.exceptions.CRSError as exc:
+        raise ChannelFileError(f"{path}: the layer's CRS is not one pyproj knows ({' '.join(str(exc).split())[:120]})"
+                               ) from None
+    to_lonlat = transformer(layer_crs, "EPSG:4326", str(path), "the layer's CRS", str(meta["crs"]))
     names = list(meta.get("fields", []))
+    if len(wkb) > MAX_LINE_POINTS:
+        raise ChannelFileError(f"{path}: {len(wkb):,} features, above the limit of {MAX_LINE_POINTS:,} points in "
+                               "one file (MAX_LINE_POINTS)")
     out = []
+    total = 0
     for k, blob in enumerate(wkb):
         geometry = shapely.from_wkb(blob) if blob is not None else None
+        if geometry is not None:
+            count = int(shapely.get_num_coordinates(geometry))
+            total += count
+            _check_points(count, total, path, k)
         if geometry is None:
             raise ChannelFileError(f"{path}: feature {k}: has no geometry (LineString or Point expected)")
         kind = geometry.geom_type
@@ -367,6 +419,10 @@ def derive_centerline(left: np.ndarray, right: np.ndarray, step_m: float = DERIV
 
     longest = max(float(np.sum(np.hypot(*np.diff(m, axis=0).T))) for m in (left, right))
     n = max(len(left), len(right), int(math.ceil(longest / step_m)) + 1)
+    if n > MAX_LINE_POINTS:
+        raise ChannelFileError(f"the centerline derived from the margins (every {step_m:g} m along {longest:,.0f} m) "
+                               f"would have {n:,} points, above the limit of {MAX_LINE_POINTS:,} (MAX_LINE_POINTS); "
+                               "give a centerline feature")
     fractions = np.linspace(0.0, 1.0, n)
     center = 0.5 * (resample(left, fractions) + resample(right, fractions))
     lines = [shapely.LineString(left), shapely.LineString(right)]
@@ -407,7 +463,6 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
     from channels.loader import channel_from_document
     from channels.model import PROVENANCES, WAYPOINT_SPACING_M
 
-    pyproj = _pyproj()
     path = Path(path)
     features, props = read_features(path)
     all_lonlat = np.vstack([f.coords for f in features]) if features else np.zeros((0, 2))
@@ -422,9 +477,10 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
         lon_c, lat_c = (float(v) for v in all_lonlat.mean(axis=0))
         crs_text = utm_crs(lon_c, lat_c)
         crs_reason = f"UTM zone of the data's centroid ({lat_c:.4f}, {lon_c:.4f})"
-    target = projected_crs(crs_text, str(path), "--crs" if crs is not None else "crs")
-    to_crs = pyproj.Transformer.from_crs("EPSG:4326", target, always_xy=True)
-    to_lonlat = pyproj.Transformer.from_crs(target, "EPSG:4326", always_xy=True)
+    key = "--crs" if crs is not None else "crs"
+    target = projected_crs(crs_text, str(path), key)
+    to_crs = transformer("EPSG:4326", target, str(path), key, crs_text)
+    to_lonlat = transformer(target, "EPSG:4326", str(path), key, crs_text)
 
     def project(lonlat: np.ndarray) -> np.ndarray:
         e, n = to_crs.transform(lonlat[:, 0], lonlat[:, 1])
@@ -436,7 +492,10 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
     lines = classify(features, path, project)
     derived = "centerline" not in lines
     if derived:
-        lines["centerline"] = derive_centerline(lines["left_margin"], lines["right_margin"])
+        try:
+            lines["centerline"] = derive_centerline(lines["left_margin"], lines["right_margin"])
+        except ChannelFileError as exc:
+            raise ChannelFileError(f"{path}: {exc}") from None
     if origin is not None:
         lat0, lon0 = _origin_text(origin)
         e0, n0 = (float(v) for v in project(np.array([[lon0, lat0]]))[0])

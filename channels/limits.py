@@ -44,3 +44,10 @@ def check_count(value: object, what: str, limit: int, error_cls: type[NavsimErro
     if number > limit:
         raise error_cls(f"{what} = {number:,} exceeds the limit of {limit:,}")
     return number
+
+
+# --- h2 bounds
+#: members of one NPZ archive (navsim's own have at most about 20)
+MAX_NPZ_MEMBERS = 1024
+#: decompressed bytes of all members of one NPZ archive together (a two-component grid at MAX_GRID_CELLS, float64)
+MAX_NPZ_TOTAL_BYTES = 2 * MAX_NPZ_MEMBER_BYTES

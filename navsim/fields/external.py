@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from channels.files import read_npz, read_text
+from channels.files import check_regular_file, read_npz, read_text
+from channels.limits import MAX_GRID_CELLS, MAX_NPZ_MEMBER_BYTES
 from channels.model import Frame
 from navsim.errors import NavsimError, SimulationInputError
 from navsim.fields.grid import FieldGrid
@@ -98,6 +99,14 @@ def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, flo
     return float(a[0]), float(spacing)
 
 
+def check_cells(path: Path, nx: int, ny: int) -> None:
+    """Raise SimulationInputError when an ``nx`` x ``ny`` grid has more than MAX_GRID_CELLS cells."""
+    cells = int(nx) * int(ny)
+    if cells > MAX_GRID_CELLS:
+        raise _fail(path, f"a {int(nx):,} x {int(ny):,} grid has {cells:,} nodes, above the limit of "
+                          f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); resample it coarser or crop it to the channel")
+
+
 def _build(
     path: Path,
     axes: tuple[np.ndarray, np.ndarray],
@@ -108,6 +117,7 @@ def _build(
 ) -> FieldGrid:
     """FieldGrid from axes (x, y), components (u, v) of shape (ny, nx); ``names`` = (x, y, u, v) labels."""
     x, y = axes
+    check_cells(path, np.size(x), np.size(y))
     x0, dx = _regular_axis(x, path, names[0])
     y0, dy = _regular_axis(y, path, names[1])
     shape = (np.size(x), np.size(y))[::-1]
@@ -229,8 +239,9 @@ def read_field(
         raise SimulationInputError(
             f"variables and coords must name two entries each, got {variables}, {coords}"
         )
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise _fail(path, "not found")
+    check_regular_file(path, SimulationInputError, "field grid file")  # a FIFO or a device: refused at once
     suffix = path.suffix.lower()
     if suffix == ".npz":
         return _load_npz(path, name, variables, coords)
@@ -291,7 +302,7 @@ def load_field_grid(
 def _load_npz(
     path: Path, name: str, variables: tuple[str, ...] | None, coords: tuple[str, ...] | None
 ) -> RawField:
-    arrays = read_npz(path, lambda problem: _fail(path, problem))
+    arrays = read_npz(path, lambda problem: _fail(path, problem), max_elements=MAX_GRID_CELLS)
     coords = _pick(arrays, coords, AUTO_COORDS)
     variables = _pick(arrays, variables, (("u", "v"),))
     missing = [k for k in (*coords, *variables) if k not in arrays]
@@ -347,6 +358,9 @@ def _load_csv(
     body = rows[1:]
     if not body:
         raise _fail(path, "no data rows")
+    if len(body) > MAX_GRID_CELLS:
+        raise _fail(path, f"{len(body):,} data rows, above the limit of {MAX_GRID_CELLS:,} grid nodes "
+                          "(MAX_GRID_CELLS)")
     try:
         table = np.array([[float(r[c]) for c in cols] for _, r in body], dtype=np.float64)
     except (ValueError, IndexError):
@@ -431,6 +445,8 @@ def _load_netcdf(
         if missing:
             raise _fail(path, f"missing variable(s) {', '.join(missing)}")
         xname, yname = coords
+        for key in (*coords, *variables):
+            _check_netcdf_size(path, key, ds[key])
         x = np.asarray(ds[xname].values)
         y = np.asarray(ds[yname].values)
         comps = [_grid_variable(path, var, ds[var], xname, yname) for var in variables]
@@ -444,6 +460,20 @@ def _load_netcdf(
         ds.close()
     return RawField(path, (x, y), (comps[0], comps[1]), (*coords, *variables),  # type: ignore[arg-type]
                     name or path.stem, attrs, crs_attr, mapping_name)  # type: ignore[arg-type]
+
+
+def _check_netcdf_size(path: Path, key: str, da: object) -> None:
+    """Refuse a NetCDF variable of more than MAX_GRID_CELLS values or MAX_NPZ_MEMBER_BYTES bytes, from its shape
+    alone (xarray reads the data lazily, so nothing is loaded yet)."""
+    shape = tuple(int(n) for n in getattr(da, "shape", ()))
+    values = math.prod(shape)
+    itemsize = int(getattr(getattr(da, "dtype", None), "itemsize", 8) or 8)
+    if values > MAX_GRID_CELLS:
+        raise _fail(path, f"variable {key!r} has shape {shape}: {values:,} values, above the limit of "
+                          f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); select one time and level, crop or coarsen it first")
+    if values * itemsize > MAX_NPZ_MEMBER_BYTES:
+        raise _fail(path, f"variable {key!r} has {values * itemsize:,} bytes, above the limit of "
+                          f"{MAX_NPZ_MEMBER_BYTES:,} (MAX_NPZ_MEMBER_BYTES)")
 
 
 def _netcdf_crs(ds: object, var_attrs: dict) -> tuple[str | None, str | None]:
@@ -497,7 +527,10 @@ def save_field_grid_npz(grid: FieldGrid, path: str | Path) -> Path:
         path = path.with_name(path.name + ".npz")
     x = grid.x0 + grid.dx * np.arange(grid.nx)
     y = grid.y0 + grid.dy * np.arange(grid.ny)
-    np.savez(path, x=x, y=y, u=grid.values[..., 0], v=grid.values[..., 1], name=np.array(grid.name))
+    from navsim.files import atomic_path
+
+    with atomic_path(path) as tmp:  # a full disk or a kill leaves the old file, never a cut-short one
+        np.savez(tmp, x=x, y=y, u=grid.values[..., 0], v=grid.values[..., 1], name=np.array(grid.name))
     return path
 
 

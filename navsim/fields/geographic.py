@@ -27,12 +27,13 @@ import numpy as np
 
 from channels.model import Channel, Frame
 from navsim.errors import SimulationInputError
-from navsim.fields.external import RawField, _build, _fail, _regular_axis, check_extent, read_field
+from navsim.fields.external import RawField, _build, _fail, _regular_axis, check_cells, check_extent, read_field
 from navsim.fields.grid import FieldGrid
 
 __all__ = ["MAX_NODES", "LoadedField", "load_channel_field", "reproject", "grid_north_azimuth_deg"]
 
-#: Largest local grid built by a reprojection (nodes).
+#: Largest local grid built by a reprojection (nodes; below MAX_GRID_CELLS: the resampling holds about 15 float64
+#: arrays of this size, ~0.5 GB).
 MAX_NODES = 4_000_000
 #: Points per edge used to trace the source grid's footprint in the local frame.
 _EDGE_SAMPLES = 64
@@ -92,6 +93,15 @@ def _source_axis(values: np.ndarray, path: Path, axis: str) -> tuple[np.ndarray,
     return np.asarray(values), False
 
 
+def _node_count(low: float, high: float, res: float) -> int:
+    """Multiples of ``res`` (m) in [low, high] (m), the count of the local axis; a count beyond any grid (also an
+    infinite quotient of a tiny ``res``) is returned as MAX_NODES + 1."""
+    first, last = low / res - 1e-9, high / res + 1e-9
+    if not (math.isfinite(first) and math.isfinite(last)) or last - first > MAX_NODES:
+        return MAX_NODES + 1
+    return max(0, math.floor(last) - math.ceil(first) + 1)
+
+
 def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution_m: float | None = None,
               fill_value: float | None = None, rotate: bool = True, owner: str = "") -> LoadedField:
     """``raw`` (axes in ``source_crs``) resampled onto the local frame of ``frame`` (module docstring).
@@ -107,6 +117,7 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
         source = pyproj.CRS.from_user_input(source_crs)
     except pyproj.exceptions.CRSError:
         raise _fail(path, f"names a CRS pyproj does not know: {source_crs[:80]!r}") from None
+    check_cells(path, np.size(raw.axes[0]), np.size(raw.axes[1]))
     (a, flip_a), (b, flip_b) = (_source_axis(raw.axes[0], path, raw.names[0]),
                                 _source_axis(raw.axes[1], path, raw.names[1]))
     comps = []
@@ -123,9 +134,13 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
                                               (raw.names[1], b0, b0 + db * (nb - 1), -90.0, 90.0)):
             if lo < low_ok or hi > high_ok:
                 raise _fail(path, f"axis {axis!r} spans {lo:g}..{hi:g} deg, outside [{low_ok:g}, {high_ok:g}]")
-    to_local = pyproj.Transformer.from_crs(source, target, always_xy=True)
-    to_source = pyproj.Transformer.from_crs(target, source, always_xy=True)
-    to_lonlat = pyproj.Transformer.from_crs(target, "EPSG:4326", always_xy=True)
+    try:
+        to_local = pyproj.Transformer.from_crs(source, target, always_xy=True)
+        to_source = pyproj.Transformer.from_crs(target, source, always_xy=True)
+        to_lonlat = pyproj.Transformer.from_crs(target, "EPSG:4326", always_xy=True)
+    except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:
+        raise _fail(path, f"cannot project from {source_crs[:80]!r} onto the channel's [frame] crs "
+                          f"{frame.crs[:80]!r} ({' '.join(str(exc).split())[:120]})") from None
     a1, b1 = a0 + da * (na - 1), b0 + db * (nb - 1)
 
     # the footprint's inner axis-aligned rectangle in the local frame
@@ -152,14 +167,15 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
     if not (math.isfinite(resolution_m) and resolution_m > 0):
         raise SimulationInputError(f"resolution_m must be a finite number > 0, got {resolution_m!r}")
     res = float(resolution_m)
-    xs = res * np.arange(math.ceil(xmin / res - 1e-9), math.floor(xmax / res + 1e-9) + 1)
-    ys = res * np.arange(math.ceil(ymin / res - 1e-9), math.floor(ymax / res + 1e-9) + 1)
-    if xs.size < 1 or ys.size < 1:
+    nx, ny = _node_count(xmin, xmax, res), _node_count(ymin, ymax, res)  # counted before anything is allocated
+    if nx < 1 or ny < 1:
         raise _fail(path, f"its footprint holds no {res:g} m node in the local frame (x {xmin:.0f}..{xmax:.0f}, "
                           f"y {ymin:.0f}..{ymax:.0f} m); use a smaller resolution")
-    if xs.size * ys.size > MAX_NODES:
-        raise _fail(path, f"resampled at {res:g} m it would have {xs.size} x {ys.size} nodes (> {MAX_NODES}); "
-                          "pass a coarser resolution")
+    if nx * ny > MAX_NODES:
+        raise _fail(path, f"resampled at {res:g} m it would have {nx:,} x {ny:,} nodes (> {MAX_NODES:,}, "
+                          "MAX_NODES); pass a coarser resolution")
+    xs = res * np.arange(math.ceil(xmin / res - 1e-9), math.floor(xmax / res + 1e-9) + 1)
+    ys = res * np.arange(math.ceil(ymin / res - 1e-9), math.floor(ymax / res + 1e-9) + 1)
 
     gx, gy = np.meshgrid(xs, ys)
     sa, sb = to_source.transform(gx + e0, gy + n0)
