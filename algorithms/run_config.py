@@ -11,6 +11,8 @@ from algorithms.base import ConfigError, RunConfig, apply_settings, to_plain
 from algorithms.registry import get_learner_class
 from channels.errors import NavsimError
 from channels.files import describe, kind_hint, read_toml
+from channels.limits import MAX_BATCH_VESSELS, MAX_SEED, MAX_STEPS_PER_ITERATION, MIN_DT_S, check_count
+from navsim.timing import CONTROL_INTERVAL_S
 
 
 class RunDirectoryError(NavsimError):
@@ -79,11 +81,35 @@ def resolve_config(algo: str, *, config_file: str | None = None, settings: dict[
     return ResolvedConfig(algo, run, algo_cfg)
 
 
+#: the run settings that seed a generator: integers in [0, MAX_SEED]
+SEED_SETTINGS = ("seed", "pool_seed", "validation_seed")
+
+
+def check_run_bounds(run: RunConfig) -> None:
+    """The stated limits of the run settings (channels/limits.py), checked before anything is built: seeds in
+    [0, MAX_SEED], ``n_vessels`` at most MAX_BATCH_VESSELS, ``steps_per_iteration`` at most
+    MAX_STEPS_PER_ITERATION, the integration steps ``dt`` and ``eval_dt`` finite and in [MIN_DT_S,
+    CONTROL_INTERVAL_S] (s); raises ConfigError naming the setting, the value and the limit."""
+    for key in SEED_SETTINGS:
+        value = getattr(run, key)
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+            raise ConfigError(f"setting {key!r} must be an integer in [0, {MAX_SEED}] (MAX_SEED), got {value!r}")
+    check_count(run.n_vessels, "setting 'n_vessels'", MAX_BATCH_VESSELS, ConfigError)
+    check_count(run.steps_per_iteration, "setting 'steps_per_iteration'", MAX_STEPS_PER_ITERATION, ConfigError)
+    for key in ("dt", "eval_dt"):
+        value = getattr(run, key)
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                and MIN_DT_S <= value <= CONTROL_INTERVAL_S):
+            raise ConfigError(f"setting {key!r} must be an integration step in [{MIN_DT_S:g}, "
+                              f"{CONTROL_INTERVAL_S:g}] s (MIN_DT_S to the control interval), got {value!r}")
+
+
 def _validate_run(run: RunConfig) -> None:
     from channels.scenarios import get_scenario
     from navsim.env.spec import observation_names, rudder_set_levels
     from navsim.vessels import load_vessel
 
+    check_run_bounds(run)  # first: nothing below may build a batch of n_vessels or step with dt
     observation_names(run.observation)  # a named error for an unknown set
     load_vessel(run.vessel)  # VesselFileError: an unknown name or a bad file, in one line
     rudder_set_levels(run.rudder_set)
@@ -103,8 +129,6 @@ def _validate_run(run: RunConfig) -> None:
             raise ConfigError(f"setting {key!r} must be >= 1, got {value}")
     if not (0.0 < run.gamma <= 1.0):
         raise ConfigError(f"setting 'gamma' must be in (0, 1], got {run.gamma}")
-    if not (run.dt > 0 and run.eval_dt > 0):
-        raise ConfigError("settings 'dt' and 'eval_dt' must be positive")
 
 
 def load_run_config(run_dir: Path) -> ResolvedConfig:
@@ -129,6 +153,10 @@ def load_run_config(run_dir: Path) -> ResolvedConfig:
         # a run from before the restricted-water physics was trained in the paper's model: keep it there
         run = dataclasses.replace(run, **dict.fromkeys(PHYSICS_SETTINGS, False))
     algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
+    try:
+        check_run_bounds(run)  # an edited config.toml: a named error before evaluate or resume builds anything
+    except ConfigError as exc:
+        raise RunDirectoryError(f"{path}: [run] {exc}") from None
     return ResolvedConfig(algo, _run_vessel(run, run_dir, path), algo_cfg)
 
 

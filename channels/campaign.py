@@ -64,6 +64,15 @@ from typing import Any
 
 from channels.errors import NavsimError
 from channels.files import describe, finite_float, is_number, kind_hint, read_toml
+from channels.limits import (
+    MAX_CAMPAIGN_TRANSITS,
+    MAX_REACTION_DELAY_S,
+    MAX_SEED,
+    MAX_VESSELS_PER_CASE,
+    MIN_DT_S,
+    MIN_ENVELOPE_BIN_M,
+    check_count,
+)
 
 TIDES = ("ebb", "flood", "none")
 TIDE_LETTERS = {"ebb": "E", "flood": "F", "none": "N"}
@@ -175,9 +184,12 @@ class CampaignSpec:
         return self.randomisation.seed
 
     def with_vessels_per_case(self, n: int) -> CampaignSpec:
-        """A copy with ``vessels_per_case = n`` (validated)."""
-        _check_int(n, "vessels_per_case", 1, self.source or "campaign")
-        return dataclasses.replace(self, vessels_per_case=int(n))
+        """A copy with ``vessels_per_case = n`` (validated: at most MAX_VESSELS_PER_CASE, and conditions x n at
+        most MAX_CAMPAIGN_TRANSITS)."""
+        where = self.source or "campaign"
+        n = _vessels_per_case(n, "--vessels-per-case", where)
+        _check_transits(len(self.conditions), n, "--vessels-per-case", where)
+        return dataclasses.replace(self, vessels_per_case=n)
 
     def conditions_per_chunk(self) -> int:
         """Conditions per batched simulation: ``chunk_conditions``, or as many as fit AUTO_CHUNK_VESSELS."""
@@ -221,13 +233,20 @@ def parse_campaign(document: Mapping[str, Any], source: str = "campaign") -> Cam
     name = _string(head.get("name", "campaign"), "campaign.name", where, allow_empty=False)
     description = _string(head.get("description", ""), "campaign.description", where)
     vessel = _string(head.get("vessel", "suezmax"), "campaign.vessel", where, allow_empty=False)
-    n = _check_int(head.get("vessels_per_case", CampaignSpec.vessels_per_case), "campaign.vessels_per_case", 1,
-                   where)
+    n = _vessels_per_case(head.get("vessels_per_case", CampaignSpec.vessels_per_case), "campaign.vessels_per_case",
+                          where)
     dt = _number(head.get("dt_s", CAMPAIGN_DT_S), "campaign.dt_s", where, positive=True)
     if dt > 10.0:
         raise CampaignFileError(f"{where}: campaign.dt_s: must be at most the 10 s control interval, got {dt!r}")
+    if dt < MIN_DT_S:
+        raise CampaignFileError(f"{where}: campaign.dt_s: must be at least {MIN_DT_S:g} s (MIN_DT_S: "
+                                f"{10.0 / MIN_DT_S:,.0f} steps per 10 s control interval), got {dt!r}")
     chunk = _check_int(head.get("chunk_conditions", 0), "campaign.chunk_conditions", 0, where)
+    if chunk > MAX_CAMPAIGN_TRANSITS:
+        raise CampaignFileError(f"{where}: campaign.chunk_conditions = {chunk:,} exceeds the limit of "
+                                f"{MAX_CAMPAIGN_TRANSITS:,} (MAX_CAMPAIGN_TRANSITS)")
     conditions = _grid(document, where)
+    _check_transits(len(conditions), n, "campaign.vessels_per_case", where)
     randomisation = _section(document, "randomisation", Randomisation, where)
     acceptance = _section(document, "acceptance", Acceptance, where)
     output = _section(document, "output", OutputSettings, where)
@@ -248,6 +267,7 @@ def _grid(document: Mapping[str, Any], where: str) -> tuple[Condition, ...]:
         raise CampaignFileError(f"{where}: grid: expected one or more [[grid]] tables, got {describe(raw)}")
     conditions: list[Condition] = []
     seen: dict[Condition, str] = {}
+    planned = 0
     for k, table in enumerate(tables):
         prefix = f"grid[{k}]." if isinstance(raw, list) else "grid."
         _no_unknown(table, _GRID_KEYS, where, prefix)
@@ -266,6 +286,10 @@ def _grid(document: Mapping[str, Any], where: str) -> tuple[Condition, ...]:
             if not 0.0 <= d < 360.0:
                 raise CampaignFileError(f"{where}: {prefix}wind_from_deg[{j}]: must be in [0, 360) deg, got {d!r}")
         scales = _numbers(table.get("current_scale", [1.0]), f"{prefix}current_scale", where, "")
+        planned += math.prod(len(axis) for axis in (tides, speeds, winds, directions, scales))
+        if planned > MAX_CAMPAIGN_TRANSITS:  # counted before the product is built: each condition is a transit
+            raise CampaignFileError(f"{where}: {prefix[:-1]}: the grid has {planned:,} conditions or more, above "
+                                    f"the limit of {MAX_CAMPAIGN_TRANSITS:,} transits (MAX_CAMPAIGN_TRANSITS)")
         for tide, speed, wind, direction, scale in itertools.product(tides, speeds, winds, directions, scales):
             if tide == "none" and speed != 0.0:
                 raise CampaignFileError(f"{where}: {prefix}current_speed_kn: must be 0 with tide 'none', "
@@ -288,6 +312,8 @@ def _section(document: Mapping[str, Any], name: str, cls: type, where: str) -> A
         field_name = f"{name}.{key}"
         if key == "seed":
             values[key] = _check_int(value, field_name, 0, where)
+            if values[key] > MAX_SEED:
+                raise CampaignFileError(f"{where}: {field_name}: must be at most {MAX_SEED} (MAX_SEED), got {value!r}")
         elif key == "percentiles":
             items = _numbers(value, field_name, where, "%")
             if any(not 0.0 <= p <= 100.0 for p in items):
@@ -301,6 +327,9 @@ def _section(document: Mapping[str, Any], name: str, cls: type, where: str) -> A
 def _check_randomisation(r: Randomisation, where: str) -> None:
     if r.heading_deg >= 90.0:
         raise CampaignFileError(f"{where}: randomisation.heading_deg: must be below 90 deg, got {r.heading_deg!r}")
+    if r.max_reaction_delay_s > MAX_REACTION_DELAY_S:
+        raise CampaignFileError(f"{where}: randomisation.max_reaction_delay_s: must be at most "
+                                f"{MAX_REACTION_DELAY_S:g} s (MAX_REACTION_DELAY_S), got {r.max_reaction_delay_s!r}")
     if r.wind_direction_deg > 180.0:
         raise CampaignFileError(f"{where}: randomisation.wind_direction_deg: must be at most 180 deg, "
                                 f"got {r.wind_direction_deg!r}")
@@ -310,8 +339,9 @@ def _check_output(o: OutputSettings, where: str) -> None:
     if o.track_every_s < 1.0 or abs(o.track_every_s - round(o.track_every_s)) > 1e-9:
         raise CampaignFileError(f"{where}: output.track_every_s: must be a whole number of seconds >= 1 "
                                 f"(tracks are recorded every second), got {o.track_every_s!r}")
-    if o.envelope_bin_m <= 0.0:
-        raise CampaignFileError(f"{where}: output.envelope_bin_m: must be > 0 m, got {o.envelope_bin_m!r}")
+    if o.envelope_bin_m < MIN_ENVELOPE_BIN_M:
+        raise CampaignFileError(f"{where}: output.envelope_bin_m: must be at least {MIN_ENVELOPE_BIN_M:g} m "
+                                f"(MIN_ENVELOPE_BIN_M), got {o.envelope_bin_m!r}")
 
 
 # ------------------------------------------------------------------ value checks
@@ -341,6 +371,20 @@ def _number(value: object, field_name: str, where: str, *, positive: bool) -> fl
     return float(value)
 
 
+def _vessels_per_case(value: object, field_name: str, where: str) -> int:
+    """A vessels-per-case count: an integer in [1, MAX_VESSELS_PER_CASE]."""
+    _check_int(value, field_name, 1, where)
+    return check_count(value, f"{where}: {field_name}", MAX_VESSELS_PER_CASE, CampaignFileError)
+
+
+def _check_transits(conditions: int, vessels_per_case: int, field_name: str, where: str) -> None:
+    """Conditions x vessels per case, the campaign's transits, at most MAX_CAMPAIGN_TRANSITS."""
+    if conditions * vessels_per_case > MAX_CAMPAIGN_TRANSITS:
+        raise CampaignFileError(f"{where}: {field_name}: {conditions:,} conditions x {vessels_per_case:,} vessels per "
+                                f"case = {conditions * vessels_per_case:,} transits, above the limit of "
+                                f"{MAX_CAMPAIGN_TRANSITS:,} (MAX_CAMPAIGN_TRANSITS)")
+
+
 def _check_int(value: object, field_name: str, minimum: int, where: str) -> int:
     if not (isinstance(value, int) and not isinstance(value, bool)) or value < minimum:
         raise CampaignFileError(f"{where}: {field_name}: must be an integer >= {minimum}, got {value!r}")
@@ -365,13 +409,15 @@ def _numbers(value: object, field_name: str, where: str, unit: str) -> list[floa
     """A non-empty list (or a single value) of finite numbers >= 0, without repeats."""
     items = _list(value, field_name, where)
     out: list[float] = []
+    seen: set[float] = set()  # a set: a long list is checked in linear time
     for j, item in enumerate(items):
         if finite_float(item) is None:
             raise CampaignFileError(f"{where}: {field_name}[{j}]: must be a finite number, got {item!r}")
         if item < 0:
             raise CampaignFileError(f"{where}: {field_name}[{j}]: must be >= 0{' ' + unit if unit else ''}, "
                                     f"got {item!r}")
-        if float(item) in out:
+        if float(item) in seen:
             raise CampaignFileError(f"{where}: {field_name}[{j}]: {item!r} is listed twice")
+        seen.add(float(item))
         out.append(float(item))
     return out

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from channels.build_data import RouteSpec, render, route_centerline
+from channels.build_data import ARC_STEP_M, RouteSpec, render, route_centerline
 from channels.errors import NavsimError
+from channels.limits import MAX_GENERATED_CHANNELS, MAX_LINE_POINTS, MAX_SEED, check_count
 
 __all__ = ["GeneratedChannel", "GeneratorSettings", "generate_channels", "is_navigable"]
 
@@ -84,6 +85,14 @@ class GeneratorSettings:
                 raise GeneratorError(f"generator setting {name} must be > 0, got {getattr(self, name)}")
         if self.width_beams[0] * self.ship_beam_m <= self.ship_beam_m:
             raise GeneratorError("generator setting width_beams: channels must be wider than one beam")
+        # the centerline's points, bounded before any is drawn: each bend's arc is sampled every ARC_STEP_M
+        longest_arc_m = self.radius_ship_lengths[1] * self.ship_length_m * math.radians(self.deflection_deg[1])
+        arc_points = longest_arc_m / ARC_STEP_M
+        points = self.n_legs[1] * (arc_points + 2.0)
+        if not (math.isfinite(points) and points <= MAX_LINE_POINTS):
+            raise GeneratorError(f"generator settings n_legs {self.n_legs}, radius_ship_lengths "
+                                 f"{self.radius_ship_lengths} x ship_length_m {self.ship_length_m:g}: a centerline of "
+                                 f"up to {points:,.0f} points, above the limit of {MAX_LINE_POINTS:,}")
 
 
 @dataclass(frozen=True)
@@ -190,8 +199,11 @@ def generate_channels(seed: int, count: int, settings: GeneratorSettings | None 
     settings.check()
     if not (isinstance(count, int) and count >= 1):
         raise GeneratorError(f"count must be a positive integer, got {count!r}")
-    if not (isinstance(seed, int) and seed >= 0):
-        raise GeneratorError(f"seed must be a non-negative integer, got {seed!r}")
+    check_count(count, "count (channels to generate)", MAX_GENERATED_CHANNELS, GeneratorError)
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED):
+        raise GeneratorError(f"seed must be an integer in [0, {MAX_SEED}] (MAX_SEED), got {seed!r}")
+    if max_candidates is not None:
+        check_count(max_candidates, "max_candidates", 100 * MAX_GENERATED_CHANNELS, GeneratorError)
     limit = max_candidates if max_candidates is not None else 100 * count
     out: list[GeneratedChannel] = []
     rejected = 0

@@ -51,3 +51,9 @@ def check_count(value: object, what: str, limit: int, error_cls: type[NavsimErro
 MAX_NPZ_MEMBERS = 1024
 #: decompressed bytes of all members of one NPZ archive together (a two-component grid at MAX_GRID_CELLS, float64)
 MAX_NPZ_TOTAL_BYTES = 2 * MAX_NPZ_MEMBER_BYTES
+#: the narrowest swept-path station bin of a campaign, m (a 50 km channel then has 50,000 bins per run)
+MIN_ENVELOPE_BIN_M = 1.0
+#: the longest pilot reaction delay a campaign may draw, s (60 control steps; practice is seconds to a minute)
+MAX_REACTION_DELAY_S = 600.0
+#: experiences one training iteration collects (a PPO rollout holds them all: ~100 bytes each, ~1 GB at the limit)
+MAX_STEPS_PER_ITERATION = 10_000_000
