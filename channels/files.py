@@ -241,6 +241,10 @@ def read_npz(path: str | os.PathLike[str], fail: Callable[[str], NavsimError], *
                 members = archive.infolist()
                 if len(members) > MAX_NPZ_MEMBERS:
                     raise fail(f"{len(members):,} members, above the limit of {MAX_NPZ_MEMBERS:,} (MAX_NPZ_MEMBERS)")
+                for info in members:  # the declared sizes first: one huge member is named
+                    if info.file_size > max_member_bytes:
+                        raise fail(f"member {info.filename!r} decompresses to {info.file_size:,} bytes, above the "
+                                   f"limit of {max_member_bytes:,} (MAX_NPZ_MEMBER_BYTES)")
                 total = sum(info.file_size for info in members)
                 if total > MAX_NPZ_TOTAL_BYTES:
                     raise fail(f"its members decompress to {total:,} bytes together, above the limit of "
@@ -255,6 +259,8 @@ def read_npz(path: str | os.PathLike[str], fail: Callable[[str], NavsimError], *
                 raise fail("holds a single .npy array, not an NPZ archive")
             with loaded:
                 return {k: loaded[k] for k in loaded.files}
+    except NavsimError:  # fail(...) above (some error classes are ValueErrors too)
+        raise
     except ARCHIVE_ERRORS as exc:
         text = " ".join(f"{type(exc).__name__}: {exc}".split())
         raise fail(f"not a readable NPZ archive ({text if len(text) <= 100 else text[:97] + '...'})") from None

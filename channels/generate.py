@@ -91,8 +91,8 @@ class GeneratorSettings:
         points = self.n_legs[1] * (arc_points + 2.0)
         if not (math.isfinite(points) and points <= MAX_LINE_POINTS):
             raise GeneratorError(f"generator settings n_legs {self.n_legs}, radius_ship_lengths "
-                                 f"{self.radius_ship_lengths} x ship_length_m {self.ship_length_m:g}: a centerline of "
-                                 f"up to {points:,.0f} points, above the limit of {MAX_LINE_POINTS:,}")
+                                 f"{self.radius_ship_lengths} x ship_length_m {self.ship_length_m:g}: up to "
+                                 f"{points:,.0f} centerline points, above {MAX_LINE_POINTS:,} (MAX_LINE_POINTS)")
 
 
 @dataclass(frozen=True)
