@@ -133,7 +133,7 @@ def _validate_run(run: RunConfig) -> None:
 
 def load_run_config(run_dir: Path) -> ResolvedConfig:
     path = run_dir / "config.toml"
-    if not path.is_file():
+    if not (path.exists() or path.is_symlink()):  # anything else there (a FIFO, a device): read_toml names it
         raise RunDirectoryError(f"{run_dir} is not a navsim run directory (no config.toml)")
     doc = read_toml(path, RunDirectoryError, "run configuration file")
     unknown = set(doc) - {"run", "algo_config", "algo"}

@@ -63,6 +63,11 @@ def _file_kind(mode: int) -> str:
     return "a special file"
 
 
+def _a(what: str) -> str:
+    """``what`` with its indefinite article: ``a channel file``, ``an NPZ archive``."""
+    return f"an {what}" if what[:1].lower() in "aeiou" or what.startswith(("NPZ", "SVG", "MP4")) else f"a {what}"
+
+
 def _regular_descriptor(path: Path, what: str, max_bytes: int | None) -> int:
     """A read-only descriptor of the regular file ``path`` (at most ``max_bytes`` bytes); else :class:`_RefusedError`.
 
@@ -75,7 +80,7 @@ def _regular_descriptor(path: Path, what: str, max_bytes: int | None) -> int:
     except FileNotFoundError:
         raise _RefusedError(f"no such {what}") from None
     except IsADirectoryError:
-        raise _RefusedError(f"is a directory, not a {what}") from None
+        raise _RefusedError(f"is a directory, not {_a(what)}") from None
     except PermissionError:
         raise _RefusedError(f"cannot read the {what} (permission denied)") from None
     except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
@@ -84,9 +89,9 @@ def _regular_descriptor(path: Path, what: str, max_bytes: int | None) -> int:
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise _RefusedError(f"is {_file_kind(info.st_mode)}, not a {what}")
+            raise _RefusedError(f"is {_file_kind(info.st_mode)}, not {_a(what)}")
         if max_bytes is not None and info.st_size > max_bytes:
-            raise _RefusedError(f"{info.st_size:,} bytes; a {what} may have at most {max_bytes:,} bytes "
+            raise _RefusedError(f"{info.st_size:,} bytes; {_a(what)} may have at most {max_bytes:,} bytes "
                            "(MAX_INPUT_FILE_BYTES)")
         if hasattr(os, "set_blocking"):
             os.set_blocking(fd, True)
@@ -130,12 +135,12 @@ def read_bytes(path: str | os.PathLike[str], error_cls: type[NavsimError], what:
             data = handle.read(max_bytes + 1)  # a file that grew since the check is still cut at the limit
     except OSError as exc:
         if isinstance(exc, IsADirectoryError):
-            raise error_cls(f"{path}: is a directory, not a {what}") from None
+            raise error_cls(f"{path}: is a directory, not {_a(what)}") from None
         raise error_cls(f"{path}: cannot read the {what} ({exc.strerror or type(exc).__name__})") from None
     finally:
         os.close(fd)
     if len(data) > max_bytes:
-        raise error_cls(f"{path}: more than {max_bytes:,} bytes; a {what} may have at most {max_bytes:,} bytes "
+        raise error_cls(f"{path}: more than {max_bytes:,} bytes; {_a(what)} may have at most {max_bytes:,} bytes "
                         "(MAX_INPUT_FILE_BYTES)")
     return data
 
