@@ -56,3 +56,15 @@ MAX_SUBSTEPS_PER_INTERVAL = 1_000_000
 GRID_RESOLUTION_RANGE_M = (1.0, 1000.0)
 #: the largest grid margin beyond a channel, m (a ship that strays 50 km off the channel is no longer in it)
 MAX_GRID_MARGIN_M = 50_000.0
+
+# --- h2 bounds
+#: members of one NPZ archive (navsim's own have at most about 20)
+MAX_NPZ_MEMBERS = 1024
+#: decompressed bytes of all members of one NPZ archive together (a two-component grid at MAX_GRID_CELLS, float64)
+MAX_NPZ_TOTAL_BYTES = 2 * MAX_NPZ_MEMBER_BYTES
+#: the narrowest swept-path station bin of a campaign, m (a 50 km channel then has 50,000 bins per run)
+MIN_ENVELOPE_BIN_M = 1.0
+#: the longest pilot reaction delay a campaign may draw, s (60 control steps; practice is seconds to a minute)
+MAX_REACTION_DELAY_S = 600.0
+#: experiences one training iteration collects (a PPO rollout holds them all: ~100 bytes each, ~1 GB at the limit)
+MAX_STEPS_PER_ITERATION = 10_000_000
