@@ -68,13 +68,14 @@ def show_command(channel_name: str, scenario_name: str | None, scenario_file: Pa
     --scenario also its current vectors (the synthetic flood/ebb pattern) and wind arrow."""
     from navsim.files import atomic_path, atomic_write_text, check_not_input, check_output_file
     from paper_figures.channel_plot import channel_figure
+    from paper_figures.style import image_output
 
     if scenario_file is not None and scenario_name is None:
         raise click.UsageError("--scenario-file needs --scenario NAME")
     channel = load_channel(channel_name)
     scenario = get_scenario(scenario_name, file=scenario_file) if scenario_name else None
     output = output or Path(f"{channel.name}.png")
-    fmt = figure_format(output)  # a named error for an unknown format, before anything is drawn
+    output, fmt = image_output(output)  # a named error for an unknown format, before anything is drawn
     inputs = [channel.path, scenario_file] + ([scenario_name] if scenario_name and scenario_name.endswith(".toml")
                                               else [])
     for path, what in ((output, "figure"), (geojson, "GeoJSON file"), (geojson_local, "GeoJSON file")):
@@ -90,21 +91,6 @@ def show_command(channel_name: str, scenario_name: str | None, scenario_file: Pa
     for path, document in documents:
         atomic_write_text(path, json.dumps(document, indent=1))
         click.echo(f"wrote {path} ({document['properties']['coordinates'].split(';')[0]})")
-
-
-def figure_format(path: Path) -> str:
-    """The image format matplotlib writes for ``path``'s extension; a NavsimError naming the known ones."""
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    from channels.errors import NavsimError
-
-    known = FigureCanvasBase.get_supported_filetypes()
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in known:
-        what = f"extension {path.suffix!r} is not an image format matplotlib writes" if path.suffix else \
-            "no extension to choose the image format by"
-        raise NavsimError(f"{path}: {what}; use one of {', '.join('.' + k for k in sorted(known))}")
-    return fmt
 
 
 @channels.command("import")

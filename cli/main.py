@@ -53,6 +53,14 @@ def _with_options(options):
     return decorate
 
 
+def _check_plot(plot_path: str | None) -> None:
+    """A named error for a plot path matplotlib cannot write, before any work."""
+    if plot_path:
+        from paper_figures.style import image_output
+
+        image_output(plot_path)
+
+
 def _print_result(result, as_json: bool, keys: list[str]) -> None:
     data = result.to_json_dict()
     if as_json:
@@ -71,6 +79,7 @@ def turning_circle_cmd(vessel, speed_kn, depth, dt, as_json, plot_path, rudder):
     """Turning circle: advance, transfer, tactical diameter, steady speed ratio."""
     from navsim.maneuvers import turning_circle
 
+    _check_plot(plot_path)
     result = turning_circle(vessel, speed_kn=speed_kn, rudder_deg=rudder, depth_m=_depth(depth), dt=dt)
     if plot_path:
         from paper_figures.maneuver_plot import plot_turning_circle
@@ -89,6 +98,7 @@ def zigzag_cmd(vessel, speed_kn, depth, dt, as_json, plot_path, angle):
     """Zig-zag 10/10 or 20/20: first and second overshoot angles."""
     from navsim.maneuvers import zigzag
 
+    _check_plot(plot_path)
     result = zigzag(vessel, angle_deg=float(angle), speed_kn=speed_kn, depth_m=_depth(depth), dt=dt)
     if plot_path:
         from paper_figures.maneuver_plot import plot_zigzag
@@ -226,6 +236,7 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
     """Pilots (training runs RUN_DIR... and shipped --pilot NAME...; their latest checkpoints) and the LOS autopilot
     on a fixed, seeded suite of unseen channels (20 generated, Porto Sudeste, the s-curve) in and beyond the paper's
     conditions; full channel, dt = 0.1 s."""
+    _check_plot(plot_path)
     from algorithms.autopilot import Autopilot, AutopilotConfig
     from algorithms.runner import load_policy
     from cli.pilots import policy_source
@@ -309,6 +320,7 @@ def simulate_cmd(out_path, duration, current_kn, current_towards, wind_kn, wind_
     from navsim.demo import run_demo
     from paper_figures.demo_plot import plot_demo_tracks
 
+    _check_plot(out_path)
     result = run_demo(duration_s=duration, current_kn=current_kn, current_towards_deg=current_towards,
                       wind_kn=wind_kn, wind_from_deg=wind_from)
     if out_path:

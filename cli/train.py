@@ -169,7 +169,10 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     from navsim.evaluation import evaluate_policy
     from navsim.files import atomic_write_text
     from navsim.vessels import load_vessel
+    from paper_figures.style import image_output
 
+    if plot_path:
+        image_output(plot_path)  # a named error for a plot matplotlib cannot write, before any transit
     source = policy_source(run_dir, pilot, checkpoint)
     learner, resolved = source.learner, source.resolved
     physics = source.physics(sets)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from navsim.files import atomic_path
+from navsim.errors import NavsimError
+from navsim.files import atomic_path, check_output_file
 
 STYLE = {
     "figure.dpi": 110,
@@ -19,6 +22,22 @@ STYLE = {
     "font.size": 9,
     "legend.fontsize": 8,
 }
+
+
+def image_output(path: str | Path, what: str = "figure") -> tuple[Path, str]:
+    """``path`` and the image format matplotlib writes for its extension, checked before anything is drawn: a
+    NavsimError for an unknown extension or for an existing path that is not a regular file."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    path = Path(path)
+    known = FigureCanvasBase.get_supported_filetypes()
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in known:
+        problem = f"extension {path.suffix!r} is not an image format matplotlib writes" if path.suffix else \
+            "no extension to choose the image format by"
+        raise NavsimError(f"{path}: {problem}; use one of {', '.join('.' + k for k in sorted(known))}")
+    check_output_file(path, what)
+    return path, fmt
 
 
 def new_figure(width_in: float = 7.0, height_in: float = 5.0):

@@ -663,3 +663,18 @@ def test_clearing_keeps_the_lock_and_the_marker_and_follows_no_link(tmp_path):
     assert not (out / "metrics.csv").is_symlink() and (out / "checkpoints").is_symlink()
     assert [p.name for p in kept] == ["checkpoints"]
     assert (out / ".navsim.lock").exists() and (out / MARKER_NAME).exists()
+
+
+@pytest.mark.parametrize("args", [
+    ("maneuver", "turning-circle", "--plot", "{out}"),
+    ("maneuver", "zigzag", "--plot", "{out}"),
+    ("simulate", "--out", "{out}"),
+    ("evaluate", "--pilot", "general", "--channel", "straight", "--scenarios", "calm", "--plot", "{out}"),
+    ("bench", "generalization", "--plot", "{out}"),
+], ids=["turning-circle", "zigzag", "simulate", "evaluate", "bench-generalization"])
+def test_a_plot_matplotlib_cannot_write_is_refused_before_any_work(tmp_path, monkeypatch, args):
+    monkeypatch.chdir(tmp_path)
+    before = tree(tmp_path)
+    result = invoke(*[a.format(out=tmp_path / "tracks.docx") for a in args])
+    assert_one_line_error(result, "tracks.docx", "not an image format matplotlib writes")
+    assert tree(tmp_path) == before
