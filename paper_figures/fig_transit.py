@@ -18,6 +18,7 @@ from paper_figures.data_io import read_npz, read_table, write_npz, write_table
 from paper_figures.fig_channel import channel_arrays, channel_from_arrays, sample_current, saved_sampler
 from paper_figures.fig_training import _wrap
 from paper_figures.style import SHIP_COLOURS, figure_grid, save_figure
+from paper_figures.transits import succeeded
 
 SIZES = {"fig16": (12.0, 7.0), "fig17": (8.5, 4.4), "fig18": (8.5, 6.4), "fig19": (8.5, 4.4), "fig20": (8.5, 4.4),
          "fig21": (12.0, 7.0), "fig22": (12.0, 7.0), "fig23": (9.5, 5.2)}
@@ -362,7 +363,7 @@ def fig23_margin_distance_unseen(ctx: FigureContext) -> FigureOutput:
         columns["min_dist_m"] += d.tolist()
         outcome[name] = _summary_text(transits.summary(name))
     beam = float(ctx.vessel.beam_m)
-    reached = sum(transits.summary(n)["reason"] == "channel_end" for n in ctx.profile.unseen_scenarios)
+    reached = sum(succeeded(transits.summary(n)) for n in ctx.profile.unseen_scenarios)
     caption = (f"Distance to the margins in the {len(ctx.profile.unseen_scenarios)} scenarios not seen in training "
                f"(paper Fig. 23): {reached} of {len(ctx.profile.unseen_scenarios)} reach the channel end. "
                f"{_policy_caption(ctx)}")

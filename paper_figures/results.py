@@ -38,6 +38,7 @@ from paper_figures.seed_stats import (
     sustained_time,
 )
 from paper_figures.style import algo_label
+from paper_figures.transits import succeeded
 
 MISSING = "not available"
 #: paper IV-D: 6e6 experiences in less than 1 h 30 min on 48 cores
@@ -186,7 +187,7 @@ def _transit(ctx: FigureContext):
 
 
 def _incomplete(summary: dict) -> str:
-    if summary["reason"] == "channel_end":
+    if succeeded(summary):
         return ""
     return (f" (the transit did not reach the channel end: {summary['reason'].replace('_', ' ')} at "
             f"{summary['fraction_reached']:.0%} of the channel, so only the part sailed counts)")
@@ -205,7 +206,7 @@ def claim_min_distance(ctx: FigureContext) -> Claim:
     beam = float(ctx.vessel.beam_m)
     low, at = float(s["min_margin_distance_m"]), float(s["min_margin_at_t_s"])
     ours = f"{low:.1f} m ({low / beam:.2f} beam) at t = {at:.0f} s{_incomplete(s)}"
-    if s["reason"] != "channel_end":
+    if not succeeded(s):
         verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}"
     elif low >= SAFE_MARGIN_BEAMS * beam:
         verdict = (f"{AGREES} with the acceptance criterion (>= {SAFE_MARGIN_BEAMS:g} beam = "
@@ -228,10 +229,10 @@ def claim_drift(ctx: FigureContext) -> Claim:
     s = transits.summary(name)
     drift = float(s["max_drift_deg"])
     ours = f"max |drift| {drift:.2f} deg{_incomplete(s)}"
-    verdict = AGREES if drift < PAPER_DRIFT_LIMIT_DEG and s["reason"] == "channel_end" else DIFFERS
+    verdict = AGREES if drift < PAPER_DRIFT_LIMIT_DEG and succeeded(s) else DIFFERS
     if drift >= PAPER_DRIFT_LIMIT_DEG:
         verdict += f": {drift:.2f} deg >= {PAPER_DRIFT_LIMIT_DEG:g} deg"
-    elif s["reason"] != "channel_end":
+    elif not succeeded(s):
         verdict += ": below the limit, but over an incomplete transit"
     return Claim(title, paper, ours, verdict, transits.policy_label, figures)
 
@@ -249,7 +250,7 @@ def claim_unseen(ctx: FigureContext) -> Claim:
     parts, both = [], 0
     for name in names:
         s = transits.summary(name)
-        end = s["reason"] == "channel_end"
+        end = succeeded(s)
         margin = float(s["min_margin_distance_m"])
         ok = end and margin >= safe
         both += ok
@@ -306,7 +307,7 @@ def claim_sog(ctx: FigureContext) -> Claim:
     ours = f"{lo:.2f}-{hi:.2f} m/s{_incomplete(s)}"
     close = abs(lo - lo_p) <= SOG_TOLERANCE_MPS and abs(hi - hi_p) <= SOG_TOLERANCE_MPS
     rule = f"(rule: both ends within {SOG_TOLERANCE_MPS} m/s)"
-    verdict = f"{AGREES} {rule}" if close and s["reason"] == "channel_end" else \
+    verdict = f"{AGREES} {rule}" if close and succeeded(s) else \
         f"{DIFFERS}: {lo - lo_p:+.2f} / {hi - hi_p:+.2f} m/s at the ends {rule}"
     return Claim(title, paper, ours, verdict, transits.policy_label, figures)
 
@@ -327,7 +328,7 @@ def claim_rudder(ctx: FigureContext) -> Claim:
             f"{interval:.0f} s), mean |rudder| {float(s['mean_abs_rudder_deg']):.1f} deg{_incomplete(s)}")
     low, high = RUDDER_CHANGES_PER_MIN
     rule = f"(typical pilot practice, our assumption: fewer than ~{low:g}-{high:g} commands per minute)"
-    if s["reason"] != "channel_end":
+    if not succeeded(s):
         verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}, no full maneuver to judge {rule}"
     elif per_min <= low:
         verdict = f"{AGREES} {rule}"

@@ -21,11 +21,17 @@ import numpy as np
 
 from channels.errors import NavsimError
 from channels.files import read_text
+from navsim.evaluation import transit_success
 from navsim.files import atomic_write_text
 from navsim.timing import EVAL_DT_S
 
 STEM = "evaluation"
 _COLUMNS_KEY = "columns"
+
+
+def succeeded(summary: dict[str, Any]) -> bool:
+    """:func:`navsim.evaluation.transit_success` of a saved transit summary."""
+    return transit_success(summary["reason"], bool(summary.get("collided")), summary.get("min_ukc_m"))
 
 
 class TransitError(NavsimError):
