@@ -187,6 +187,15 @@ def _one(seed: int, index: int, settings: GeneratorSettings) -> GeneratedChannel
                             is_navigable(radii, width, settings))
 
 
+def check_request(seed: int, count: int) -> None:
+    """A GeneratorError unless ``seed`` is in [0, MAX_SEED] and ``count`` in [1, MAX_GENERATED_CHANNELS]."""
+    if not (isinstance(count, int) and count >= 1):
+        raise GeneratorError(f"count must be a positive integer, got {count!r}")
+    check_count(count, "count (channels to generate)", MAX_GENERATED_CHANNELS, GeneratorError)
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED):
+        raise GeneratorError(f"seed must be an integer in [0, {MAX_SEED}] (MAX_SEED), got {seed!r}")
+
+
 def generate_channels(seed: int, count: int, settings: GeneratorSettings | None = None, *,
                       navigable_only: bool = True, max_candidates: int | None = None
                       ) -> tuple[list[GeneratedChannel], int]:
@@ -197,11 +206,7 @@ def generate_channels(seed: int, count: int, settings: GeneratorSettings | None 
     """
     settings = settings or GeneratorSettings()
     settings.check()
-    if not (isinstance(count, int) and count >= 1):
-        raise GeneratorError(f"count must be a positive integer, got {count!r}")
-    check_count(count, "count (channels to generate)", MAX_GENERATED_CHANNELS, GeneratorError)
-    if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED):
-        raise GeneratorError(f"seed must be an integer in [0, {MAX_SEED}] (MAX_SEED), got {seed!r}")
+    check_request(seed, count)
     if max_candidates is not None:
         check_count(max_candidates, "max_candidates", 100 * MAX_GENERATED_CHANNELS, GeneratorError)
     limit = max_candidates if max_candidates is not None else 100 * count

@@ -176,11 +176,12 @@ def import_field_command(grid: Path, channel_name: str, out: Path, variables: st
 def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_unnavigable: bool) -> None:
     """Write COUNT random channel files (2-6 legs, 10-90 deg bends, 3-15 ship lengths radius, 3.5-6 beams wide,
     synthetic tide), each valid for `navsim channels check`; navigable ones only unless told otherwise."""
-    from channels.generate import GeneratorSettings, generate_channels
+    from channels.generate import GeneratorSettings, check_request, generate_channels
     from navsim.files import atomic_write_text, write_failed, write_marker
     from navsim.maneuvers import steady_turning_radius_m
     from navsim.vessels import load_vessel
 
+    check_request(seed, count)  # the count and seed before the turning-circle simulation
     check_generated_dir(out_dir)  # before any work: a directory navsim did not make is never written into
     ship = load_vessel(vessel)
     radius = steady_turning_radius_m(vessel)

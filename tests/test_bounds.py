@@ -551,8 +551,14 @@ def test_long_grid_lists_are_checked_in_linear_time() -> None:
 
 
 # ------------------------------------------------------------------ channels generate
-def test_generate_count_is_bounded_before_generating(tmp_path: Path, runner: CliRunner) -> None:
+def test_generate_count_is_bounded_before_generating(tmp_path: Path, runner: CliRunner, monkeypatch) -> None:
     """Reproducer 8: `channels generate --count 1000000000` started allocating."""
+    import navsim.maneuvers
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("the turning circle was simulated before the count was checked")
+
+    monkeypatch.setattr(navsim.maneuvers, "steady_turning_radius_m", no_simulation)
     with memory_cap(), no_hang(20):
         result = runner.invoke(cli, ["channels", "generate", "--count", "1000000000", "--out", str(tmp_path / "g")])
     assert_one_line_error(result, "count", f"{MAX_GENERATED_CHANNELS:,}")
