@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from algorithms.base import Learner, RunConfig
+from algorithms.common.processes import ignore_interrupts
 from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
 
@@ -76,6 +77,7 @@ def snapshot(state: dict[str, Any]) -> dict[str, Any]:
 
 def _evaluator_main(resolved: ResolvedConfig, inbox, outbox) -> None:
     """The evaluation process: build the learner once, then evaluate every policy snapshot it is sent."""
+    ignore_interrupts()
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
 

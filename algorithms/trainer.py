@@ -114,6 +114,12 @@ class TrainResult:
     interrupted: bool = False
     last_eval_fraction: float = math.nan
     metrics_path: Path = field(default=Path())
+    #: an interrupted call: the iteration of checkpoints/latest.pt, the one a resume continues from (None: no
+    #: checkpoint yet, a resume starts the run again from its first iteration)
+    resume_iteration: int | None = None
+    #: an interrupted call: whether the run directory holds a run to resume (False: interrupted before its
+    #: config.toml was written; the command can be given again)
+    resumable: bool = True
 
 
 def metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
@@ -185,8 +191,43 @@ def _progress(total: int, initial: int):
     return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt  # SIGTERM stops a run the way Ctrl-C does: with a checkpoint
+#: the signals that stop a run: Ctrl-C, ``kill`` (SIGTERM) and a closed terminal
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+class StopRequest:
+    """The signal handlers of one training call (a context manager; installed only in the main thread).
+
+    While ``graceful`` (the iterations), the first signal only asks the loop to stop at the next iteration
+    boundary, so the checkpoint holds a state an uninterrupted run passes through (exact resume); a second one,
+    and any signal while not ``graceful`` (start-up, the final evaluation), raises KeyboardInterrupt at once.
+    """
+
+    def __init__(self) -> None:
+        self.graceful = False
+        self.requested: int | None = None  # the signal that asked for a stop
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopRequest:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {sig: signal.signal(sig, self._handle) for sig in STOP_SIGNALS}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.graceful and self.requested is None:
+            self.requested = signum
+            # os.write, not print: a handler may run in the middle of another write to stderr
+            os.write(2, f"\nsignal {signum}: stopping after the current iteration (signal again to stop at once; the "
+                        f"resume then starts from the last checkpoint)\n".encode())
+            return
+        raise KeyboardInterrupt(f"signal {signum}")
 
 
 class Trainer:
@@ -221,52 +262,86 @@ class Trainer:
         self._evaluator: BackgroundEvaluator | None = None
         #: metrics rows not written yet: the row of an evaluation in flight and those after it
         self._rows: collections.deque[dict[str, Any]] = collections.deque()
+        self._saved_at: int | None = None  # the iteration of checkpoints/latest.pt on disk (None: none yet)
+        self._started = False  # start() or resume() has returned: the directory holds this run
+        self._iterations_this_call = 0
 
     # ------------------------------------------------------------------ the call
     def run(self, *, force: bool = False, resume: bool = False) -> TrainResult:
-        """Start (or with ``resume``, continue) the run and train until its step budget or an interruption."""
-        if resume:
-            self.resume()
-        else:
-            self.start(force=force)
-        self._open_outputs()
-        interrupted = False
-        previous_sigterm = signal.getsignal(signal.SIGTERM)
-        signal.signal(signal.SIGTERM, _interrupt)
+        """Start (or with ``resume``, continue) the run and train until its step budget or an interruption.
+
+        Signals (:class:`StopRequest`): during the iterations the first one stops the run at the next iteration
+        boundary with a checkpoint of that state; a second one stops at once and keeps the last checkpoint (the
+        resume repeats the iterations after it, as after kill -9). During start-up and the final evaluation a
+        signal stops at once: nothing after the last checkpoint is lost but the final evaluation, which the resume
+        runs."""
+        with StopRequest() as stop:
+            try:
+                if resume:
+                    self.resume()
+                else:
+                    self.start(force=force)
+            except KeyboardInterrupt:
+                return self._result(interrupted=True)
+            self._started = True
+            return self._run(stop)
+
+    def _result(self, *, interrupted: bool) -> TrainResult:
+        s = self.state
+        return TrainResult(self.out, int(s.iteration), int(s.env_steps), float(s.wall_s), interrupted,
+                           float(s.last_eval), self.metrics_path, resume_iteration=self._saved_at,
+                           resumable=self._started)
+
+    def _run(self, stop: StopRequest) -> TrainResult:
         start = time.perf_counter() - float(self.state.wall_s)
+        self._iterations_this_call = 0
+        stopped = consistent = False  # consistent: the learner is at an iteration boundary, set up
         try:
+            self._open_outputs()
             self.learner.setup(self.factory)
             if use_background_eval(self.run_cfg, self.learner):
                 self._evaluator = BackgroundEvaluator(self.resolved)
-            interrupted = self._loop(start)
-        except KeyboardInterrupt:
-            interrupted = True
+            stop.graceful = True
+            stopped = self._loop(start, stop)
+            consistent = True
+        except KeyboardInterrupt:  # a second signal, or one during start-up: keep the checkpoint on disk
+            stopped, consistent = True, False
         except NavsimError:
             # a learner failure (e.g. a lost Ray replay shard): leave a checkpoint to resume from, then report it
-            self._finish_evaluations()
-            self._metrics_file.close()
-            self.save_checkpoint("latest")
+            # (where this call did iterations; else the one on disk, if any, is the run's latest state)
+            if self._metrics_file is not None and not self._metrics_file.closed:
+                self._finish_evaluations(wait=False)
+                self._metrics_file.close()
+            if self._iterations_this_call:
+                self.save_checkpoint("latest")
             self.learner.close()
             raise
         finally:
-            signal.signal(signal.SIGTERM, previous_sigterm)
-            if not self._metrics_file.closed:
-                self._finish_evaluations()
+            if self._metrics_file is not None and not self._metrics_file.closed:
+                complete = self._finish_evaluations(wait=consistent)
+                consistent = consistent and complete
             self._close_outputs()
-        self.save_checkpoint("latest")
-        if not interrupted:
-            self.finish()
-        self.learner.close()
-        s = self.state
-        return TrainResult(self.out, int(s.iteration), int(s.env_steps), float(s.wall_s), interrupted,
-                           float(s.last_eval), self.metrics_path)
+        try:
+            if consistent:
+                self.save_checkpoint("latest")
+            stopped = stopped or stop.requested is not None
+            stop.graceful = False
+            if not stopped:
+                self.finish()
+        except KeyboardInterrupt:
+            stopped = True
+        finally:
+            self.learner.close()
+        return self._result(interrupted=stopped)
 
-    def _loop(self, start: float) -> bool:
-        """Iterate until the step budget; True when stopped early by ``stop_after_iterations``."""
+    def _loop(self, start: float, stop: StopRequest | None = None) -> bool:
+        """Iterate until the step budget; True when stopped early (``stop_after_iterations``, or a signal's
+        stop request, seen at an iteration boundary)."""
         run = self.run_cfg
-        iterations_this_call = 0
         checkpoint_due_at: int | None = None
         while self.state.env_steps < run.steps:
+            if stop is not None and stop.requested is not None:
+                return True
             row = self.iterate(start)
             self._collect_evaluation(block=False)
             if self.state.iteration % run.eval_every_iterations == 0:
@@ -277,15 +352,15 @@ class Trainer:
                     self._submit_evaluation(row)
             self._rows.append(row)
             self._write_rows()
-            iterations_this_call += 1
+            self._iterations_this_call += 1
             if self.state.iteration % run.checkpoint_every_iterations == 0:
                 checkpoint_due_at = self.state.iteration
             if checkpoint_due_at is not None and self._checkpoint_now(checkpoint_due_at):
                 self.save_checkpoint("latest")
                 checkpoint_due_at = None
-            if self.stop_after_iterations is not None and iterations_this_call >= self.stop_after_iterations:
+            if self.stop_after_iterations is not None and self._iterations_this_call >= self.stop_after_iterations:
                 return True
-        return False
+        return stop is not None and stop.requested is not None
 
     # ------------------------------------------------------------------ setup
     def start(self, *, force: bool) -> None:
@@ -299,11 +374,18 @@ class Trainer:
     def resume(self) -> None:
         """Restore the learner and the state from checkpoints/latest.pt; drop the metrics rows after it."""
         path = self.checkpoint_path("latest")
+        if not path.exists() and not path.is_symlink():
+            # stopped before its first checkpoint (a signal during start-up, a crash): nothing was kept, so the run
+            # starts again from its first iteration, which is where an uninterrupted run passes through too
+            print(f"{path} does not exist yet: the run starts again from its first iteration", file=sys.stderr)
+            truncate_metrics(self.metrics_path, 0)
+            return
         data = load_checkpoint(path)
         if data["algo"] != self.resolved.algo:
             raise CheckpointError(f"{path} is for {data['algo']!r}, not {self.resolved.algo!r}")
         restore_learner(self.learner, data, path, for_resume=True)
         self.state = TrainerState.from_dict(data["driver"])
+        self._saved_at = int(self.state.iteration)
         truncate_metrics(self.metrics_path, int(self.state.iteration))
 
     def _open_outputs(self) -> None:
@@ -322,7 +404,8 @@ class Trainer:
         self._bar = None if self.quiet else _progress(self.run_cfg.steps, int(self.state.env_steps))
 
     def _close_outputs(self) -> None:
-        self._metrics_file.close()
+        if self._metrics_file is not None:
+            self._metrics_file.close()
         if self._bar is not None:
             self._bar.close()
         if self._tb is not None:
@@ -417,21 +500,28 @@ class Trainer:
         learner.load_policy_state(policy)
         return evaluate_fractions(learner, self.run_cfg)
 
-    def _finish_evaluations(self) -> None:
-        """At the end of a call: wait for the evaluation in flight (an interrupt or a failure of the evaluation
-        leaves its row without the evaluation columns), write every held row, stop the process."""
+    def _finish_evaluations(self, *, wait: bool = True) -> bool:
+        """At the end of a call: wait for the evaluation in flight (``wait``; an interrupt or a failure of the
+        evaluation, or not waiting, leaves its row without the evaluation columns), write every held row, stop the
+        process. True when no evaluation was left out."""
+        complete = True
         if self._evaluator is not None:
-            try:
-                self._collect_evaluation(block=True)
-            except KeyboardInterrupt:
-                print("interrupted while the last background evaluation ran: its metrics row has no evaluation",
-                      file=sys.stderr)
+            if not wait:
+                complete = self._evaluator.pending is None
+            else:
+                try:
+                    self._collect_evaluation(block=True)
+                except KeyboardInterrupt:
+                    complete = False
+                    print("interrupted while the last background evaluation ran: its metrics row has no evaluation",
+                          file=sys.stderr)
             if self._evaluator is not None:
                 self._evaluator.close()
                 self._evaluator = None
         for row in self._rows:
             row.pop("_eval_pending", None)
         self._write_rows()
+        return complete
 
     def _write_rows(self) -> None:
         while self._rows and not self._rows[0].get("_eval_pending"):
@@ -462,6 +552,8 @@ class Trainer:
         if job is None:
             save_checkpoint(self.checkpoint_path(name), self.learner, self.state.to_dict(), self.resolved,
                             policy_only=name != "latest")
+            if name == "latest":
+                self._saved_at = int(self.state.iteration)
             return
         s = self.state
         driver = {**job.driver, "last_eval": s.last_eval,

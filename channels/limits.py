@@ -44,3 +44,7 @@ def check_count(value: object, what: str, limit: int, error_cls: type[NavsimErro
     if number > limit:
         raise error_cls(f"{what} = {number:,} exceeds the limit of {limit:,}")
     return number
+# --- checkpoint inputs (issue 27, exact resume and checkpoint checks)
+#: a checkpoint's counters (iterations, experiences, updates, ...): float64 counts exactly up to here, and no run
+#: comes near it (the paper's budget is 6e6 experiences)
+MAX_CHECKPOINT_COUNTER = 2**53

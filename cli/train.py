@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from channels.errors import NavsimError
-from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
+from cli.errors import INTERRUPTED_EXIT_CODE, interrupts_as_keyboard_interrupt, reports_errors
 
 
 def _parse_sets(values: tuple[str, ...]) -> dict[str, str]:
@@ -111,15 +111,39 @@ def train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out,
         overrides = {"scenarios": scenarios, "channel": channel, "vessel": vessel, "steps": steps, "seed": seed}
         resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
         target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    with interrupts_as_keyboard_interrupt():
-        result = run_training(resolved, target, force=force, resume=bool(resume_dir),
-                              command=None if resume_dir else _command_line(click.get_current_context()))
+    try:
+        with interrupts_as_keyboard_interrupt():
+            result = run_training(resolved, target, force=force, resume=bool(resume_dir),
+                                  command=None if resume_dir else _command_line(click.get_current_context()))
+    except KeyboardInterrupt:  # before the trainer took the signals over: the lock, building the learner
+        if resume_dir:
+            click.echo(f"interrupted before the run continued: {target} is as it was; resume with: navsim train "
+                       f"--resume {target}", err=True)
+        else:
+            click.echo("interrupted before the run started: nothing was written; give the same command again",
+                       err=True)
+        sys.exit(INTERRUPTED_EXIT_CODE)
     if result.interrupted:
-        click.echo(f"interrupted after {result.iterations} iterations, {result.env_steps:,} env steps: checkpoint "
-                   f"saved in {result.run_dir}; resume with: navsim train --resume {result.run_dir}", err=True)
-        sys.exit(130)
+        click.echo(_interrupted_line(result), err=True)
+        sys.exit(INTERRUPTED_EXIT_CODE)
     click.echo(f"finished: {result.iterations} iterations, {result.env_steps:,} env steps in {result.wall_s:.1f} s; "
                f"last eval fraction {result.last_eval_fraction:.3f}; run directory {result.run_dir}")
+
+
+def _interrupted_line(result) -> str:
+    """What an interrupted ``train`` says: what was kept and the command that continues it."""
+    where = result.run_dir
+    if not result.resumable:
+        return (f"interrupted while {where} was being prepared: nothing to resume; give the same command again")
+    resume = f"resume with: navsim train --resume {where}"
+    if result.resume_iteration is None:
+        return (f"interrupted after {result.iterations} iterations, before the first checkpoint: nothing to keep; "
+                f"{resume} (it starts the run again from its first iteration)")
+    if result.resume_iteration != result.iterations:
+        return (f"interrupted after {result.iterations} iterations: the last checkpoint in {where} is at iteration "
+                f"{result.resume_iteration} (the resume repeats the iterations after it); {resume}")
+    return (f"interrupted after {result.iterations} iterations, {result.env_steps:,} env steps: checkpoint saved in "
+            f"{where}; {resume}")
 
 
 def _check_same_vessel(given: str, run_vessel: str, run_dir: str) -> None:

@@ -245,6 +245,10 @@ def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, 
     """Entry point of an actor process (spawned: Taichi is initialised here, never inherited)."""
     import os
 
+    from algorithms.common.processes import ignore_interrupts
+
+    ignore_interrupts()
+
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
 

@@ -1,0 +1,12 @@
+"""Helper processes of a training run (Ape-X actors, the background evaluator): their signal policy."""
+
+from __future__ import annotations
+
+import signal
+
+
+def ignore_interrupts() -> None:
+    """In a helper process: ignore Ctrl-C (a terminal sends it to the whole process group). The training
+    process decides when to stop (at an iteration boundary, which may still wait for a helper's work) and stops
+    its helpers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
