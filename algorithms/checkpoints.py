@@ -9,12 +9,15 @@ run's resolved settings.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from algorithms.base import Learner, NoPolicyExportError
 from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
+from channels.limits import MAX_CHECKPOINT_COUNTER
 
 #: 2: tensors and plain data only, read with torch.load(weights_only=True) (algorithms.common.checkpoint_codec);
 #: 1: pickled numpy / scikit-learn objects (earlier releases), refused: convert with CONVERT_COMMAND
@@ -24,6 +27,117 @@ CONVERT_COMMAND = "python -m algorithms.convert_checkpoint OLD.pt NEW.pt --trust
 
 class CheckpointError(NavsimError):
     pass
+
+
+#: keys of a learner state that hold no weights: recorded experience, environment snapshots, a generation's
+#: results so far (NaN until sailed), RNG states. Everything else that is a float tensor or array is a weight
+#: (networks, optimiser moments, a Q table, fitted trees, gains) and must be finite.
+NOT_WEIGHTS = frozenset({"replay", "dataset", "environment", "actors", "generation", "rng", "torch_rng"})
+#: counters of the learners' states (top level, or in a ``counters`` / ``search`` entry): whole numbers >= 0
+COUNTER_KEYS = frozenset({"env_steps", "updates", "trained_samples", "last_target_at", "target_updates",
+                          "actor_restarts", "iterations", "gradient_steps", "round", "candidates_evaluated",
+                          "generation", "num_timesteps", "n_updates"})
+#: fractional counters (Ape-X's gradient steps owed): finite numbers >= 0
+FRACTIONAL_COUNTER_KEYS = frozenset({"owed_updates"})
+#: the driver entry's counts (:class:`algorithms.trainer.TrainerState`); ``adopted_at_env_steps`` once set
+_DRIVER_COUNTS = ("iteration", "env_steps", "episodes")
+
+
+def _float_arrays(obj: Any, where: str) -> Iterator[tuple[str, Any]]:
+    """(path, value) of every float tensor / array in ``obj``, outside the :data:`NOT_WEIGHTS` keys."""
+    import numpy as np
+    import torch
+
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            if key not in NOT_WEIGHTS:
+                yield from _float_arrays(value, f"{where}[{key!r}]")
+    elif isinstance(obj, (list, tuple)):
+        for i, value in enumerate(obj):
+            yield from _float_arrays(value, f"{where}[{i}]")
+    elif isinstance(obj, torch.Tensor) and (obj.is_floating_point() or obj.is_complex()):
+        yield where, obj
+    elif isinstance(obj, np.ndarray) and obj.dtype.kind in "fc":
+        yield where, obj
+
+
+def check_finite_weights(state: Any, path: Path | str, where: str = "policy",
+                         error_cls: type[NavsimError] = CheckpointError) -> None:
+    """Refuse a learner or policy state whose weights hold NaN or inf (a policy that always takes the first
+    action): ``error_cls`` naming the file and the tensor."""
+    import numpy as np
+    import torch
+
+    for name, value in _float_arrays(state, where):
+        finite = bool(torch.isfinite(value).all()) if isinstance(value, torch.Tensor) else bool(
+            np.isfinite(value).all())
+        if not finite:
+            count = int((~torch.isfinite(value)).sum()) if isinstance(value, torch.Tensor) else int(
+                (~np.isfinite(value)).sum())
+            raise error_cls(f"checkpoint {str(path)!r}: tensor {name} holds {count} NaN or infinite value(s) of "
+                            f"{int(np.prod(tuple(value.shape)))}; weights must be finite, refused")
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _check_count(value: Any, what: str, path: Path | str) -> None:
+    if type(value) is not int or not 0 <= value <= MAX_CHECKPOINT_COUNTER:
+        raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {what} is {_shown(value)}, not a whole "
+                              f"number in [0, {MAX_CHECKPOINT_COUNTER}]")
+
+
+def _check_amount(value: Any, what: str, path: Path | str, *, nan_ok: bool = False) -> None:
+    number = type(value) in (int, float) and (math.isfinite(value) or (nan_ok and math.isnan(value)))
+    if not number or (math.isfinite(value) and not 0 <= value <= MAX_CHECKPOINT_COUNTER):
+        raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {what} is {_shown(value)}, not a finite "
+                              f"number in [0, {MAX_CHECKPOINT_COUNTER}]")
+
+
+def check_driver(driver: dict, path: Path | str) -> None:
+    """The driver entry's counts, times, fractions and episode windows, as a run writes them."""
+    for key in _DRIVER_COUNTS:
+        if key in driver or key != "episodes":
+            _check_count(driver.get(key), f"driver {key!r}", path)
+    if driver.get("adopted_at_env_steps") is not None:
+        _check_count(driver["adopted_at_env_steps"], "driver 'adopted_at_env_steps'", path)
+    for key in ("wall_s", "adopted_at_wall_s"):
+        if driver.get(key) is not None:
+            _check_amount(driver[key], f"driver {key!r}", path)
+    for key, nan_ok in (("last_eval", True), ("best_eval", False), ("best_select", False)):
+        value = driver.get(key)
+        if value is not None and (type(value) not in (int, float) or not (math.isfinite(value)
+                                                                          or nan_ok and math.isnan(value))):
+            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} is {_shown(value)}, "
+                                  f"not a finite fraction")
+    for key in ("returns", "lengths"):
+        values = driver.get(key, [])
+        if type(values) is not list or not all(type(v) in (int, float) and math.isfinite(v) for v in values):
+            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} must be a list of finite "
+                                  f"numbers")
+
+
+def check_counters(state: dict, path: Path | str) -> None:
+    """A learner state's counters (:data:`COUNTER_KEYS`, at its top level or in its ``counters`` / ``search``
+    entries): whole numbers in [0, MAX_CHECKPOINT_COUNTER]; a ``counters`` entry holds nothing else."""
+    places: list[tuple[str, dict]] = [("learner", state)]
+    for key in ("counters", "search"):
+        if isinstance(state.get(key), dict):
+            places.append((f"learner[{key!r}]", state[key]))
+    if "counters" in state and not isinstance(state["counters"], dict):
+        raise CheckpointError(f"checkpoint {str(path)!r} is malformed: learner 'counters' is not a dict")
+    for where, entries in places:
+        for key, value in entries.items():
+            if where == "learner" and key == "generation":  # the autopilot's generation in progress, not a count
+                continue
+            if key in COUNTER_KEYS:
+                _check_count(value, f"{where}[{key!r}]", path)
+            elif key in FRACTIONAL_COUNTER_KEYS:
+                _check_amount(value, f"{where}[{key!r}]", path)
+            elif where.endswith("['counters']"):
+                raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {where} has an unknown entry {key!r}")
 
 
 def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: ResolvedConfig, *,
@@ -75,7 +189,8 @@ def _refused_message(path: Path, exc: Exception) -> str:
 def load_checkpoint(path: Path) -> dict:
     """A checkpoint's payload, read with ``torch.load(weights_only=True)`` only, so a crafted file cannot run
     code; arrays are decoded back to numpy. Raises CheckpointError on anything but a well-formed version-2
-    navsim checkpoint."""
+    navsim checkpoint: its driver entry in range (:func:`check_driver`), its weights finite
+    (:func:`check_finite_weights`), its learner's counters whole numbers in range (:func:`check_counters`)."""
     import pickle
 
     import torch
@@ -107,14 +222,17 @@ def load_checkpoint(path: Path) -> dict:
     for key, kind in (("algo", str), ("driver", dict), ("config", dict)):
         if not isinstance(data.get(key), kind):
             raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {key!r} is missing or not a {kind.__name__}")
-    for key in ("iteration", "env_steps"):
-        value = data["driver"].get(key)
-        if type(value) is not int or value < 0:
-            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} is {value!r}, not a count")
+    check_driver(data["driver"], path)
     try:
-        return checkpoint_codec.decode(data)
+        decoded = checkpoint_codec.decode(data)
     except checkpoint_codec.CodecError as exc:
         raise CheckpointError(f"checkpoint {str(path)!r} is malformed: {exc}") from None
+    for key in ("learner", "policy"):
+        if key in decoded:
+            check_finite_weights(decoded[key], path, key)
+    if "learner" in decoded:
+        check_counters(decoded["learner"], path)
+    return decoded
 
 
 def restore_learner(learner: Learner, data: dict, path: Path, *, for_resume: bool = False) -> None:

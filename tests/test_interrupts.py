@@ -3,12 +3,14 @@ Ctrl-C/SIGTERM in real subprocesses (exit 130, what finished is kept), kill -9 a
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -160,6 +162,7 @@ def test_train_stops_on_a_signal_keeps_a_checkpoint_and_says_how_to_resume(tmp_p
                    "--set", "n_vessels=8", "--set", "eval_every_iterations=1000", "--set",
                    "checkpoint_every_iterations=1000")
     _wait_for(lambda: _rows(out / "metrics.csv") >= 2, 120, proc)
+    time.sleep(random.Random(int(sig)).uniform(0.0, 0.5))  # a seeded random moment of the iterations
     sent = time.monotonic()
     os.kill(proc.pid, sig)
     _, stderr = proc.communicate(timeout=30)
@@ -167,9 +170,173 @@ def test_train_stops_on_a_signal_keeps_a_checkpoint_and_says_how_to_resume(tmp_p
     assert proc.returncode == 130, stderr
     assert f"navsim train --resume {out}" in stderr and "Traceback" not in stderr
     assert (out / "checkpoints" / "latest.pt").is_file()
-    rows = _rows(out / "metrics.csv")
-    resumed = CliRunner().invoke(cli, ["train", "--resume", str(out), "--steps", str(8 * 1000 * (rows + 1))])
+    settings = {"n_vessels": "8", "eval_every_iterations": "1000", "checkpoint_every_iterations": "1000"}
+    # SIGTERM as SIGINT: the resumed run equals an uninterrupted one (it used to differ from the signal's iteration)
+    _equals_an_uninterrupted_run(out, "q-learning", settings, tmp_path, seed=1)
+
+
+def _final_eval(run_dir: Path) -> dict:
+    import json
+
+    return {k: v for k, v in json.loads((run_dir / "final_eval.json").read_text()).items() if "wall" not in k}
+
+
+def _sets(settings: dict[str, str]) -> list[str]:
+    return [word for key, value in settings.items() for word in ("--set", f"{key}={value}")]
+
+
+def _equals_an_uninterrupted_run(cut: Path, algo: str, settings: dict[str, str], tmp_path: Path,
+                                 seed: int = 3) -> None:
+    """Finish the interrupted run ``cut`` two iterations past its last row (``train --resume --steps``) and
+    compare metrics.csv and final_eval.json with an uninterrupted run of that budget."""
+    rows = _metrics(cut / "metrics.csv")
+    per_iteration = int(rows[0]["env_steps"]) if rows else 1000
+    budget = (int(rows[-1]["env_steps"]) if rows else 0) + 2 * per_iteration
+    resumed = CliRunner().invoke(cli, ["train", "--resume", str(cut), "--steps", str(budget)])
     assert resumed.exit_code == 0, resumed.output
+    reference = resolve_config(algo, settings=settings, overrides={"steps": budget, "seed": seed})
+    train(reference, tmp_path / "through", quiet=True)
+    through = _metrics(tmp_path / "through" / "metrics.csv")
+    assert len(through) >= len(rows) + 2
+    assert _metrics(cut / "metrics.csv") == through
+    assert _final_eval(cut) == _final_eval(tmp_path / "through")
+
+
+def _signal_after_rows(out: Path, delay_s: float, signals: tuple[int, ...], gap_s: float = 0.0) -> threading.Thread:
+    """A thread that sends ``signals`` to this process ``delay_s`` after ``out``'s first metrics row (a run of
+    an endless budget: the signal always lands in the middle of it)."""
+
+    def send() -> None:
+        deadline = time.monotonic() + 300
+        while _rows(out / "metrics.csv") < 1 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        time.sleep(delay_s)
+        for sig in signals:
+            os.kill(os.getpid(), sig)
+            time.sleep(gap_s)
+
+    thread = threading.Thread(target=send, daemon=True)
+    thread.start()
+    return thread
+
+
+@contextlib.contextmanager
+def _stray_signals_recorded():
+    """A signal that reaches this process outside the command (the run ended early) is recorded, never fatal."""
+    stray: list[int] = []
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    previous = {sig: signal.signal(sig, lambda signum, frame: stray.append(signum)) for sig in sigs}
+    try:
+        yield stray
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+#: runs of the signal tests: frequent evaluations and checkpoints on the short straight channel in calm water, no
+#: background evaluation (its process costs seconds to start); the interrupted run has an endless budget (only the
+#: signal ends it)
+SIGNAL_SETTINGS = {"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "3",
+                   "eval_process": "off", "channel": "straight", "scenarios": "calm", "eval_scenario": "calm"}
+
+
+@pytest.mark.parametrize("algo, sig", [("q-learning", signal.SIGTERM), ("ppo", signal.SIGINT),
+                                       ("apex-dqn", signal.SIGTERM), ("fqi", signal.SIGHUP),
+                                       ("autopilot", signal.SIGTERM)])
+def test_a_signal_at_a_seeded_random_moment_resumes_exactly(tmp_path, algo, sig):
+    """A real signal (sent to this process by a thread: the handlers are the ones `navsim train` installs) at a
+    seeded random moment of the iterations; the resumed run equals an uninterrupted one."""
+    settings = {**SIGNAL_SETTINGS, **TINY_SETTINGS[algo]}
+    cut = tmp_path / "cut"
+    delay = random.Random(f"issue-27-{algo}").uniform(0.0, 0.5)
+    with _stray_signals_recorded() as stray:
+        sender = _signal_after_rows(cut, delay, (sig,))
+        result = CliRunner().invoke(cli, ["train", "--algo", algo, "--steps", "100000000", "--seed", "3", "--out",
+                                          str(cut), *_sets(settings)])
+        sender.join(timeout=310)
+    assert not stray and result.exit_code == 130, result.output
+    assert f"checkpoint saved in {cut}; resume with: navsim train --resume {cut}" in result.output
+    _equals_an_uninterrupted_run(cut, algo, settings, tmp_path)
+
+
+def test_a_second_signal_stops_in_the_iteration_and_keeps_the_last_consistent_checkpoint(tmp_path, monkeypatch):
+    """Two signals inside one iteration, after the learner has stepped: the state then is one no uninterrupted
+    run passes through, so it is not saved; the resume starts from the last periodic checkpoint."""
+    from algorithms.qlearning import TabularQLearning
+
+    original = TabularQLearning.run_iteration
+    calls = []
+
+    def interrupted_iteration(self):
+        result = original(self)  # the learner has moved on: counters, table, environment, RNG
+        calls.append(1)
+        if len(calls) == 5:
+            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)
+        return result
+
+    monkeypatch.setattr(TabularQLearning, "run_iteration", interrupted_iteration)
+    settings = {**SIGNAL_SETTINGS, "eval_every_iterations": "1"}
+    cut = tmp_path / "cut"
+    result = CliRunner().invoke(cli, ["train", "--algo", "q-learning", "--steps", "100000000", "--seed", "3",
+                                      "--out", str(cut), *_sets(settings)])
+    assert result.exit_code == 130, result.output
+    assert "the last checkpoint in" in result.output and "is at iteration 3" in result.output
+    assert f"resume with: navsim train --resume {cut}" in result.output and "Traceback" not in result.output
+    monkeypatch.setattr(TabularQLearning, "run_iteration", original)
+    assert _rows(cut / "metrics.csv") == 4  # the 5th iteration's row was never written
+    _equals_an_uninterrupted_run(cut, "q-learning", settings, tmp_path)
+
+
+@pytest.mark.parametrize("stage", ["setup", "final evaluation"])
+def test_a_signal_in_start_up_or_the_final_evaluation_exits_130_with_the_resume_line(tmp_path, monkeypatch, stage):
+    from algorithms.qlearning import TabularQLearning
+    from algorithms.trainer import Trainer
+
+    target, name = (TabularQLearning, "setup") if stage == "setup" else (Trainer, "finish")
+    original = getattr(target, name)
+
+    def signalled(self, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)  # its handler raises right here, in the main thread
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(target, name, signalled)
+    settings = {**SIGNAL_SETTINGS, "eval_every_iterations": "2"}
+    cut = tmp_path / "cut"
+    result = CliRunner().invoke(cli, ["train", "--algo", "q-learning", "--steps", "4096", "--seed", "3",
+                                      "--out", str(cut), *_sets(settings)])
+    assert result.exit_code == 130, result.output
+    assert "Aborted" not in result.output and "Traceback" not in result.output
+    assert f"resume with: navsim train --resume {cut}" in result.output
+    if stage == "setup":
+        assert "before the first checkpoint" in result.output and _rows(cut / "metrics.csv") == 0
+    else:
+        assert "checkpoint saved in" in result.output and not (cut / "final_eval.json").exists()
+    monkeypatch.setattr(target, name, original)
+    resumed = CliRunner().invoke(cli, ["train", "--resume", str(cut)])
+    assert resumed.exit_code == 0, resumed.output
+    reference = resolve_config("q-learning", settings=settings, overrides={"steps": 4096, "seed": 3})
+    train(reference, tmp_path / "through", quiet=True)
+    assert _metrics(cut / "metrics.csv") == _metrics(tmp_path / "through" / "metrics.csv")
+    assert _final_eval(cut) == _final_eval(tmp_path / "through")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_every_command_turns_a_signal_into_one_line_and_exit_130(sig):
+    import click
+
+    from cli.errors import reports_errors
+
+    @click.command()
+    @reports_errors
+    def slow() -> None:
+        os.kill(os.getpid(), sig)
+        time.sleep(1.0)  # not reached: the handler raises at once
+
+    with _stray_signals_recorded() as stray:  # without the command's own handlers the signal would end pytest
+        result = CliRunner().invoke(slow, [])
+    assert not stray and result.exit_code == 130
+    assert result.output.strip() == f"interrupted (signal {signal.Signals(sig).name}): the command did not finish"
 
 
 TINY_GRID = """

@@ -35,9 +35,24 @@ class ActorMessage:
     episode_lengths: list[float] = field(default_factory=list)
     epsilon_mean: float = float("nan")
 
+    source: int = -1  # async mode: the actor process that sent it
+
     @property
     def size(self) -> int:
         return int(len(self.priorities))
+
+
+@dataclass
+class ActorFailure:
+    """What an actor process sends before it ends on an exception: which process, and the exception (one line)."""
+
+    source: int
+    pid: int
+    reason: str
+
+
+#: the exit code of an actor process that ended on an exception (after sending an :class:`ActorFailure`)
+ACTOR_FAILED_EXIT_CODE = 3
 
 
 def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.ndarray],
@@ -241,13 +256,37 @@ def unflatten_weights(flat: np.ndarray, template: Weights) -> Weights:
 
 def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, template: Weights,
                        first_actor: int, n_actors_total: int, n_local: int, shared_weights, weights_version,
-                       global_steps, out_queue, stop_event) -> None:
-    """Entry point of an actor process (spawned: Taichi is initialised here, never inherited)."""
+                       global_steps, out_queue, stop_event, process_index: int = -1) -> None:
+    """Entry point of an actor process (spawned: Taichi is initialised here, never inherited). An exception is
+    sent to the learner as one :class:`ActorFailure` (no traceback), and the process exits with
+    :data:`ACTOR_FAILED_EXIT_CODE`; the learner decides whether to start it again."""
     import os
+    import sys
 
     from algorithms.common.processes import ignore_interrupts
 
     ignore_interrupts()
+    try:
+        _actor_loop(make_env, config, n_vessels, seed, gamma, template, first_actor, n_actors_total, n_local,
+                    shared_weights, weights_version, global_steps, out_queue, stop_event, process_index)
+    except Exception as exc:  # noqa: BLE001 - reported to the learner, which names it in its error
+        reason = f"{type(exc).__name__}: {str(exc).splitlines()[0][:300] if str(exc) else ''}".rstrip(": ")
+        failure = ActorFailure(process_index, os.getpid(), reason)
+        while not stop_event.is_set():
+            try:
+                out_queue.put(failure, timeout=0.5)
+                break
+            except queue_module.Full:
+                continue
+        out_queue.close()
+        out_queue.join_thread()  # the failure is in the pipe before the process ends
+        sys.exit(ACTOR_FAILED_EXIT_CODE)
+
+
+def _actor_loop(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, template: Weights,
+                first_actor: int, n_actors_total: int, n_local: int, shared_weights, weights_version,
+                global_steps, out_queue, stop_event, process_index: int) -> None:
+    import os
 
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
@@ -267,6 +306,7 @@ def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, 
         message = worker.collect(int(global_steps.value))
         if message is None:
             continue
+        message.source = process_index
         while not stop_event.is_set():
             try:
                 out_queue.put(message, timeout=0.5)

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from algorithms.apex.actor import ActorMessage, ActorWorker, actor_process_main, flatten_weights
+from algorithms.apex.actor import ActorFailure, ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
 from algorithms.apex.fused import FusedDQNStep
 from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, vessel_slice_env
@@ -30,6 +30,19 @@ from algorithms.common.networks import hard_update, mlp, numpy_weights, set_torc
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from channels.errors import NavsimError
+
+#: an actor process that ends this many times in a row without delivering an experience in between ends the run
+MAX_ACTOR_FAILURES_IN_A_ROW = 3
+
+
+#: the learner's counters, as its state dict's ``counters`` entry holds them
+_COUNTERS = ("env_steps", "updates", "trained_samples", "last_target_at", "target_updates", "owed_updates",
+             "actor_restarts")
+
+
+class ActorFailedError(NavsimError):
+    """An Ape-X actor process fails for good: the same way twice at its start, or too many times in a row."""
 
 
 class ApexDQN(Learner):
@@ -212,6 +225,9 @@ class ApexDQN(Learner):
                     raise ConfigError("this checkpoint's replay has several Ray shards; resume it with --backend ray")
                 replay_state = replay_state["shards"][0]
             self.replay.load_state_dict(replay_state)
+        unknown = set(state["counters"]) - set(_COUNTERS)
+        if unknown:
+            raise ValueError(f"unknown counters {sorted(unknown)}")
         for key, value in state["counters"].items():
             setattr(self, key, value)
         self.rng.bit_generator.state = state["rng"]
@@ -277,7 +293,11 @@ class _InProcessActors:
 
 
 class _ProcessActors:
-    """Async mode: actor processes (spawned) feed a bounded queue; weights go out through shared memory."""
+    """Async mode: actor processes (spawned) feed a bounded queue; weights go out through shared memory.
+
+    A process that ends is started again, within bounds: one that fails the same way twice before delivering
+    anything (settings or an environment that cannot work), or :data:`MAX_ACTOR_FAILURES_IN_A_ROW` times without
+    a delivery in between, ends the run with :class:`ActorFailedError`."""
 
     def __init__(self, make_env: MakeEnv, config: ApexConfig, run: RunConfig, weights, env_steps: int):
         import multiprocessing as mp
@@ -296,33 +316,63 @@ class _ProcessActors:
         vessels = np.array_split(np.arange(run.n_vessels), n_proc)
         actors = np.array_split(np.arange(config.n_actors), n_proc)
         self._spawn_args = []
+        self.ctx = ctx
+        self._delivered = [False] * n_proc  # the process (this incarnation) has sent an experience
+        self._in_a_row = [0] * n_proc  # failures since the process last delivered
+        self._start_failure: list[str | None] = [None] * n_proc  # how its last incarnation failed at start
+        self._reasons: dict[int, str] = {}  # pid -> the exception an ended process reported
         for p in range(n_proc):
             args = (vessel_slice_env(make_env, vessels[p]), config, len(vessels[p]), run.seed + 1000 * p, run.gamma,
                     weights,
                     int(actors[p][0]) if len(actors[p]) else 0, config.n_actors, max(1, len(actors[p])),
                     self.shared, self.version, self.global_steps, self.queue, self.stop)
             self._spawn_args.append(args)
-            proc = ctx.Process(target=actor_process_main, args=args, daemon=True, name=f"navsim-actor-{p}")
-            proc.start()
-            self.procs.append(proc)
-        self.ctx = ctx
+            self.procs.append(self._start(p))
+
+    def _start(self, p: int):
+        proc = self.ctx.Process(target=actor_process_main, args=self._spawn_args[p], kwargs={"process_index": p},
+                                daemon=True, name=f"navsim-actor-{p}")
+        proc.start()
+        self._delivered[p] = False
+        return proc
 
     def next_message(self, global_steps: int) -> ActorMessage:
         self.global_steps.value = int(global_steps)
         while True:
             try:
-                return self.queue.get(timeout=1.0)
+                message = self.queue.get(timeout=1.0)
             except queue_module.Empty:
                 self._restart_dead()
+                continue
+            if isinstance(message, ActorFailure):
+                self._reasons[message.pid] = message.reason
+                if 0 <= message.source < len(self.procs) and self.procs[message.source].pid == message.pid:
+                    self.procs[message.source].join(timeout=10.0)
+                self._restart_dead()
+                continue
+            if 0 <= message.source < len(self.procs):
+                self._delivered[message.source] = True
+                self._in_a_row[message.source] = 0
+                self._start_failure[message.source] = None
+            return message
 
     def _restart_dead(self) -> None:
         for p, proc in enumerate(self.procs):
-            if not proc.is_alive():
-                self.restarts += 1
-                new = self.ctx.Process(target=actor_process_main, args=self._spawn_args[p], daemon=True,
-                                       name=f"navsim-actor-{p}")
-                new.start()
-                self.procs[p] = new
+            if proc.is_alive():
+                continue
+            reason = self._reasons.pop(proc.pid, None) or f"ended with exit code {proc.exitcode}"
+            self._in_a_row[p] += 1
+            at_start = not self._delivered[p]
+            if at_start and reason == self._start_failure[p]:
+                raise ActorFailedError(f"apex-dqn: actor process {p} failed twice at its start, the same way: "
+                                       f"{reason}")
+            if self._in_a_row[p] >= MAX_ACTOR_FAILURES_IN_A_ROW:
+                raise ActorFailedError(f"apex-dqn: actor process {p} ended {self._in_a_row[p]} times in a row "
+                                       f"without delivering experiences (limit {MAX_ACTOR_FAILURES_IN_A_ROW}); "
+                                       f"last: {reason}")
+            self._start_failure[p] = reason if at_start else None
+            self.restarts += 1
+            self.procs[p] = self._start(p)
 
     def publish(self, weights, global_steps: int) -> None:
         flat = flatten_weights(weights)
