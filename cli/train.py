@@ -76,6 +76,20 @@ def train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out,
     The ship: --vessel NAME|FILE (or --set vessel=..., [run] vessel = ... in --config; default the paper's
     suezmax). A vessel FILE is copied into the run directory (RUN/vessel.toml) and the run sails that copy, so
     resume and evaluate work after the original is moved or edited."""
+    try:
+        _train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out, resume_dir, force, backend,
+               ray_address, actors)
+    except KeyboardInterrupt:  # before the trainer took the signals over: imports, settings, the lock, the learner
+        if resume_dir:
+            click.echo(f"interrupted before the run continued: {resume_dir} is as it was; resume with: navsim train "
+                       f"--resume {resume_dir}", err=True)
+        else:
+            click.echo("interrupted before the run started: give the same command again", err=True)
+        sys.exit(INTERRUPTED_EXIT_CODE)
+
+
+def _train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out, resume_dir, force, backend,
+           ray_address, actors) -> None:
     from algorithms.runner import load_run_config, resolve_config
     from algorithms.runner import train as run_training
 
@@ -111,18 +125,9 @@ def train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out,
         overrides = {"scenarios": scenarios, "channel": channel, "vessel": vessel, "steps": steps, "seed": seed}
         resolved = resolve_config(algo, config_file=config_file, settings=settings, overrides=overrides)
         target = Path(out) if out else Path("runs") / f"{algo}-s{resolved.run.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    try:
-        with interrupts_as_keyboard_interrupt():
-            result = run_training(resolved, target, force=force, resume=bool(resume_dir),
-                                  command=None if resume_dir else _command_line(click.get_current_context()))
-    except KeyboardInterrupt:  # before the trainer took the signals over: the lock, building the learner
-        if resume_dir:
-            click.echo(f"interrupted before the run continued: {target} is as it was; resume with: navsim train "
-                       f"--resume {target}", err=True)
-        else:
-            click.echo("interrupted before the run started: nothing was written; give the same command again",
-                       err=True)
-        sys.exit(INTERRUPTED_EXIT_CODE)
+    with interrupts_as_keyboard_interrupt():
+        result = run_training(resolved, target, force=force, resume=bool(resume_dir),
+                              command=None if resume_dir else _command_line(click.get_current_context()))
     if result.interrupted:
         click.echo(_interrupted_line(result), err=True)
         sys.exit(INTERRUPTED_EXIT_CODE)
@@ -134,7 +139,8 @@ def _interrupted_line(result) -> str:
     """What an interrupted ``train`` says: what was kept and the command that continues it."""
     where = result.run_dir
     if not result.resumable:
-        return (f"interrupted while {where} was being prepared: nothing to resume; give the same command again")
+        return (f"interrupted while {where} was being prepared: nothing to resume; give the same command again "
+                f"(with --force if it refuses the directory)")
     resume = f"resume with: navsim train --resume {where}"
     if result.resume_iteration is None:
         return (f"interrupted after {result.iterations} iterations, before the first checkpoint: nothing to keep; "
