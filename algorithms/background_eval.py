@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from algorithms.base import Learner, RunConfig
-from algorithms.common.processes import ignore_interrupts
+from algorithms.common.processes import ParentWatch, ignore_interrupts
 from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
 
@@ -78,6 +78,7 @@ def snapshot(state: dict[str, Any]) -> dict[str, Any]:
 def _evaluator_main(resolved: ResolvedConfig, inbox, outbox) -> None:
     """The evaluation process: build the learner once, then evaluate every policy snapshot it is sent."""
     ignore_interrupts()
+    parent = ParentWatch()
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
 
@@ -90,7 +91,13 @@ def _evaluator_main(resolved: ResolvedConfig, inbox, outbox) -> None:
     except Exception as exc:  # noqa: BLE001 - reported for the first job
         learner, failure = None, f"{type(exc).__name__}: {exc}"
     while True:
-        policy = inbox.get()
+        try:
+            policy = inbox.get(timeout=1.0)
+        except queue_module.Empty:
+            if parent.parent_gone():  # the training process was killed: no one will collect a result
+                outbox.cancel_join_thread()
+                return
+            continue
         if policy is None:
             return
         if learner is None:

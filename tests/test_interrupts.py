@@ -489,3 +489,14 @@ def test_resume_drops_a_metrics_row_that_a_kill_cut_short(tmp_path):
     path.write_text("iteration,env_steps,wall_s\n1,100,0.1\n2,200,0.2\n3,300,0.3\n1")  # "1" of a cut "12,..."
     _truncate_metrics(path, 2)
     assert path.read_text() == "iteration,env_steps,wall_s\n1,100,0.1\n2,200,0.2\n"
+
+
+def test_helper_processes_notice_a_parent_killed_with_sigkill(monkeypatch):
+    """Ape-X actors and the background evaluator end when the training process is gone (os.getppid changes to
+    the reaper), instead of running on as orphans."""
+    from algorithms.common.processes import ParentWatch
+
+    watch = ParentWatch()
+    assert not watch.parent_gone()
+    monkeypatch.setattr(os, "getppid", lambda: watch.parent + 1)
+    assert watch.parent_gone()

@@ -272,7 +272,9 @@ def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, 
     except Exception as exc:  # noqa: BLE001 - reported to the learner, which names it in its error
         reason = f"{type(exc).__name__}: {str(exc).splitlines()[0][:300] if str(exc) else ''}".rstrip(": ")
         failure = ActorFailure(process_index, os.getpid(), reason)
-        while not stop_event.is_set():
+        for _ in range(10):  # a full queue nobody reads: give up after 5 s (the learner sees the exit code)
+            if stop_event.is_set():
+                break
             try:
                 out_queue.put(failure, timeout=0.5)
                 break
@@ -288,6 +290,9 @@ def _actor_loop(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: 
                 global_steps, out_queue, stop_event, process_index: int) -> None:
     import os
 
+    from algorithms.common.processes import ParentWatch
+
+    parent = ParentWatch()
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
 
@@ -296,7 +301,7 @@ def _actor_loop(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: 
     worker = ActorWorker(make_env, config, n_vessels=n_vessels, seed=seed, gamma=gamma, weights=weights,
                          first_actor=first_actor, n_actors_total=n_actors_total, n_local=n_local)
     seen_version = weights_version.value
-    while not stop_event.is_set():
+    while not stop_event.is_set() and not parent.parent_gone():
         due = worker.needs_sync()
         if due.any() and weights_version.value != seen_version:
             with shared_weights.get_lock():
@@ -307,9 +312,11 @@ def _actor_loop(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: 
         if message is None:
             continue
         message.source = process_index
-        while not stop_event.is_set():
+        while not stop_event.is_set() and not parent.parent_gone():
             try:
                 out_queue.put(message, timeout=0.5)
                 break
             except queue_module.Full:
                 continue
+    if parent.parent_gone():  # no one will read what is still buffered: do not wait for it at exit
+        out_queue.cancel_join_thread()
