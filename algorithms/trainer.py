@@ -224,10 +224,17 @@ class StopRequest:
         if self.graceful and self.requested is None:
             self.requested = signum
             # os.write, not print: a handler may run in the middle of another write to stderr
-            os.write(2, f"\nsignal {signum}: stopping after the current iteration (signal again to stop at once; the "
-                        f"resume then starts from the last checkpoint)\n".encode())
+            os.write(2, f"\n{_signal_name(signum)}: stopping after the current iteration (signal again to stop at "
+                        f"once; the resume then starts from the last checkpoint)\n".encode())
             return
-        raise KeyboardInterrupt(f"signal {signum}")
+        raise KeyboardInterrupt(f"signal {_signal_name(signum)}")
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 class Trainer:
@@ -282,7 +289,9 @@ class Trainer:
                 else:
                     self.start(force=force)
             except KeyboardInterrupt:
-                return self._result(interrupted=True)
+                if resume:  # the run directory is as it was (the metrics are cut last, atomically)
+                    raise
+                return self._result(interrupted=True)  # a new run's directory half prepared: not resumable
             self._started = True
             return self._run(stop)
 

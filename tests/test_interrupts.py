@@ -500,3 +500,25 @@ def test_helper_processes_notice_a_parent_killed_with_sigkill(monkeypatch):
     assert not watch.parent_gone()
     monkeypatch.setattr(os, "getppid", lambda: watch.parent + 1)
     assert watch.parent_gone()
+
+
+def test_a_signal_while_a_resume_loads_its_checkpoint_leaves_the_run_as_it_was(tmp_path, monkeypatch):
+    from algorithms.trainer import Trainer
+
+    run = tmp_path / "run"
+    resolved = resolve_config("q-learning", settings=SIGNAL_SETTINGS, overrides={"steps": 3000, "seed": 3})
+    train(resolved, run, quiet=True, stop_after_iterations=2)
+    before = {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+    original = Trainer.resume
+
+    def signalled(self):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "resume", signalled)
+    result = CliRunner().invoke(cli, ["train", "--resume", str(run)])
+    assert result.exit_code == 130 and "Traceback" not in result.output
+    assert f"interrupted before the run continued: {run} is as it was; resume with: navsim train --resume {run}" \
+        in result.output
+    after = {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+    assert after == before
