@@ -106,16 +106,16 @@ def check_driver(driver: dict, path: Path | str) -> None:
     for key in ("wall_s", "adopted_at_wall_s"):
         if driver.get(key) is not None:
             _check_amount(driver[key], f"driver {key!r}", path)
-    for key, nan_ok in (("last_eval", True), ("best_eval", False), ("best_select", False)):
+    # what a run itself may write is accepted (NaN: no evaluation yet, or a failed one), never an infinity
+    for key in ("last_eval", "best_eval", "best_select"):
         value = driver.get(key)
-        if value is not None and (type(value) not in (int, float) or not (math.isfinite(value)
-                                                                          or nan_ok and math.isnan(value))):
+        if value is not None and (type(value) not in (int, float) or math.isinf(value)):
             raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} is {_shown(value)}, "
-                                  f"not a finite fraction")
+                                  f"not a fraction")
     for key in ("returns", "lengths"):
         values = driver.get(key, [])
-        if type(values) is not list or not all(type(v) in (int, float) and math.isfinite(v) for v in values):
-            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} must be a list of finite "
+        if type(values) is not list or not all(type(v) in (int, float) for v in values):
+            raise CheckpointError(f"checkpoint {str(path)!r} is malformed: driver {key!r} must be a list of "
                                   f"numbers")
 
 

@@ -137,7 +137,8 @@ def test_edited_counters_are_a_named_checkpoint_error(tmp_path, key, value):
 @pytest.mark.parametrize("edit, fragment", [
     ({"iteration": -1}, "driver 'iteration'"), ({"env_steps": 1e20}, "driver 'env_steps'"),
     ({"episodes": "4"}, "driver 'episodes'"), ({"wall_s": math.inf}, "driver 'wall_s'"),
-    ({"returns": [1.0, math.nan]}, "driver 'returns'"), ({"best_eval": math.nan}, "driver 'best_eval'"),
+    ({"returns": [1.0, "2"]}, "driver 'returns'"), ({"best_eval": math.inf}, "driver 'best_eval'"),
+    ({"last_eval": "0.5"}, "driver 'last_eval'"), ({"lengths": {"a": 1}}, "driver 'lengths'"),
     ({"adopted_at_env_steps": 2**60}, "driver 'adopted_at_env_steps'"),
 ])
 def test_an_edited_driver_entry_is_a_named_checkpoint_error(tmp_path, edit, fragment):
