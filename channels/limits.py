@@ -68,3 +68,8 @@ MIN_ENVELOPE_BIN_M = 1.0
 MAX_REACTION_DELAY_S = 600.0
 #: experiences one training iteration collects (a PPO rollout holds them all: ~100 bytes each, ~1 GB at the limit)
 MAX_STEPS_PER_ITERATION = 10_000_000
+
+# --- checkpoint inputs (issue 27, exact resume and checkpoint checks)
+#: a checkpoint's counters (iterations, experiences, updates, ...): float64 counts exactly up to here, and no run
+#: comes near it (the paper's budget is 6e6 experiences)
+MAX_CHECKPOINT_COUNTER = 2**53

@@ -35,9 +35,24 @@ class ActorMessage:
     episode_lengths: list[float] = field(default_factory=list)
     epsilon_mean: float = float("nan")
 
+    source: int = -1  # async mode: the actor process that sent it
+
     @property
     def size(self) -> int:
         return int(len(self.priorities))
+
+
+@dataclass
+class ActorFailure:
+    """What an actor process sends before it ends on an exception: which process, and the exception (one line)."""
+
+    source: int
+    pid: int
+    reason: str
+
+
+#: the exit code of an actor process that ended on an exception (after sending an :class:`ActorFailure`)
+ACTOR_FAILED_EXIT_CODE = 3
 
 
 def td_errors_numpy(net_q: Callable, net_q_next: Callable, batch: dict[str, np.ndarray],
@@ -241,10 +256,43 @@ def unflatten_weights(flat: np.ndarray, template: Weights) -> Weights:
 
 def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, template: Weights,
                        first_actor: int, n_actors_total: int, n_local: int, shared_weights, weights_version,
-                       global_steps, out_queue, stop_event) -> None:
-    """Entry point of an actor process (spawned: Taichi is initialised here, never inherited)."""
+                       global_steps, out_queue, stop_event, process_index: int = -1) -> None:
+    """Entry point of an actor process (spawned: Taichi is initialised here, never inherited). An exception is
+    sent to the learner as one :class:`ActorFailure` (no traceback), and the process exits with
+    :data:`ACTOR_FAILED_EXIT_CODE`; the learner decides whether to start it again."""
+    import os
+    import sys
+
+    from algorithms.common.processes import ignore_interrupts
+
+    ignore_interrupts()
+    try:
+        _actor_loop(make_env, config, n_vessels, seed, gamma, template, first_actor, n_actors_total, n_local,
+                    shared_weights, weights_version, global_steps, out_queue, stop_event, process_index)
+    except Exception as exc:  # noqa: BLE001 - reported to the learner, which names it in its error
+        reason = f"{type(exc).__name__}: {str(exc).splitlines()[0][:300] if str(exc) else ''}".rstrip(": ")
+        failure = ActorFailure(process_index, os.getpid(), reason)
+        for _ in range(10):  # a full queue nobody reads: give up after 5 s (the learner sees the exit code)
+            if stop_event.is_set():
+                break
+            try:
+                out_queue.put(failure, timeout=0.5)
+                break
+            except queue_module.Full:
+                continue
+        out_queue.close()
+        out_queue.join_thread()  # the failure is in the pipe before the process ends
+        sys.exit(ACTOR_FAILED_EXIT_CODE)
+
+
+def _actor_loop(make_env, config: ApexConfig, n_vessels: int, seed: int, gamma: float, template: Weights,
+                first_actor: int, n_actors_total: int, n_local: int, shared_weights, weights_version,
+                global_steps, out_queue, stop_event, process_index: int) -> None:
     import os
 
+    from algorithms.common.processes import ParentWatch
+
+    parent = ParentWatch()
     os.environ.setdefault("NAVSIM_THREADS", "1")
     from navsim.runtime import ensure_init
 
@@ -253,7 +301,7 @@ def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, 
     worker = ActorWorker(make_env, config, n_vessels=n_vessels, seed=seed, gamma=gamma, weights=weights,
                          first_actor=first_actor, n_actors_total=n_actors_total, n_local=n_local)
     seen_version = weights_version.value
-    while not stop_event.is_set():
+    while not stop_event.is_set() and not parent.parent_gone():
         due = worker.needs_sync()
         if due.any() and weights_version.value != seen_version:
             with shared_weights.get_lock():
@@ -263,9 +311,12 @@ def actor_process_main(make_env, config: ApexConfig, n_vessels: int, seed: int, 
         message = worker.collect(int(global_steps.value))
         if message is None:
             continue
-        while not stop_event.is_set():
+        message.source = process_index
+        while not stop_event.is_set() and not parent.parent_gone():
             try:
                 out_queue.put(message, timeout=0.5)
                 break
             except queue_module.Full:
                 continue
+    if parent.parent_gone():  # no one will read what is still buffered: do not wait for it at exit
+        out_queue.cancel_join_thread()
