@@ -239,3 +239,20 @@ def test_real_actor_processes_that_cannot_start_end_with_a_named_error(make_env,
                 actors.next_message(0)
     finally:
         actors.close()
+
+
+def test_a_shipped_pilot_with_nan_weights_is_refused(tmp_path):
+    """Reproducer 7: NaN weights in a pilot's policy.pt (the policy would always take the first action)."""
+    import shutil
+
+    from algorithms.pilots import PILOTS_DIR, PilotError, load_pilot
+
+    shutil.copytree(PILOTS_DIR / "general", tmp_path / "general")
+    weights = tmp_path / "general" / "policy.pt"
+    data = torch.load(weights, map_location="cpu", weights_only=True)
+    name, tensor = next((k, v) for k, v in data["policy"]["online"].items() if v.is_floating_point())
+    tensor.view(-1)[3] = math.nan
+    torch.save(data, weights)
+    with pytest.raises(PilotError, match=r"policy\.pt.*not finite|NaN") as info:
+        load_pilot("general", root=tmp_path)
+    assert name in str(info.value)

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.base import Learner
-from algorithms.checkpoints import load_fitting
+from algorithms.checkpoints import check_finite_weights, load_fitting
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
 from channels.errors import NavsimError
 from channels.files import describe, read_bytes, read_toml
@@ -128,6 +128,7 @@ def load_pilot(name: str, root: Path = PILOTS_DIR) -> tuple[Learner, ResolvedCon
                          f"{WEIGHTS_VERSION}")
     if data.get("algo") != resolved.algo:
         raise PilotError(f"pilot {name!r}: weights are for {data.get('algo')!r}, its config for {resolved.algo!r}")
+    check_finite_weights(data.get("policy"), path, "policy", PilotError)
     learner = build_learner(resolved)
     load_fitting(lambda: learner.load_policy_state(data["policy"]), PilotError,
                  f"pilot {name!r}: the weights do not fit its config")
