@@ -307,6 +307,20 @@ def _convert(target: Any, raw: Any) -> Any:
     return raw
 
 
+def check_sizes(config: Any, limits: dict[str, int]) -> None:
+    """Each named integer setting of ``config`` within its stated limit (channels/limits.py), and its ``hidden``
+    layers, if it has them, within MAX_HIDDEN_LAYERS x MAX_HIDDEN_UNITS: checked before anything is allocated."""
+    from channels.limits import MAX_HIDDEN_LAYERS, MAX_HIDDEN_UNITS, check_count
+
+    for key, limit in limits.items():
+        check_count(getattr(config, key), f"setting {key!r}", limit, ConfigError, minimum=0)
+    hidden = getattr(config, "hidden", None)
+    if hidden is not None:
+        check_count(len(hidden), "setting 'hidden' (hidden layers)", MAX_HIDDEN_LAYERS, ConfigError, minimum=0)
+        for units in hidden:
+            check_count(units, "setting 'hidden' (units of a layer)", MAX_HIDDEN_UNITS, ConfigError)
+
+
 def apply_settings(obj: Any, settings: dict[str, Any]) -> Any:
     """A copy of dataclass ``obj`` with ``settings`` (key -> raw value) converted and applied."""
     if not isinstance(settings, dict):

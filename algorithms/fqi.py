@@ -46,12 +46,14 @@ from algorithms.base import (
     Learner,
     MakeEnv,
     RunConfig,
+    check_sizes,
     environment_state,
     episode_seed,
     start_environment,
 )
 from algorithms.common.array_forest import ArrayForest
 from algorithms.common.collect import step_batch
+from channels.limits import MAX_ENSEMBLE_TREES, MAX_REPEATS, MAX_STEPS_PER_ITERATION, MAX_WORKER_PROCESSES
 from navsim.env.spec import N_ACTIONS
 
 log = logging.getLogger(__name__)
@@ -180,6 +182,9 @@ class FittedQIteration(Learner):
                     "round_steps", "n_jobs"):
             if getattr(config, key) < 1:
                 raise ConfigError(f"setting {key!r} must be >= 1, got {getattr(config, key)}")
+        check_sizes(config, {"n_estimators": MAX_ENSEMBLE_TREES, "n_regression_iterations": MAX_REPEATS,
+                             "round_steps": MAX_STEPS_PER_ITERATION, "n_jobs": MAX_WORKER_PROCESSES,
+                             "min_samples_split": MAX_STEPS_PER_ITERATION, "min_samples_leaf": MAX_STEPS_PER_ITERATION})
         if not 0.0 < config.max_features <= 1.0:
             raise ConfigError(f"setting 'max_features' must be in (0, 1], got {config.max_features}")
         for key in ("first_round_epsilon", "later_rounds_epsilon"):

@@ -43,12 +43,14 @@ from algorithms.base import (
     Learner,
     MakeEnv,
     RunConfig,
+    check_sizes,
     environment_state,
     start_environment,
 )
 from algorithms.common.collect import step_batch
 from algorithms.common.networks import mlp, set_torch_threads
 from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
+from channels.limits import MAX_REPEATS, MAX_STEPS_PER_ITERATION, check_count
 
 # PPO-specific defaults and their sources (Schulman et al. 2017 unless stated).
 PPO_CLIP = 0.2  # epsilon of L^CLIP, Table 3 (MuJoCo); Table 5's Atari 0.1 is annealed with the learning rate
@@ -189,6 +191,11 @@ class PPO(Learner):
             raise ConfigError("minibatch_size and update_epochs must be >= 1 and rollout_steps >= 0")
         if not (0.0 <= cfg.gae_lambda <= 1.0) or cfg.clip_coef <= 0.0 or cfg.learning_rate <= 0.0:
             raise ConfigError("need 0 <= gae_lambda <= 1, clip_coef > 0 and learning_rate > 0")
+        check_sizes(cfg, {"rollout_steps": MAX_STEPS_PER_ITERATION, "update_epochs": MAX_REPEATS,
+                          "minibatch_size": MAX_STEPS_PER_ITERATION})
+        check_count(cfg.rollout_steps * (run.n_vessels if run is not None else 1),
+                    "setting 'rollout_steps' x n_vessels (experiences of one rollout)", MAX_STEPS_PER_ITERATION,
+                    ConfigError, minimum=0)
         self.obs_dim = int(spec.obs_dim)
         self.n_actions = int(spec.n_actions)
         # Networks are built from the seed without touching torch's global RNG.

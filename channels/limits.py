@@ -73,3 +73,17 @@ MAX_STEPS_PER_ITERATION = 10_000_000
 #: a checkpoint's counters (iterations, experiences, updates, ...): float64 counts exactly up to here, and no run
 #: comes near it (the paper's budget is 6e6 experiences)
 MAX_CHECKPOINT_COUNTER = 2**53
+
+# --- learner settings (issue 27)
+#: transitions of an Ape-X replay memory (the paper's N_buf is 4.8e5; ~100 bytes each, ~1.7 GB at the limit)
+MAX_REPLAY_TRANSITIONS = 16_777_216
+#: units of one hidden layer and hidden layers of one network (the paper's are 64-32, Section IV-C)
+MAX_HIDDEN_UNITS = 4096
+MAX_HIDDEN_LAYERS = 16
+#: regression trees of one FQI ensemble (the default is 50)
+MAX_ENSEMBLE_TREES = 10_000
+#: worker processes or shards a learner starts (actor processes, FQI jobs, Ray replay shards)
+MAX_WORKER_PROCESSES = 256
+#: iterations, steps or epochs a setting may repeat inside one training iteration (n-step returns, FQI regression
+#: iterations, PPO epochs, an episode's time limit in actions, the actor queue)
+MAX_REPEATS = 100_000

@@ -632,3 +632,24 @@ def test_edited_run_directory_settings_are_named(tmp_path: Path) -> None:
         (run_dir / "config.toml").write_text(tomli_w.dumps(edited))
         with pytest.raises(RunDirectoryError, match=f"config.toml: \\[run\\] setting '{key}'"):
             load_run_config(run_dir)
+
+
+# ------------------------------------------------------------------ learner settings
+@pytest.mark.parametrize(("algo", "setting", "fragment"), [
+    ("ppo", "rollout_steps=1000000000000", "rollout_steps"),
+    ("ppo", "update_epochs=1e12", "update_epochs"),
+    ("apex-dqn", "replay_capacity=1000000000000", "replay_capacity"),
+    ("apex-dqn", "hidden=100000,100000", "units of a layer"),
+    ("apex-dqn", "hidden=" + ",".join(["8"] * 100), "hidden layers"),
+    ("apex-dqn", "actor_processes=100000", "actor_processes"),
+    ("fqi", "n_estimators=100000000", "n_estimators"),
+    ("autopilot", "population=1000000000", "population"),
+])
+def test_learner_sizes_are_bounded_before_anything_is_built(tmp_path: Path, runner: CliRunner, algo: str,
+                                                            setting: str, fragment: str) -> None:
+    """`--set rollout_steps=1e12` ended in numpy's MemoryError (1.59 PiB); each learner's sizes have a limit."""
+    with memory_cap(), no_hang(60):
+        result = runner.invoke(cli, ["train", "--algo", algo, "--set", setting, "--steps", "2000",
+                                     "--out", str(tmp_path / "run")])
+    assert_one_line_error(result, fragment, "exceeds the limit")
+    assert not (tmp_path / "run").exists()

@@ -25,12 +25,19 @@ import numpy as np
 from algorithms.apex.actor import ActorFailure, ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
 from algorithms.apex.fused import FusedDQNStep
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, vessel_slice_env
+from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, check_sizes, vessel_slice_env
 from algorithms.common.networks import hard_update, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
+from channels.limits import (
+    MAX_BATCH_VESSELS,
+    MAX_REPEATS,
+    MAX_REPLAY_TRANSITIONS,
+    MAX_STEPS_PER_ITERATION,
+    MAX_WORKER_PROCESSES,
+)
 
 #: an actor process that ends this many times in a row without delivering an experience in between ends the run
 MAX_ACTOR_FAILURES_IN_A_ROW = 3
@@ -237,6 +244,10 @@ class ApexDQN(Learner):
 
 
 def _validate(c: ApexConfig) -> None:
+    check_sizes(c, {"replay_capacity": MAX_REPLAY_TRANSITIONS, "batch_size": MAX_REPLAY_TRANSITIONS,
+                    "n_actors": MAX_BATCH_VESSELS, "actor_processes": MAX_WORKER_PROCESSES,
+                    "ray_replay_shards": MAX_WORKER_PROCESSES, "local_buffer": MAX_STEPS_PER_ITERATION,
+                    "queue_size": MAX_REPEATS, "n_step": MAX_REPEATS, "actor_sync_every": MAX_STEPS_PER_ITERATION})
     checks = [
         (c.batch_size >= 1, "batch_size must be >= 1"),
         (c.replay_capacity >= c.batch_size, "replay_capacity must be >= batch_size"),

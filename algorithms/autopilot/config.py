@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algorithms.base import ConfigError
+from algorithms.base import ConfigError, check_sizes
+from channels.limits import MAX_BATCH_VESSELS, MAX_REPEATS
 from channels.model import WAYPOINT_SPACING_M
 from navsim.env.spec import DIVIDING_FACTORS, RUDDER_LEVELS
 
@@ -78,6 +79,8 @@ class Gains:
 def _validate(config: AutopilotConfig) -> None:
     if config.anticipation_mode not in ("line", "heading"):
         raise ConfigError(f"anticipation_mode must be 'line' or 'heading', got {config.anticipation_mode!r}")
+    check_sizes(config, {"population": MAX_BATCH_VESSELS, "search_max_steps": MAX_REPEATS,
+                         "search_checks_per_action": MAX_REPEATS})
     if config.population < 2 or not 1 <= config.elite <= config.population:
         raise ConfigError(f"need population >= 2 and 1 <= elite <= population, got {config.population}, "
                           f"{config.elite}")
