@@ -65,15 +65,12 @@ def check_run_dir(out: Path, *, force: bool, resume: bool = False) -> str:
     A new run goes into a missing or empty directory, a run directory navsim made that holds no checkpoint (a
     run that stopped before its first: started again without ``--force``), or with ``force`` one navsim made
     that holds checkpoints. A directory navsim did not make is never used, whatever ``force`` says. A resumed
-    run needs a run directory (its config.toml) and its last checkpoint."""
+    run needs a run directory (its config.toml); without a checkpoint it starts again from its first iteration."""
     out = Path(out)
     state = directory_state(out, RUN_LAYOUT)
     if resume:
         if state == "own" or is_navsim_run(out):
-            if not (out / "checkpoints" / "latest.pt").is_file():
-                raise RunDirectoryError(f"{out}: the run stopped before its first checkpoint, nothing to resume; "
-                                        f"start it again (the same command without --resume; no --force needed)")
-            return state
+            return state  # without checkpoints/latest.pt (stopped before its first) it starts again from iteration 0
         raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
     if state.startswith("other:"):
         raise RunDirectoryError(f"refusing to use {out}: it is a {state[6:]} navsim made, not a run directory; "

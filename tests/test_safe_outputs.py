@@ -138,21 +138,27 @@ def test_stale_temporaries_are_removed_only_for_navsim_names_after_the_check(tmp
 
 def test_a_run_that_crashed_before_its_first_checkpoint_starts_again_and_force_keeps_foreign_files(
         tmp_path, monkeypatch):
-    """A new run that crashes leaves a directory navsim made and no checkpoint: --resume says to start it again, a
-    plain rerun does (no --force); once it holds checkpoints --force is needed, and clears only navsim's names."""
-    out = tmp_path / "run"
+    """A new run that crashes leaves a directory navsim made and no checkpoint: --resume starts it again from its
+    first iteration, and so does a plain rerun (no --force); once it holds checkpoints --force is needed, and
+    clears only navsim's names."""
     cls = get_learner_class("q-learning")
 
     def crash(self, factory):
         raise RuntimeError("crashed in set-up")
 
-    with monkeypatch.context() as m:
-        m.setattr(cls, "setup", crash)
-        with pytest.raises(RuntimeError, match="crashed"):
-            runner.train(tiny_resolved(), out, quiet=True)
-    assert read_marker(out)["kind"] == "run directory" and not has_checkpoint(out)
-    assert (out / "config.toml").is_file()
-    assert_one_line_error(invoke("train", "--resume", out), "before its first checkpoint", "no --force")
+    def crashed_run(out: Path) -> Path:
+        with monkeypatch.context() as m:
+            m.setattr(cls, "setup", crash)
+            with pytest.raises(RuntimeError, match="crashed"):
+                runner.train(tiny_resolved(), out, quiet=True)
+        assert read_marker(out)["kind"] == "run directory" and not has_checkpoint(out)
+        assert (out / "config.toml").is_file()
+        return out
+
+    resumed = invoke("train", "--resume", crashed_run(tmp_path / "resumed"))
+    assert resumed.exit_code == 0, resumed.output
+    assert "starts again from its first iteration" in resumed.stderr and has_checkpoint(tmp_path / "resumed")
+    out = crashed_run(tmp_path / "run")
     (out / "notes.txt").write_text("mine\n")
     result = invoke(*TRAIN, "--out", out)
     assert result.exit_code == 0, result.output
