@@ -22,9 +22,8 @@ from navsim.files import (
     atomic_path,
     atomic_write_text,
     clear_own_files,
-    describe_entries,
     directory_state,
-    unrecognised_entries,
+    refuse_unless_accepted,
     write_failed,
     write_marker,
 )
@@ -72,13 +71,8 @@ def check_run_dir(out: Path, *, force: bool, resume: bool = False) -> str:
         if state == "own" or is_navsim_run(out):
             return state  # without checkpoints/latest.pt (stopped before its first) it starts again from iteration 0
         raise RunDirectoryError(f"{out} is not a navsim run directory (no config.toml); nothing to resume")
-    if state.startswith("other:"):
-        raise RunDirectoryError(f"refusing to use {out}: it is a {state[6:]} navsim made, not a run directory; "
-                                f"choose another --out")
-    if state == "foreign":
-        found = describe_entries(unrecognised_entries(out, RUN_LAYOUT), out)
-        raise RunDirectoryError(f"refusing to use {out}: it is not empty and navsim did not make it (it holds "
-                                f"{found}); choose another --out (--force replaces only a run directory navsim made)")
+    refuse_unless_accepted(out, RUN_LAYOUT, state, RunDirectoryError,
+                           "--force replaces only a run directory navsim made")
     if state in ("own", "legacy") and has_checkpoint(out) and not force:
         raise RunDirectoryError(f"run directory {out} exists and is not empty; use --resume {out} to continue it "
                                 f"or --force to overwrite it")

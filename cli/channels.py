@@ -226,17 +226,11 @@ def _generated_layout():
 
 def check_generated_dir(out_dir: Path) -> None:
     """Refuse an output directory of ``channels generate`` that navsim did not make (not empty, no marker)."""
-    from navsim.files import OutputError, describe_entries, directory_state, unrecognised_entries
+    from navsim.files import OutputError, directory_state, refuse_unless_accepted
 
     layout = _generated_layout()
     state = directory_state(out_dir, layout)
-    if state.startswith("other:"):
-        raise OutputError(f"{out_dir}: is a {state[6:]} navsim made, not a directory of generated channels; "
-                          f"choose another --out")
-    if state == "foreign":
-        found = describe_entries(unrecognised_entries(out_dir, layout), out_dir)
-        raise OutputError(f"{out_dir}: exists, is not empty and navsim did not make it (it holds {found}); "
-                          f"choose another --out (an empty or new directory)")
+    refuse_unless_accepted(out_dir, layout, state, OutputError, "an empty or new directory")
 
 
 def load_channel_text_check(text: str, name: str) -> None:

@@ -40,8 +40,8 @@ from navsim.errors import NavsimError
 __all__ = ["DirectoryLock", "DirectoryLockedError", "Layout", "LOCK_NAME", "MARKER_NAME", "OutputError",
            "OutputWriteError", "atomic_path", "atomic_write_bytes", "atomic_write_text", "check_not_input",
            "check_output_file", "clear_own_files", "describe_entries", "directory_state", "foreign_entries",
-           "read_marker", "remove_stale_temporaries", "temporary_name", "temporary_of", "unrecognised_entries",
-           "write_failed", "write_marker"]
+           "read_marker", "refuse_unless_accepted", "remove_stale_temporaries", "temporary_name", "temporary_of",
+           "unrecognised_entries", "write_failed", "write_marker"]
 
 LOCK_NAME = ".navsim.lock"
 PID_NAME = LOCK_NAME + ".pid"
@@ -295,6 +295,19 @@ def directory_state(directory: str | os.PathLike[str], layout: Layout) -> str:
     if layout.recognise is not None and layout.recognise(directory) and not foreign_entries(directory, layout):
         return "legacy"
     return "foreign"
+
+
+def refuse_unless_accepted(directory: Path, layout: Layout, state: str, error_cls: type[NavsimError],
+                           advice: str) -> None:
+    """Raise ``error_cls`` when ``state`` (:func:`directory_state`) is a navsim directory of another kind or a
+    directory navsim did not make; ``advice`` ends the message (what ``--out`` may be)."""
+    if state.startswith("other:"):
+        raise error_cls(f"refusing to use {directory}: it is a {state[6:]} navsim made, not a {layout.kind}; choose "
+                        f"another --out")
+    if state == "foreign":
+        found = describe_entries(unrecognised_entries(directory, layout), directory)
+        raise error_cls(f"refusing to use {directory}: it is not empty and navsim did not make it (it holds {found}); "
+                        f"choose another --out ({advice})")
 
 
 def describe_entries(paths: Iterable[Path], root: Path, limit: int = 5) -> str:

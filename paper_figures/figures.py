@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from channels.errors import NavsimError
-from navsim.files import DirectoryLock, Layout, describe_entries, directory_state, unrecognised_entries, write_marker
+from navsim.files import DirectoryLock, Layout, directory_state, refuse_unless_accepted, write_marker
 from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.figure_runs import Log, RunPlan, estimates, load_run, plan_runs, train_missing
@@ -116,12 +116,8 @@ def check_figures_dir(out_dir: Path) -> None:
     """Refuse a figures directory that navsim did not make (not empty, no marker, not the figures' names only):
     its README.md and files of the figures' names would be replaced."""
     state = directory_state(out_dir, FIGURES_LAYOUT)
-    if state.startswith("other:"):
-        raise FiguresError(f"{out_dir}: is a {state[6:]} navsim made, not a figures directory; choose another --out")
-    if state == "foreign":
-        found = describe_entries(unrecognised_entries(out_dir, FIGURES_LAYOUT), out_dir)
-        raise FiguresError(f"{out_dir}: exists, is not empty and navsim did not make it (it holds {found}); choose "
-                           f"another --out (a new or empty directory, or one navsim made)")
+    refuse_unless_accepted(out_dir, FIGURES_LAYOUT, state, FiguresError,
+                           "a new or empty directory, or one navsim made")
 
 
 @dataclass
