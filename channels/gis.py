@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from channels.crs import _pyproj, projected_crs, transformer
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import check_regular_file, decode_utf8, describe, finite_float, is_number, read_bytes
 from channels.limits import MAX_INPUT_FILE_BYTES, MAX_LINE_POINTS
@@ -77,45 +78,11 @@ class ImportedChannel:
 
 
 # ------------------------------------------------------------------ CRS and frame
-def _pyproj():
-    import pyproj  # a core dependency; imported here so that loading channels stays light
-
-    return pyproj
-
-
 def utm_crs(lon_deg: float, lat_deg: float) -> str:
     """The WGS 84 / UTM zone of a point: ``EPSG:326ZZ`` north of the equator, ``EPSG:327ZZ`` south (the regular
     6-degree zones; the Norway/Svalbard exceptions are not applied)."""
     zone = min(int(math.floor((lon_deg + 180.0) / 6.0)) + 1, 60)
     return f"EPSG:{32600 + zone if lat_deg >= 0 else 32700 + zone}"
-
-
-def projected_crs(text: str, label: str, key: str = "crs"):
-    """``text`` as a pyproj CRS that is projected with metre axes, else a ChannelFileError naming ``key``."""
-    pyproj = _pyproj()
-    try:
-        crs = pyproj.CRS.from_user_input(text)
-    except pyproj.exceptions.CRSError as exc:
-        raise ChannelFileError(f"{label}: {key}: unknown CRS {text!r} ({' '.join(str(exc).split())[:120]})") from None
-    units = {axis.unit_name for axis in crs.axis_info}
-    if not crs.is_projected or not units <= {"metre", "meter"}:
-        raise ChannelFileError(f"{label}: {key}: {text!r} ({crs.name}) is not a projected CRS in metres; the local "
-                               "frame needs one (e.g. a UTM zone, EPSG:326ZZ north / EPSG:327ZZ south)")
-    for source, target in (("EPSG:4326", crs), (crs, "EPSG:4326")):
-        transformer(source, target, label, key, text)  # e.g. +proj=merc +k=1e-300: a CRS, but no projection
-    return crs
-
-
-def transformer(source: Any, target: Any, label: str, key: str = "crs", text: str | None = None):
-    """``pyproj.Transformer.from_crs(source, target, always_xy=True)``; a CRS PROJ cannot project with (a scale
-    factor of 0, a parameter out of range) raises ChannelFileError naming ``key`` instead of ProjError."""
-    pyproj = _pyproj()
-    try:
-        return pyproj.Transformer.from_crs(source, target, always_xy=True)
-    except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:
-        shown = text if text is not None else str(target if source == "EPSG:4326" else source)
-        raise ChannelFileError(f"{label}: {key}: {shown[:80]!r} cannot be used as a projection "
-                               f"({' '.join(str(exc).split())[:120]})") from None
 
 
 def frame_projection(frame: Any, label: str) -> tuple[Any, float, float]:

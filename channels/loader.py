@@ -18,6 +18,7 @@ import numpy as np
 
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import describe, is_number, kind_hint, read_toml
+from channels.limits import MAX_LINE_POINTS
 from channels.model import WAYPOINT_SPACING_M, Bathymetry, Channel, CurrentGrids, Frame, TidalCurrentParams
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
@@ -276,6 +277,8 @@ def _checked_pairs(value: object, name: str, label: str, what: str) -> tuple[tup
     """A list of number pairs as a tuple of float tuples (values are range-checked by :class:`Channel`)."""
     if not isinstance(value, list):
         raise ChannelFileError(f"{label}: {name}: must be a list of {what} pairs, got {_describe(value)}")
+    if len(value) > MAX_LINE_POINTS:  # before the per-point work
+        raise ChannelFileError(f"{label}: {name}: {len(value):,} points exceed MAX_LINE_POINTS = {MAX_LINE_POINTS:,}")
     pairs = []
     for k, item in enumerate(value):
         if not (isinstance(item, list) and len(item) == 2 and all(_is_number(v) for v in item)):

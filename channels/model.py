@@ -25,6 +25,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from channels import geometry
+from channels.crs import projected_crs
 from channels.errors import ChannelFileError
 from channels.geometry import (
     LEG_HEADING_TOLERANCE_DEG,
@@ -39,7 +40,7 @@ from channels.geometry import (
     segment_distances,
     wrap_angle,
 )
-from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M
+from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M, MAX_LINE_POINTS
 
 __all__ = ["GEOMETRY_TOLERANCE_M", "LEG_HEADING_TOLERANCE_DEG", "LEG_MIN_LENGTH_M", "LEG_TRIM_TOLERANCE_DEG",
            "MAX_COORDINATE_M", "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "DirectionSpec", "FailFn", "Frame",
@@ -293,7 +294,7 @@ class Channel:
         object.__setattr__(self, "segment_headings_rad", readonly(headings))
         object.__setattr__(self, "next_segment_diff_rad", readonly(next_diff))
         object.__setattr__(self, "polygon", polygon)
-        object.__setattr__(self, "min_width_m", float(left_line.distance(right_line)))
+        object.__setattr__(self, "min_width_m", geometry.polyline_distance(left, right))
         legs, bends = geometry.legs_and_bends(center, stations)
         object.__setattr__(self, "legs", legs)
         object.__setattr__(self, "bends", bends)
@@ -309,7 +310,7 @@ class Channel:
                 _check_grid_size("bathymetry", self.bathymetry.grid_resolution_m, self.bathymetry.grid_margin_m,
                                  np.vstack([left, right]), fail)
         if self.frame is not None:
-            _check_frame(self.frame, fail)
+            _check_frame(self.frame, label, fail)
         if self.current_grids is not None:
             _check_current_grids(self.current_grids, self.tidal_current, length, fail)
 
@@ -372,6 +373,8 @@ def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarra
         raise fail(field_name, f"must be a list of [x, y] pairs, got shape {array.shape}")
     if len(array) < 2:
         raise fail(field_name, f"needs at least two points, got {len(array)}")
+    if len(array) > MAX_LINE_POINTS:
+        raise fail(field_name, f"{len(array):,} points exceed MAX_LINE_POINTS = {MAX_LINE_POINTS:,}")
     bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
     if bad.size:
         raise fail(field_name, f"point {bad[0]} is not finite: {array[bad[0]].tolist()}")
@@ -489,7 +492,8 @@ def _check_current_grids(g: CurrentGrids, tidal: TidalCurrentParams | None, leng
             raise fail(f"current_grids.{key}", f"must name two (east, north), got {list(value)}")
 
 
-def _check_frame(frame: Frame, fail: FailFn) -> None:
+def _check_frame(frame: Frame, label: str, fail: FailFn) -> None:
+    """The frame's fields, and its CRS one PROJ can project with (as ``channels show --geojson`` needs it)."""
     if not isinstance(frame.crs, str) or not frame.crs.strip():
         raise fail("frame.crs", "must be a non-empty string (e.g. 'EPSG:32723')")
     for a, b in (("origin_easting_m", "origin_northing_m"), ("origin_lat_deg", "origin_lon_deg")):
@@ -503,3 +507,4 @@ def _check_frame(frame: Frame, fail: FailFn) -> None:
         value = getattr(frame, key)
         if value is not None and not math.isfinite(value):
             raise fail(f"frame.{key}", f"must be finite, got {value!r}")
+    projected_crs(frame.crs, label, "frame.crs")
