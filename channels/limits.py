@@ -68,3 +68,9 @@ MIN_ENVELOPE_BIN_M = 1.0
 MAX_REACTION_DELAY_S = 600.0
 #: experiences one training iteration collects (a PPO rollout holds them all: ~100 bytes each, ~1 GB at the limit)
 MAX_STEPS_PER_ITERATION = 10_000_000
+
+# --- h5 bounds
+#: station-bin cells of a campaign's swept-path extents (transits x ceil(channel length / envelope_bin_m)); each
+#: holds a port and a starboard offset as float32, 8 bytes: 0.8 GB at the limit, about 1.6 GB at its peak (the
+#: chunks' arrays and their concatenation); e.g. 314,000 transits of the 15.9 km Porto Sudeste with 50 m bins
+MAX_CAMPAIGN_ENVELOPE_CELLS = 100_000_000

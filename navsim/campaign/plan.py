@@ -11,12 +11,14 @@ so a run's draws depend on its condition and index only (not on the grid order, 
 
 from __future__ import annotations
 
+import math
 import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from channels.campaign import CampaignFileError, CampaignSpec, Condition
+from channels.limits import MAX_CAMPAIGN_ENVELOPE_CELLS
 from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env.spec import APPROACH_SPEED_MPS, T_TRANSITION_S
@@ -48,9 +50,11 @@ def reaction_delay_steps(spec: CampaignSpec) -> int:
 
 
 def check_runnable(spec: CampaignSpec, channel: Channel) -> None:
-    """The checks that need the simulator's constants: delay steps, start speed, current pattern."""
+    """The checks that need the simulator's constants or the channel: delay steps, start speed, current pattern,
+    the size of the swept-path extents (transits x station bins, MAX_CAMPAIGN_ENVELOPE_CELLS)."""
     where = spec.source or "campaign"
     reaction_delay_steps(spec)
+    check_envelope_size(spec, channel)
     if spec.randomisation.speed_kn * KNOT_MPS >= APPROACH_SPEED_MPS:
         raise CampaignFileError(f"{where}: randomisation.speed_kn: must be below the approach speed "
                                 f"({APPROACH_SPEED_MPS / KNOT_MPS:.2f} kn), got {spec.randomisation.speed_kn!r}")
@@ -61,6 +65,23 @@ def check_runnable(spec: CampaignSpec, channel: Channel) -> None:
         raise CampaignFileError(f"{where}: grid: condition {needs[0]} has a current, but channel "
                                 f"{channel.name!r} has no [tidal_current] pattern and no file for its tide in "
                                 "[current_grids]")
+
+
+def check_envelope_size(spec: CampaignSpec, channel: Channel) -> int:
+    """The cells of the campaign's per-run extents array (transits x station bins of ``output.envelope_bin_m``, as
+    ``navsim.campaign.statistics._bin_edges`` lays them), at most MAX_CAMPAIGN_ENVELOPE_CELLS; else a
+    CampaignFileError naming the bin, the channel and the counts, before anything is simulated."""
+    bin_m = spec.output.envelope_bin_m
+    bins = max(1, math.ceil(channel.length_m / bin_m))
+    transits = len(spec.conditions) * spec.vessels_per_case
+    cells = transits * bins
+    if cells > MAX_CAMPAIGN_ENVELOPE_CELLS:
+        raise CampaignFileError(f"{spec.source or 'campaign'}: output.envelope_bin_m: {bin_m:g} m bins on the "
+                                f"{channel.length_m:.0f} m channel {channel.name!r} give {transits:,} transits x "
+                                f"{bins:,} station bins = {cells:,} swept-path cells, above "
+                                f"MAX_CAMPAIGN_ENVELOPE_CELLS = {MAX_CAMPAIGN_ENVELOPE_CELLS:,}; use wider bins or "
+                                "fewer vessels_per_case")
+    return cells
 
 
 def plan_runs(spec: CampaignSpec, condition_index: int) -> list[RunPlan]:
