@@ -626,3 +626,139 @@ def test_edited_run_directory_settings_are_named(tmp_path: Path) -> None:
         (run_dir / "config.toml").write_text(tomli_w.dumps(edited))
         with pytest.raises(RunDirectoryError, match=f"config.toml: \\[run\\] setting '{key}'"):
             load_run_config(run_dir)
+
+
+# ------------------------------------------------------------------ h5: dense channels, frame CRS, campaign envelopes
+def _shapely_width_and_offset(channel) -> tuple[float, float]:
+    left, right = shapely.LineString(channel.left_margin), shapely.LineString(channel.right_margin)
+    margins = shapely.points(np.vstack([channel.left_margin, channel.right_margin]))
+    return left.distance(right), float(np.max(shapely.distance(shapely.LineString(channel.centerline), margins)))
+
+
+def test_min_width_and_margin_offset_are_geos_values_on_built_in_and_generated_channels() -> None:
+    """min_width_m (now geometry.polyline_distance) and max_margin_offset_m equal shapely's all-pairs values
+    exactly, so no channel report changes."""
+    import tomllib
+
+    from channels.generate import generate_channels
+    from channels.loader import channel_from_document, list_channels
+
+    channels = [load_channel(name) for name in list_channels()]
+    generated, _ = generate_channels(5, 4)
+    channels += [channel_from_document(tomllib.loads(g.toml)) for g in generated]
+    for channel in channels:
+        width, offset = _shapely_width_and_offset(channel)
+        assert channel.min_width_m == width and channel.max_margin_offset_m == offset, channel.name
+
+
+def _oblique_channel(n: int, bend: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = np.linspace(0.0, 5000.0, n)
+    if bend:  # a quarter circle of radius 2 km, margins 100 m either side
+        angle = s / 2000.0 * (np.pi / 2) / (5000.0 / 2000.0)
+        unit = np.column_stack([np.cos(angle), np.sin(angle)])
+        return unit * 2000.0, unit * 2100.0, unit * 1900.0
+    center = np.column_stack([s, s]) / np.sqrt(2.0)
+    return center, center + [-72.832, 72.832], center + [72.832, -72.832]
+
+
+@pytest.mark.parametrize("bend", [False, True], ids=["oblique-straight", "quarter-circle"])
+def test_dense_oblique_margins_give_exact_distances(bend: bool) -> None:
+    """The densified straight channel at 045 deg (the worst case of axis-aligned trees) and a dense arc: the fast
+    distances are GEOS's exactly."""
+    center, left, right = _oblique_channel(1500, bend)
+    assert geometry.polyline_distance(left, right) == shapely.LineString(left).distance(shapely.LineString(right))
+    points = np.vstack([left, right])
+    assert np.array_equal(geometry.nearest_distances(points, center),
+                          shapely.distance(shapely.LineString(center), shapely.points(points)))
+
+
+def test_channel_at_max_line_points_is_checked_with_bounded_memory() -> None:
+    """Reproducer 8: `channels check` was quadratic in the points (GEOS's all-pairs margin distance and the
+    STRtree's nearest search along a dense oblique line: about 30 s here at 50k points); a 45-degree channel of
+    MAX_LINE_POINTS / 2 points per line now builds in a few seconds, under the memory cap."""
+    from channels.model import Channel
+
+    center, left, right = _oblique_channel(MAX_LINE_POINTS // 2, False)
+    with memory_cap(512 * 1024 ** 2), no_hang(25):
+        channel = Channel(name="dense", title="t", source="s", provenance="synthetic", centerline=center,
+                          left_margin=left, right_margin=right, min_depth_m=19.0)
+    assert channel.min_width_m == pytest.approx(206.0, abs=0.01)
+
+
+def test_oversized_polyline_is_refused_before_the_per_point_checks() -> None:
+    """A polyline of MAX_LINE_POINTS + 1 entries is refused by its length, before any entry is looked at (the
+    entries here are not even pairs), in the loader and in Channel itself."""
+    from channels.loader import channel_from_document
+    from channels.model import Channel
+
+    document = {"name": "x", "title": "x", "source": "x", "provenance": "synthetic",
+                "geometry": {"min_depth_m": 19.0, "centerline": ["oops"] * (MAX_LINE_POINTS + 1),
+                             "left_margin": [[0.0, 1.0], [1.0, 1.0]], "right_margin": [[0.0, -1.0], [1.0, -1.0]]}}
+    with no_hang(5), pytest.raises(ChannelFileError) as error:
+        channel_from_document(document, Path("big.toml"))
+    assert "big.toml: geometry.centerline:" in str(error.value) and "MAX_LINE_POINTS" in str(error.value)
+    line = np.column_stack([np.arange(MAX_LINE_POINTS + 1.0), np.zeros(MAX_LINE_POINTS + 1)])
+    with pytest.raises(ChannelFileError, match="geometry.centerline: .*MAX_LINE_POINTS"):
+        Channel(name="x", title="x", source="x", provenance="synthetic", centerline=line, left_margin=line + [0, 1],
+                right_margin=line - [0, 1], min_depth_m=19.0)
+
+
+@pytest.mark.parametrize("crs, fragment", [
+    ("+proj=merc +k=1e-300", "cannot be used as a projection"),
+    ("+proj=tmerc +k_0=0", "unknown CRS"),
+    ("EPSG:4326", "not a projected CRS in metres"),
+])
+def test_unusable_frame_crs_is_refused_at_load(tmp_path: Path, runner: CliRunner, crs: str, fragment: str) -> None:
+    """Reproducer 10: a [frame] crs PROJ cannot project with was accepted by `channels check` (and failed in
+    `channels show --geojson`); it is refused when the channel is loaded."""
+    text = (ROOT / "channels" / "data" / "porto_sudeste.toml").read_text()
+    assert 'crs = "EPSG:32723"' in text
+    path = tmp_path / "c.toml"
+    path.write_text(text.replace('crs = "EPSG:32723"', f"crs = {json.dumps(crs)}"))
+    with pytest.raises(ChannelFileError) as error:
+        load_channel(path)
+    assert f"{path}: frame.crs:" in str(error.value) and fragment in str(error.value)
+    before = tree(tmp_path)
+    assert_one_line_error(runner.invoke(cli, ["channels", "check", str(path)]), "frame.crs", fragment)
+    assert tree(tmp_path) == before
+
+
+def test_channels_stays_free_of_pyproj_and_of_import_circles() -> None:
+    """The CRS check lives in channels.crs, which imports neither model, loader nor gis; loading a channel without
+    a [frame] imports no pyproj."""
+    import ast
+    import subprocess
+    import sys
+
+    imported = {node.module for node in ast.walk(ast.parse((ROOT / "channels" / "crs.py").read_text()))
+                if isinstance(node, ast.ImportFrom)}
+    assert not imported & {"channels.model", "channels.loader", "channels.gis"}
+    code = ("import sys, channels.loader, channels.gis, channels.model; channels.loader.load_channel('straight'); "
+            "assert 'pyproj' not in sys.modules, 'pyproj imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_campaign_envelope_cells_are_bounded_before_simulating(tmp_path: Path) -> None:
+    """Transits x station bins of the swept-path extents: at MAX_CAMPAIGN_TRANSITS with 50 m bins on Porto
+    Sudeste it was 3.2e8 cells (2.5 GB of float32 pairs, more at the peak); refused before anything runs."""
+    from channels.limits import MAX_CAMPAIGN_ENVELOPE_CELLS
+    from navsim.campaign.plan import check_envelope_size, check_runnable
+    from navsim.campaign.run import run_campaign
+
+    channel = load_channel("porto-sudeste")
+    spec = load_campaign(CAMPAIGN_EXAMPLE)
+    bins = int(np.ceil(channel.length_m / spec.output.envelope_bin_m))
+    fits = MAX_CAMPAIGN_ENVELOPE_CELLS // (bins * len(spec.conditions))
+    assert (fits + 1) * len(spec.conditions) <= MAX_CAMPAIGN_TRANSITS and fits + 1 <= MAX_VESSELS_PER_CASE
+    assert check_envelope_size(spec.with_vessels_per_case(fits), channel) <= MAX_CAMPAIGN_ENVELOPE_CELLS
+    too_big = spec.with_vessels_per_case(fits + 1)
+    with pytest.raises(CampaignFileError) as error:
+        check_runnable(too_big, channel)
+    message = str(error.value)
+    assert "output.envelope_bin_m" in message and "MAX_CAMPAIGN_ENVELOPE_CELLS" in message and "\n" not in message
+    assert f"{bins:,} station bins" in message and str(CAMPAIGN_EXAMPLE) in message
+    before = tree(tmp_path)
+    with memory_cap(), no_hang(30), pytest.raises(CampaignFileError, match="MAX_CAMPAIGN_ENVELOPE_CELLS"):
+        run_campaign(too_big, policy=lambda *args: None, channel=channel, out_dir=tmp_path / "out",
+                     show_progress=False)
+    assert tree(tmp_path) == before
