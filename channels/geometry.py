@@ -220,7 +220,15 @@ def nearest_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
         query, node = query[keep], node[keep] * 2
         second = (node + 1) << (level - 1) < n_seg
         query, node = np.concatenate([query, query[second]]), np.concatenate([node, node[second] + 1])
-    # the exact value: GEOS's point-to-segment distance to each segment left (a few per point)
+    # the exact value: GEOS's point-to-segment distance to the segments within rounding of the nearest one
+    ax, ay, abx, aby, len2, _ = (c[node] for c in chords[0])
+    dx, dy = px[query] - ax, py[query] - ay
+    t = np.clip((dx * abx + dy * aby) / len2, 0.0, 1.0)
+    near = np.hypot(dx - t * abx, dy - t * aby)
+    nearest = np.full(len(points), np.inf)
+    np.minimum.at(nearest, query, near)
+    keep = near <= nearest[query] * (1.0 + 1e-9) + slack
+    query, node = query[keep], node[keep]
     distances = np.full(len(points), np.inf)
     np.minimum.at(distances, query, shapely.distance(shapely.points(points)[query], segment_lines(polyline)[node]))
     return distances

@@ -279,6 +279,12 @@ def _checked_pairs(value: object, name: str, label: str, what: str) -> tuple[tup
         raise ChannelFileError(f"{label}: {name}: must be a list of {what} pairs, got {_describe(value)}")
     if len(value) > MAX_LINE_POINTS:  # before the per-point work
         raise ChannelFileError(f"{label}: {name}: {len(value):,} points exceed MAX_LINE_POINTS = {MAX_LINE_POINTS:,}")
+    if all(type(item) is list and len(item) == 2 for item in value) and {
+            type(v) for item in value for v in item} <= {int, float}:  # the common case, in C
+        try:
+            return tuple(map(tuple, np.array(value, dtype=np.float64).tolist()))
+        except OverflowError:
+            pass  # an integer beyond the float range: named below
     pairs = []
     for k, item in enumerate(value):
         if not (isinstance(item, list) and len(item) == 2 and all(_is_number(v) for v in item)):

@@ -762,3 +762,20 @@ def test_campaign_envelope_cells_are_bounded_before_simulating(tmp_path: Path) -
         run_campaign(too_big, policy=lambda *args: None, channel=channel, out_dir=tmp_path / "out",
                      show_progress=False)
     assert tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("bad, fragment", [
+    (True, "pair of numbers, got list"), ("1", "pair of numbers"), (10 ** 400, "too large for a float"),
+    ([1.0], "pair of numbers"),
+], ids=["bool", "str", "huge-int", "nested"])
+def test_polyline_entries_are_still_named_after_the_fast_path(bad: object, fragment: str) -> None:
+    """The loader converts well-formed pairs in one go; any other entry is named with its index as before."""
+    import tomllib
+
+    from channels.loader import channel_from_document
+
+    document = tomllib.loads((ROOT / "channels" / "data" / "straight.toml").read_text())
+    assert channel_from_document(document).min_width_m == pytest.approx(206.0, abs=0.01)
+    document["geometry"]["left_margin"][1] = [document["geometry"]["left_margin"][1][0], bad]
+    with pytest.raises(ChannelFileError, match=f"geometry.left_margin\\[1\\]: .*{fragment}"):
+        channel_from_document(document, Path("s.toml"))
