@@ -87,3 +87,10 @@ MAX_WORKER_PROCESSES = 256
 #: iterations, steps or epochs a setting may repeat inside one training iteration (n-step returns, FQI regression
 #: iterations, PPO epochs, an episode's time limit in actions, the actor queue)
 MAX_REPEATS = 100_000
+
+
+# --- h5 bounds
+#: station-bin cells of a campaign's swept-path extents (transits x ceil(channel length / envelope_bin_m)); each
+#: holds a port and a starboard offset as float32, 8 bytes: 0.8 GB at the limit, about 1.6 GB at its peak (the
+#: chunks' arrays and their concatenation); e.g. 314,000 transits of the 15.9 km Porto Sudeste with 50 m bins
+MAX_CAMPAIGN_ENVELOPE_CELLS = 100_000_000
