@@ -49,7 +49,8 @@ from channels.limits import (
 from channels.loader import load_channel
 from cli.main import cli
 from navsim.errors import SimulationInputError
-from navsim.fields.external import _check_netcdf_size, load_field_grid, save_field_grid_npz
+from navsim.fields.external import _check_netcdf_size, save_field_grid_npz
+from navsim.fields.geographic import load_field_grid
 from navsim.fields.grid import FieldGrid
 from tests.cli_helpers import assert_one_line_error
 from tests.memory_cap import GIB, current_data_bytes, memory_cap

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from navsim.errors import NavsimError, SimulationInputError
-from navsim.fields.external import check_extent, load_field_grid, save_field_grid_npz
+from navsim.fields.external import check_extent, save_field_grid_npz
+from navsim.fields.geographic import load_field_grid
 from navsim.fields.grid import FieldGrid
 from navsim.fields.tidal import synthetic_tidal_current, uniform_current
 

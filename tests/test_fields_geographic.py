@@ -17,8 +17,7 @@ from channels.model import Frame
 from cli.channels import channels
 from navsim.errors import SimulationInputError
 from navsim.fields.bathymetry import channel_depth_field
-from navsim.fields.external import load_field_grid
-from navsim.fields.geographic import grid_north_azimuth_deg, load_channel_field
+from navsim.fields.geographic import grid_north_azimuth_deg, load_channel_field, load_field_grid
 from tests.cli_helpers import assert_one_line_error
 
 xr = pytest.importorskip("xarray")

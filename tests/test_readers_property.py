@@ -211,7 +211,7 @@ def _build_readers() -> dict[str, Reader]:
     from channels.campaign import load_campaign
     from channels.loader import load_channel
     from channels.scenarios import load_scenario_file
-    from navsim.fields.external import load_field_grid
+    from navsim.fields.geographic import load_field_grid
     from navsim.vessels import load_vessel
     from paper_figures import transits
     from paper_figures.data_io import read_npz, read_table

@@ -1,6 +1,7 @@
 """Current and wind fields: regular grids, bilinear sampling, synthetic tidal patterns, external grids."""
 
-from navsim.fields.external import check_extent, load_field_grid, save_field_grid_npz
+from navsim.fields.external import check_extent, save_field_grid_npz
+from navsim.fields.geographic import load_field_grid
 from navsim.fields.grid import (
     KNOT_MPS,
     FieldGrid,

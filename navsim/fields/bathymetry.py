@@ -21,7 +21,8 @@ from shapely.geometry import Polygon
 from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M
 from channels.model import Channel
 from navsim.errors import SimulationInputError
-from navsim.fields.external import check_extent, load_field_grid
+from navsim.fields.external import check_extent
+from navsim.fields.geographic import load_field_grid
 from navsim.fields.grid import FieldGrid
 
 __all__ = ["channel_depth_field", "cross_section_depth"]

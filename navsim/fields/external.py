@@ -1,4 +1,5 @@
-"""External current or wind grids: load a real hydrodynamic (or atmospheric) model's output.
+"""External current or wind grids: read a real hydrodynamic (or atmospheric) model's output (loaded onto the
+channel's frame by :func:`navsim.fields.geographic.load_field_grid`).
 
 Formats (``navsim/fields/README.md`` has the details), chosen by the file suffix:
 
@@ -25,7 +26,6 @@ import numpy as np
 
 from channels.files import check_regular_file, read_npz, read_text
 from channels.limits import MAX_GRID_CELLS, MAX_NPZ_MEMBER_BYTES
-from channels.model import Frame
 from navsim.errors import NavsimError, SimulationInputError
 from navsim.fields.grid import FieldGrid
 
@@ -37,8 +37,11 @@ __all__ = [
     "UNITS",
     "read_field",
     "NETCDF_SUFFIXES",
+    "build_grid",
+    "check_cells",
     "check_extent",
-    "load_field_grid",
+    "field_error",
+    "regular_axis",
     "save_field_grid_npz",
 ]
 
@@ -51,11 +54,12 @@ _NETCDF_ERRORS = (OSError, ValueError, TypeError, KeyError, IndexError, RuntimeE
 NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf")
 
 
-def _fail(path: Path, message: str) -> SimulationInputError:
+def field_error(path: Path, message: str) -> SimulationInputError:
+    """The error of a grid file: ``field file PATH: MESSAGE``."""
     return SimulationInputError(f"field file {path}: {message}")
 
 
-def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, float]:
+def regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, float]:
     """(origin, spacing) in m of a 1-D coordinate array; raises unless strictly increasing and even.
 
     A single-node axis gets spacing 1.0 (it is never used: the field is constant along that axis).
@@ -64,16 +68,16 @@ def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, flo
     """
     a = np.asarray(values)
     if a.ndim != 1 or a.size < 1:
-        raise _fail(path, f"axis {axis!r} must be a non-empty 1-D array, got shape {a.shape}")
+        raise field_error(path, f"axis {axis!r} must be a non-empty 1-D array, got shape {a.shape}")
     if a.dtype.kind not in "iuf":
-        raise _fail(path, f"axis {axis!r} is not numeric (dtype {a.dtype})")
+        raise field_error(path, f"axis {axis!r} is not numeric (dtype {a.dtype})")
     eps = float(np.finfo(a.dtype).eps) if np.issubdtype(a.dtype, np.floating) else 0.0
     try:
         a = a.astype(np.float64)
     except (TypeError, ValueError):
-        raise _fail(path, f"axis {axis!r} is not numeric") from None
+        raise field_error(path, f"axis {axis!r} is not numeric") from None
     if not np.all(np.isfinite(a)):
-        raise _fail(path, f"axis {axis!r} contains NaN or inf")
+        raise field_error(path, f"axis {axis!r} contains NaN or inf")
     if a.size == 1:
         return float(a[0]), 1.0
     with np.errstate(over="ignore"):
@@ -81,16 +85,16 @@ def _regular_axis(values: np.ndarray, path: Path, axis: str) -> tuple[float, flo
     if np.any(steps <= 0.0):
         k = int(np.flatnonzero(steps <= 0.0)[0])
         pair = f"{axis}[{k}]={a[k]:g}, {axis}[{k + 1}]={a[k + 1]:g}"
-        raise _fail(path, f"axis {axis!r} is not strictly increasing ({pair})")
+        raise field_error(path, f"axis {axis!r} is not strictly increasing ({pair})")
     with np.errstate(over="ignore"):
         spacing = (a[-1] - a[0]) / (a.size - 1)
     if not math.isfinite(spacing):
-        raise _fail(path, f"axis {axis!r} spans more than the float range ({a[0]:g} to {a[-1]:g})")
+        raise field_error(path, f"axis {axis!r} spans more than the float range ({a[0]:g} to {a[-1]:g})")
     error = np.abs(a - (a[0] + spacing * np.arange(a.size)))
     tol = AXIS_RTOL * spacing + 4.0 * eps * float(np.max(np.abs(a)))
     if np.max(error) > tol:
         k = int(np.argmax(error))
-        raise _fail(
+        raise field_error(
             path,
             f"axis {axis!r} is not evenly spaced: mean spacing {spacing:g} m but {axis}[{k}]={a[k]:g} is "
             f"{error[k]:.3g} m off the regular axis (steps range {steps.min():g}..{steps.max():g} m); "
@@ -103,11 +107,11 @@ def check_cells(path: Path, nx: int, ny: int) -> None:
     """Raise SimulationInputError when an ``nx`` x ``ny`` grid has more than MAX_GRID_CELLS cells."""
     cells = int(nx) * int(ny)
     if cells > MAX_GRID_CELLS:
-        raise _fail(path, f"a {int(nx):,} x {int(ny):,} grid has {cells:,} nodes, above the limit of "
-                          f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); resample it coarser or crop it to the channel")
+        raise field_error(path, f"a {int(nx):,} x {int(ny):,} grid has {cells:,} nodes, above the limit of "
+                                f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); resample it coarser or crop it to the channel")
 
 
-def _build(
+def build_grid(
     path: Path,
     axes: tuple[np.ndarray, np.ndarray],
     comps: tuple[np.ndarray, np.ndarray],
@@ -118,20 +122,20 @@ def _build(
     """FieldGrid from axes (x, y), components (u, v) of shape (ny, nx); ``names`` = (x, y, u, v) labels."""
     x, y = axes
     check_cells(path, np.size(x), np.size(y))
-    x0, dx = _regular_axis(x, path, names[0])
-    y0, dy = _regular_axis(y, path, names[1])
+    x0, dx = regular_axis(x, path, names[0])
+    y0, dy = regular_axis(y, path, names[1])
     shape = (np.size(x), np.size(y))[::-1]
     out = []
     for var, arr in zip(names[2:], comps, strict=True):
         if np.asarray(arr).dtype.kind not in "iuf":
-            raise _fail(path, f"variable {var!r} is not numeric (dtype {np.asarray(arr).dtype})")
+            raise field_error(path, f"variable {var!r} is not numeric (dtype {np.asarray(arr).dtype})")
         a = np.asarray(arr, dtype=np.float64)
         if a.shape != shape:
-            raise _fail(path, f"variable {var!r} has shape {a.shape}, expected (ny, nx) = {shape}")
+            raise field_error(path, f"variable {var!r} has shape {a.shape}, expected (ny, nx) = {shape}")
         bad = ~np.isfinite(a)
         if np.any(bad):
             if fill_value is None:
-                raise _fail(
+                raise field_error(
                     path,
                     f"variable {var!r} has {int(bad.sum())} NaN/inf node(s) (dry or land cells?); "
                     "pass fill_value=0.0 to replace them",
@@ -195,13 +199,13 @@ class RawField:
         if by_name or by_units or by_standard or self.grid_mapping_name == "latitude_longitude":
             for axis, unit, allowed in ((xname, xu, _LON_UNITS), (yname, yu, _LAT_UNITS)):
                 if unit and unit not in allowed | {"degrees", "degree"}:
-                    raise _fail(self.path, f"axis {axis!r} is longitude/latitude but has units {unit!r}; expected "
-                                           "degrees_east/degrees_north (CF conventions)")
+                    raise field_error(self.path, f"axis {axis!r} is longitude/latitude but has units {unit!r}; "
+                                                 "expected degrees_east/degrees_north (CF conventions)")
             return "EPSG:4326"
         for axis, unit in ((xname, xu), (yname, yu)):
             if unit and unit not in _METRE_UNITS:
-                raise _fail(self.path, f"axis {axis!r} has units {unit!r}; expected m (local frame) or "
-                                       "degrees_east/degrees_north (longitude/latitude, CF conventions)")
+                raise field_error(self.path, f"axis {axis!r} has units {unit!r}; expected m (local frame) or "
+                                             "degrees_east/degrees_north (longitude/latitude, CF conventions)")
         return None
 
     def si_factor(self, quantity: str) -> float:
@@ -217,10 +221,10 @@ class RawField:
             key = " ".join(str(unit).strip().lower().split())
             if key not in table:
                 expected = "m/s (or cm/s, knots)" if quantity == "velocity" else "m (or cm)"
-                raise _fail(self.path, f"variable {var!r} has units {unit!r}; expected {expected}")
+                raise field_error(self.path, f"variable {var!r} has units {unit!r}; expected {expected}")
             factors.append(table[key])
         if factors[0] != factors[1]:
-            raise _fail(self.path, f"variables {self.names[2]!r} and {self.names[3]!r} have different units")
+            raise field_error(self.path, f"variables {self.names[2]!r} and {self.names[3]!r} have different units")
         return factors[0]
 
 
@@ -231,7 +235,8 @@ def read_field(
     variables: Sequence[str] | None = None,
     coords: Sequence[str] | None = None,
 ) -> RawField:
-    """The grid of an NPZ, CSV or NetCDF file as read (:class:`RawField`); see :func:`load_field_grid`."""
+    """The grid of an NPZ, CSV or NetCDF file as read (:class:`RawField`); see
+    :func:`navsim.fields.geographic.load_field_grid`."""
     path = Path(path)
     variables = tuple(variables) if variables is not None else None
     coords = tuple(coords) if coords is not None else None
@@ -240,7 +245,7 @@ def read_field(
             f"variables and coords must name two entries each, got {variables}, {coords}"
         )
     if not path.exists() and not path.is_symlink():
-        raise _fail(path, "not found")
+        raise field_error(path, "not found")
     check_regular_file(path, SimulationInputError, "field grid file")  # a FIFO or a device: refused at once
     suffix = path.suffix.lower()
     if suffix == ".npz":
@@ -249,7 +254,7 @@ def read_field(
         return _load_csv(path, name, variables, coords)
     if suffix in NETCDF_SUFFIXES:
         return _load_netcdf(path, name, variables, coords)
-    raise _fail(
+    raise field_error(
         path, f"unknown format {suffix!r}; expected .npz, .csv or one of {', '.join(NETCDF_SUFFIXES)}"
     )
 
@@ -262,52 +267,15 @@ def _pick(available: Container[str], given: tuple[str, ...] | None, candidates: 
     return next((pair for pair in candidates if all(n in available for n in pair)), candidates[0])
 
 
-def load_field_grid(
-    path: str | Path,
-    *,
-    name: str = "",
-    variables: Sequence[str] | None = None,
-    coords: Sequence[str] | None = None,
-    fill_value: float | None = None,
-    frame: Frame | None = None,
-    resolution_m: float | None = None,
-    quantity: str = "velocity",
-    owner: str = "",
-) -> FieldGrid:
-    """Load a regular-grid vector field (current or wind) from an NPZ, CSV or NetCDF file.
-
-    ``variables`` names the east and north components (default ``u``, ``v``, else in NetCDF the CF standard
-    names ``eastward_sea_water_velocity``/``northward_...`` or ``eastward_wind``/``northward_wind``) and
-    ``coords`` the east and north axes (default ``x``, ``y`` in the local channel frame, m; else ``lon``/``lat``
-    or ``longitude``/``latitude``). Components with a NetCDF ``units`` attribute are converted to m/s (cm/s and
-    knots are; anything else is an error). Axes in longitude/latitude or in a CRS the file names (CF
-    conventions, see :meth:`RawField.source_crs`) are resampled onto the local frame of ``frame`` (a channel's
-    ``[frame]``) by :func:`navsim.fields.geographic.reproject`, every ``resolution_m`` m; without ``frame`` that
-    is an error naming ``owner`` (the channel). ``quantity="depth"`` reads a scalar in m (both variables the
-    same) that is not rotated. ``name`` defaults to the name stored in an NPZ file, else the file stem. NaN/inf
-    values are an error unless ``fill_value`` (m/s) is given to replace them. Raises
-    :class:`SimulationInputError` naming the file (and the axis or variable) on any problem, and
-    :class:`NavsimError` when NetCDF support is not installed.
-    """
-    if fill_value is not None and not math.isfinite(fill_value):
-        raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
-    if quantity not in UNITS:
-        raise SimulationInputError(f"quantity must be one of {', '.join(UNITS)}, got {quantity!r}")
-    from navsim.fields.geographic import load_on_frame
-
-    return load_on_frame(path, frame, name=name, variables=variables, coords=coords, resolution_m=resolution_m,
-                         fill_value=fill_value, quantity=quantity, owner=owner).grid
-
-
 def _load_npz(
     path: Path, name: str, variables: tuple[str, ...] | None, coords: tuple[str, ...] | None
 ) -> RawField:
-    arrays = read_npz(path, lambda problem: _fail(path, problem), max_elements=MAX_GRID_CELLS)
+    arrays = read_npz(path, lambda problem: field_error(path, problem), max_elements=MAX_GRID_CELLS)
     coords = _pick(arrays, coords, AUTO_COORDS)
     variables = _pick(arrays, variables, (("u", "v"),))
     missing = [k for k in (*coords, *variables) if k not in arrays]
     if missing:
-        raise _fail(
+        raise field_error(
             path, f"missing array(s) {', '.join(missing)}; found {', '.join(sorted(arrays)) or 'none'}"
         )
     stored = str(arrays["name"]) if "name" in arrays and arrays["name"].ndim == 0 else ""
@@ -343,9 +311,9 @@ def _load_csv(
             if r and not r[0].lstrip().startswith("#")
         ]
     except csv.Error as exc:
-        raise _fail(path, f"not readable as CSV ({exc})") from None
+        raise field_error(path, f"not readable as CSV ({exc})") from None
     if not rows:
-        raise _fail(path, "empty CSV")
+        raise field_error(path, "empty CSV")
     header_line, header = rows[0]
     header = [h.strip() for h in header]
     coords = _pick(header, coords, AUTO_COORDS)
@@ -353,14 +321,14 @@ def _load_csv(
     wanted = (*coords, *variables)
     missing = [c for c in wanted if c not in header]
     if missing:
-        raise _fail(path, f"header (line {header_line}) lacks column(s) {', '.join(missing)}; found {header}")
+        raise field_error(path, f"header (line {header_line}) lacks column(s) {', '.join(missing)}; found {header}")
     cols = [header.index(c) for c in wanted]
     body = rows[1:]
     if not body:
-        raise _fail(path, "no data rows")
+        raise field_error(path, "no data rows")
     if len(body) > MAX_GRID_CELLS:
-        raise _fail(path, f"{len(body):,} data rows, above the limit of {MAX_GRID_CELLS:,} grid nodes "
-                          "(MAX_GRID_CELLS)")
+        raise field_error(path, f"{len(body):,} data rows, above the limit of {MAX_GRID_CELLS:,} grid nodes "
+                                "(MAX_GRID_CELLS)")
     try:
         table = np.array([[float(r[c]) for c in cols] for _, r in body], dtype=np.float64)
     except (ValueError, IndexError):
@@ -368,35 +336,35 @@ def _load_csv(
             try:
                 [float(r[c]) for c in cols]
             except (ValueError, IndexError):
-                raise _fail(path, f"line {line}: cannot read {len(cols)} numbers from {r}") from None
+                raise field_error(path, f"line {line}: cannot read {len(cols)} numbers from {r}") from None
         raise
     x, y = table[:, 0], table[:, 1]
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise _fail(path, "x or y contains NaN or inf")
+        raise field_error(path, "x or y contains NaN or inf")
     with np.errstate(over="ignore"):
         span = max(float(np.ptp(x)), float(np.ptp(y)))
     if not math.isfinite(span):
-        raise _fail(path, "x or y spans more than the float range")
+        raise field_error(path, "x or y spans more than the float range")
     xs, ys = _merge_close(x), _merge_close(y)
-    x0, dx = _regular_axis(xs, path, coords[0])
-    y0, dy = _regular_axis(ys, path, coords[1])
+    x0, dx = regular_axis(xs, path, coords[0])
+    y0, dy = regular_axis(ys, path, coords[1])
     nx, ny = xs.size, ys.size
     fi, fj = np.rint((x - x0) / dx), np.rint((y - y0) / dy)
     if not (np.all((fi >= 0) & (fi < nx)) and np.all((fj >= 0) & (fj < ny))):
-        raise _fail(path, "the x, y of the rows do not fall on one regular grid")
+        raise field_error(path, "the x, y of the rows do not fall on one regular grid")
     i, j = fi.astype(np.int64), fj.astype(np.int64)
     flat = j * nx + i
     nodes, counts = np.unique(flat, return_counts=True)
     if np.any(counts > 1):
         node = int(nodes[np.flatnonzero(counts > 1)[0]])
         lines = [body[k][0] for k in np.flatnonzero(flat == node)]
-        raise _fail(
+        raise field_error(
             path, f"node x={xs[node % nx]:g}, y={ys[node // nx]:g} appears more than once (lines {lines})"
         )
     if nodes.size < nx * ny:
         gaps = np.flatnonzero(nodes != np.arange(nodes.size))
         node = int(gaps[0]) if gaps.size else int(nodes.size)  # the first missing node index
-        raise _fail(
+        raise field_error(
             path,
             f"grid is incomplete: {nx * ny - nodes.size} of {nx} x {ny} = {nx * ny} nodes missing, "
             f"e.g. x={xs[node % nx]:g}, y={ys[node // nx]:g}",
@@ -433,7 +401,7 @@ def _load_netcdf(
             "for NetCDF support: pip install navsim[netcdf]"
         ) from None
     except _NETCDF_ERRORS as exc:
-        raise _fail(path, f"not a readable NetCDF file ({_short(exc)})") from None
+        raise field_error(path, f"not a readable NetCDF file ({_short(exc)})") from None
     try:
         coords = _pick(ds, coords, AUTO_COORDS)
         if variables is None and not ("u" in ds and "v" in ds):
@@ -443,7 +411,7 @@ def _load_netcdf(
         variables = variables or ("u", "v")
         missing = [k for k in (*coords, *variables) if k not in ds]
         if missing:
-            raise _fail(path, f"missing variable(s) {', '.join(missing)}")
+            raise field_error(path, f"missing variable(s) {', '.join(missing)}")
         xname, yname = coords
         for key in (*coords, *variables):
             _check_netcdf_size(path, key, ds[key])
@@ -455,7 +423,7 @@ def _load_netcdf(
     except NavsimError:
         raise
     except _NETCDF_ERRORS as exc:
-        raise _fail(path, f"damaged NetCDF file ({_short(exc)})") from None
+        raise field_error(path, f"damaged NetCDF file ({_short(exc)})") from None
     finally:
         ds.close()
     return RawField(path, (x, y), (comps[0], comps[1]), (*coords, *variables),  # type: ignore[arg-type]
@@ -469,11 +437,12 @@ def _check_netcdf_size(path: Path, key: str, da: object) -> None:
     values = math.prod(shape)
     itemsize = int(getattr(getattr(da, "dtype", None), "itemsize", 8) or 8)
     if values > MAX_GRID_CELLS:
-        raise _fail(path, f"variable {key!r} has shape {shape}: {values:,} values, above the limit of "
-                          f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); select one time and level, crop or coarsen it first")
+        raise field_error(path, f"variable {key!r} has shape {shape}: {values:,} values, above the limit of "
+                                f"{MAX_GRID_CELLS:,} (MAX_GRID_CELLS); select one time and level, crop or coarsen it "
+                                "first")
     if values * itemsize > MAX_NPZ_MEMBER_BYTES:
-        raise _fail(path, f"variable {key!r} has {values * itemsize:,} bytes, above the limit of "
-                          f"{MAX_NPZ_MEMBER_BYTES:,} (MAX_NPZ_MEMBER_BYTES)")
+        raise field_error(path, f"variable {key!r} has {values * itemsize:,} bytes, above the limit of "
+                                f"{MAX_NPZ_MEMBER_BYTES:,} (MAX_NPZ_MEMBER_BYTES)")
 
 
 def _netcdf_crs(ds: object, var_attrs: dict) -> tuple[str | None, str | None]:
@@ -500,13 +469,13 @@ def _grid_variable(path: Path, var: str, da: object, xname: str, yname: str) -> 
     dims = tuple(getattr(da, "dims", ()))
     arr = np.asarray(da.values)  # type: ignore[attr-defined]
     if xname not in dims or yname not in dims:
-        raise _fail(
+        raise field_error(
             path, f"variable {var!r} has dimensions {dims}, expected to include {yname!r} and {xname!r}"
         )
     extra = [k for k, d in enumerate(dims) if d not in (xname, yname)]
     for k in extra:
         if arr.shape[k] != 1:
-            raise _fail(
+            raise field_error(
                 path,
                 f"variable {var!r} has {arr.shape[k]} entries along {dims[k]!r}; select one "
                 "(one time, one depth level) before loading",

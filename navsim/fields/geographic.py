@@ -19,6 +19,7 @@ the metre).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,10 +28,20 @@ import numpy as np
 
 from channels.model import Channel, Frame
 from navsim.errors import SimulationInputError
-from navsim.fields.external import RawField, _build, _fail, _regular_axis, check_cells, check_extent, read_field
+from navsim.fields.external import (
+    UNITS,
+    RawField,
+    build_grid,
+    check_cells,
+    check_extent,
+    field_error,
+    read_field,
+    regular_axis,
+)
 from navsim.fields.grid import FieldGrid
 
-__all__ = ["MAX_NODES", "LoadedField", "load_channel_field", "reproject", "grid_north_azimuth_deg"]
+__all__ = ["MAX_NODES", "LoadedField", "load_channel_field", "load_field_grid", "load_on_frame", "reproject",
+           "grid_north_azimuth_deg"]
 
 #: Largest local grid built by a reprojection (nodes; below MAX_GRID_CELLS: the resampling holds about 15 float64
 #: arrays of this size, ~0.5 GB).
@@ -60,16 +71,16 @@ def _pyproj():
 def _frame_crs(frame: Frame | None, path: Path, source_crs: str, owner: str) -> tuple[Any, float, float]:
     who = f"channel {owner!r}" if owner else "the channel"
     if frame is None:
-        raise _fail(path, f"its axes are in {source_crs} (not the local frame); reprojecting them needs the "
-                          f"channel's [frame] (crs, origin_easting_m/origin_northing_m), and {who} has none")
+        raise field_error(path, f"its axes are in {source_crs} (not the local frame); reprojecting them needs the "
+                                f"channel's [frame] (crs, origin_easting_m/origin_northing_m), and {who} has none")
     if frame.origin_easting_m is None or frame.origin_northing_m is None:
-        raise _fail(path, f"its axes are in {source_crs}; reprojecting them needs origin_easting_m/"
-                          f"origin_northing_m in the [frame] of {who}")
+        raise field_error(path, f"its axes are in {source_crs}; reprojecting them needs origin_easting_m/"
+                                f"origin_northing_m in the [frame] of {who}")
     pyproj = _pyproj()
     try:
         crs = pyproj.CRS.from_user_input(frame.crs)
     except pyproj.exceptions.CRSError:
-        raise _fail(path, f"the [frame] crs {frame.crs!r} of {who} is not a CRS pyproj knows") from None
+        raise field_error(path, f"the [frame] crs {frame.crs!r} of {who} is not a CRS pyproj knows") from None
     return crs, float(frame.origin_easting_m), float(frame.origin_northing_m)
 
 
@@ -116,7 +127,7 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
     try:
         source = pyproj.CRS.from_user_input(source_crs)
     except pyproj.exceptions.CRSError:
-        raise _fail(path, f"names a CRS pyproj does not know: {source_crs[:80]!r}") from None
+        raise field_error(path, f"names a CRS pyproj does not know: {source_crs[:80]!r}") from None
     check_cells(path, np.size(raw.axes[0]), np.size(raw.axes[1]))
     (a, flip_a), (b, flip_b) = (_source_axis(raw.axes[0], path, raw.names[0]),
                                 _source_axis(raw.axes[1], path, raw.names[1]))
@@ -124,23 +135,23 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
     for c in raw.comps:
         c = np.asarray(c, dtype=np.float64)
         comps.append(c[::-1 if flip_b else 1, ::-1 if flip_a else 1])
-    a0, da = _regular_axis(a, path, raw.names[0])
-    b0, db = _regular_axis(b, path, raw.names[1])
+    a0, da = regular_axis(a, path, raw.names[0])
+    b0, db = regular_axis(b, path, raw.names[1])
     na, nb = np.size(a), np.size(b)
     if na < 2 or nb < 2:
-        raise _fail(path, f"a {na} x {nb} grid in {source_crs} cannot be resampled; it needs 2 nodes per axis")
+        raise field_error(path, f"a {na} x {nb} grid in {source_crs} cannot be resampled; it needs 2 nodes per axis")
     if source.is_geographic:
         for axis, lo, hi, low_ok, high_ok in ((raw.names[0], a0, a0 + da * (na - 1), -180.0, 360.0),
                                               (raw.names[1], b0, b0 + db * (nb - 1), -90.0, 90.0)):
             if lo < low_ok or hi > high_ok:
-                raise _fail(path, f"axis {axis!r} spans {lo:g}..{hi:g} deg, outside [{low_ok:g}, {high_ok:g}]")
+                raise field_error(path, f"axis {axis!r} spans {lo:g}..{hi:g} deg, outside [{low_ok:g}, {high_ok:g}]")
     try:
         to_local = pyproj.Transformer.from_crs(source, target, always_xy=True)
         to_source = pyproj.Transformer.from_crs(target, source, always_xy=True)
         to_lonlat = pyproj.Transformer.from_crs(target, "EPSG:4326", always_xy=True)
     except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:
-        raise _fail(path, f"cannot project from {source_crs[:80]!r} onto the channel's [frame] crs "
-                          f"{frame.crs[:80]!r} ({' '.join(str(exc).split())[:120]})") from None
+        raise field_error(path, f"cannot project from {source_crs[:80]!r} onto the channel's [frame] crs "
+                                f"{frame.crs[:80]!r} ({' '.join(str(exc).split())[:120]})") from None
     a1, b1 = a0 + da * (na - 1), b0 + db * (nb - 1)
 
     # the footprint's inner axis-aligned rectangle in the local frame
@@ -152,7 +163,7 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
         ex, ey = to_local.transform(ea, eb)
         ex, ey = np.asarray(ex) - e0, np.asarray(ey) - n0
         if not (np.all(np.isfinite(ex)) and np.all(np.isfinite(ey))):
-            raise _fail(path, f"the grid's {key} edge cannot be projected onto {frame.crs} (outside its area)")
+            raise field_error(path, f"the grid's {key} edge cannot be projected onto {frame.crs} (outside its area)")
         local[key] = (ex, ey)
     xmin, xmax = float(np.max(local["west"][0])), float(np.min(local["east"][0]))
     ymin, ymax = float(np.max(local["south"][1])), float(np.min(local["north"][1]))
@@ -169,11 +180,11 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
     res = float(resolution_m)
     nx, ny = _node_count(xmin, xmax, res), _node_count(ymin, ymax, res)  # counted before anything is allocated
     if nx < 1 or ny < 1:
-        raise _fail(path, f"its footprint holds no {res:g} m node in the local frame (x {xmin:.0f}..{xmax:.0f}, "
-                          f"y {ymin:.0f}..{ymax:.0f} m); use a smaller resolution")
+        raise field_error(path, f"its footprint holds no {res:g} m node in the local frame (x {xmin:.0f}..{xmax:.0f}, "
+                                f"y {ymin:.0f}..{ymax:.0f} m); use a smaller resolution")
     if nx * ny > MAX_NODES:
-        raise _fail(path, f"resampled at {res:g} m it would have {nx:,} x {ny:,} nodes (> {MAX_NODES:,}, "
-                          "MAX_NODES); pass a coarser resolution")
+        raise field_error(path, f"resampled at {res:g} m it would have {nx:,} x {ny:,} nodes (> {MAX_NODES:,}, "
+                                "MAX_NODES); pass a coarser resolution")
     xs = res * np.arange(math.ceil(xmin / res - 1e-9), math.floor(xmax / res + 1e-9) + 1)
     ys = res * np.arange(math.ceil(ymin / res - 1e-9), math.floor(ymax / res + 1e-9) + 1)
 
@@ -201,8 +212,8 @@ def reproject(raw: RawField, source_crs: str, frame: Frame | None, *, resolution
         theta = np.radians(theta_deg)
         u, v = u * np.cos(theta) + v * np.sin(theta), -u * np.sin(theta) + v * np.cos(theta)
         max_rotation = float(np.max(np.abs(theta_deg)))
-    grid = _build(path, (xs, ys), (u, v), (f"local x (from {raw.names[0]})", f"local y (from {raw.names[1]})",
-                                           raw.names[2], raw.names[3]), raw.name, fill_value)
+    grid = build_grid(path, (xs, ys), (u, v), (f"local x (from {raw.names[0]})", f"local y (from {raw.names[1]})",
+                                               raw.names[2], raw.names[3]), raw.name, fill_value)
     what = "longitude/latitude (EPSG:4326)" if source.is_geographic else f"{source.name}"
     rotation = f", vectors rotated by up to {max_rotation:.3f} deg (meridian convergence)" if rotate else ""
     text = (f"{path}: {na} x {nb} grid in {what}, resampled at {res:g} m onto the {frame.crs} frame of the "
@@ -222,16 +233,51 @@ def load_on_frame(path: str | Path, frame: Frame | None, *, name: str = "", vari
                      np.asarray(raw.comps[1], dtype=np.float64) * factor)
     source_crs = raw.source_crs()
     if source_crs is None:
-        grid = _build(raw.path, raw.axes, raw.comps, raw.names, raw.name, fill_value)
+        grid = build_grid(raw.path, raw.axes, raw.comps, raw.names, raw.name, fill_value)
         return LoadedField(grid, f"{raw.path}: grid in the local frame (m), read as is")
     return reproject(raw, source_crs, frame, resolution_m=resolution_m, fill_value=fill_value,
                      rotate=quantity == "velocity", owner=owner)
 
 
+def load_field_grid(
+    path: str | Path,
+    *,
+    name: str = "",
+    variables: Sequence[str] | None = None,
+    coords: Sequence[str] | None = None,
+    fill_value: float | None = None,
+    frame: Frame | None = None,
+    resolution_m: float | None = None,
+    quantity: str = "velocity",
+    owner: str = "",
+) -> FieldGrid:
+    """Load a regular-grid vector field (current or wind) from an NPZ, CSV or NetCDF file.
+
+    ``variables`` names the east and north components (default ``u``, ``v``, else in NetCDF the CF standard
+    names ``eastward_sea_water_velocity``/``northward_...`` or ``eastward_wind``/``northward_wind``) and
+    ``coords`` the east and north axes (default ``x``, ``y`` in the local channel frame, m; else ``lon``/``lat``
+    or ``longitude``/``latitude``). Components with a NetCDF ``units`` attribute are converted to m/s (cm/s and
+    knots are; anything else is an error). Axes in longitude/latitude or in a CRS the file names (CF
+    conventions, see :meth:`RawField.source_crs`) are resampled onto the local frame of ``frame`` (a channel's
+    ``[frame]``) by :func:`reproject`, every ``resolution_m`` m; without ``frame`` that
+    is an error naming ``owner`` (the channel). ``quantity="depth"`` reads a scalar in m (both variables the
+    same) that is not rotated. ``name`` defaults to the name stored in an NPZ file, else the file stem. NaN/inf
+    values are an error unless ``fill_value`` (m/s) is given to replace them. Raises
+    :class:`SimulationInputError` naming the file (and the axis or variable) on any problem, and
+    :class:`NavsimError` when NetCDF support is not installed.
+    """
+    if fill_value is not None and not math.isfinite(fill_value):
+        raise SimulationInputError(f"fill_value must be finite, got {fill_value}")
+    if quantity not in UNITS:
+        raise SimulationInputError(f"quantity must be one of {', '.join(UNITS)}, got {quantity!r}")
+    return load_on_frame(path, frame, name=name, variables=variables, coords=coords, resolution_m=resolution_m,
+                         fill_value=fill_value, quantity=quantity, owner=owner).grid
+
+
 def load_channel_field(channel: Channel, path: str | Path, *, variables: tuple[str, str] | None = None,
                        coords: tuple[str, str] | None = None, resolution_m: float | None = None,
                        fill_value: float | None = None, quantity: str = "velocity") -> LoadedField:
-    """A current or wind grid file (any format of :func:`~navsim.fields.external.load_field_grid`) on the
+    """A current or wind grid file (any format of :func:`load_field_grid`) on the
     channel's local frame, reprojected through its ``[frame]`` when the file is geographic, and checked to
     cover the channel's margins (:func:`~navsim.fields.external.check_extent`)."""
     loaded = load_on_frame(path, channel.frame, variables=variables, coords=coords, resolution_m=resolution_m,
