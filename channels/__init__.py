@@ -18,7 +18,7 @@ _EXPORTS = {
     "MarginIndex": "channels.geometry",
     "load_channel": "channels.loader",
     "list_channels": "channels.loader",
-    "to_geojson": "channels.loader",
+    "to_geojson": "channels.gis",
     "Scenario": "channels.scenarios",
     "all_scenarios": "channels.scenarios",
     "get_scenario": "channels.scenarios",

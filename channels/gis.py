@@ -1,5 +1,6 @@
 """Channels from GIS files: GeoJSON (RFC 7946) and, through ``pip install navsim[gis]`` (pyogrio), Shapefile,
-GeoPackage and the other formats GDAL reads; and the mapping between a channel's local frame and WGS 84.
+GeoPackage and the other formats GDAL reads; the mapping between a channel's local frame and WGS 84; and the
+GeoJSON export of a channel (:func:`to_geojson`).
 
 Input coordinates are WGS 84 longitude/latitude (RFC 7946 sec. 4: GeoJSON has no other CRS; a Shapefile or
 GeoPackage layer in another CRS is reprojected to lon/lat first). They are projected with pyproj onto a
@@ -23,7 +24,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,9 +33,12 @@ from channels.errors import ChannelFileError, NavsimError
 from channels.files import check_regular_file, decode_utf8, describe, finite_float, is_number, read_bytes
 from channels.limits import MAX_INPUT_FILE_BYTES, MAX_LINE_POINTS
 
-__all__ = ["GEOJSON_SUFFIXES", "ROLES", "ImportedChannel", "LineFeature", "classify", "derive_centerline",
-           "frame_projection", "import_channel", "lonlat_to_local", "local_to_lonlat", "read_features",
-           "utm_crs"]
+if TYPE_CHECKING:
+    from channels.model import Channel
+
+__all__ = ["GEOJSON_COORDINATES", "GEOJSON_SUFFIXES", "ROLES", "ImportedChannel", "LineFeature", "classify",
+           "derive_centerline", "frame_projection", "import_channel", "lonlat_to_local", "local_to_lonlat",
+           "read_features", "to_geojson", "utm_crs"]
 
 #: Roles a feature's ``role`` property may take (the channel file's polylines).
 ROLES = ("left_margin", "right_margin", "centerline")
@@ -513,3 +517,98 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
     label = Path(f"{path} (imported as {out_label})") if out_label else path
     channel = channel_from_document(tomllib.loads(text), label)
     return ImportedChannel(text, channel, crs_text, crs_reason, derived, defaults)
+
+
+# ------------------------------------------------------------------ export
+#: What ``to_geojson(coordinates=...)`` writes.
+GEOJSON_COORDINATES = ("lonlat", "local", "crs")
+
+
+def to_geojson(channel: Channel, *, coordinates: str = "lonlat") -> dict[str, Any]:
+    """The channel as a GeoJSON FeatureCollection (dict, ready for ``json.dump``).
+
+    Features: ``left_margin``, ``right_margin`` and ``centerline`` LineStrings and one Point per way-point
+    (``index``, ``station_m``), each with ``role`` (and the older ``kind``) naming it. ``coordinates``:
+
+    - ``"lonlat"`` (default): WGS 84 longitude/latitude as RFC 7946 requires, through the channel's ``[frame]``
+      (a channel without a frame and origin raises ChannelFileError); 9 decimals (0.1 mm);
+    - ``"local"``: the channel's local metres (x east, y north), which no GIS tool places correctly: the
+      collection's ``coordinates`` property says so, ``units`` is ``"m"``;
+    - ``"crs"``: the ``[frame]`` CRS's easting/northing (local + origin; not RFC 7946 either).
+
+    The collection's ``properties`` carry the channel metadata, ``min_depth_m``, ``waypoint_spacing_m`` and,
+    with a ``[frame]``, ``crs`` and ``origin``, so that ``navsim channels import`` restores the same frame.
+    """
+    if coordinates not in GEOJSON_COORDINATES:
+        raise NavsimError(f"coordinates must be one of {', '.join(GEOJSON_COORDINATES)}, got {coordinates!r}")
+    frame = channel.frame
+    label = str(channel.path or channel.name)
+    if coordinates == "lonlat":
+        if frame is None:
+            raise ChannelFileError(
+                f"{label}: frame: the channel has no [frame] (crs, origin_easting_m/origin_northing_m), so it cannot "
+                "be written as RFC 7946 longitude/latitude; add one, or write local metres explicitly "
+                "(navsim channels show --geojson-local)"
+            )
+        def coords(points: Any) -> list[list[float]]:
+            lonlat = local_to_lonlat(frame, np.asarray(points, dtype=np.float64).reshape(-1, 2), label)
+            return [[round(float(lon), LONLAT_DECIMALS), round(float(lat), LONLAT_DECIMALS)] for lon, lat in lonlat]
+    else:
+        dx = dy = 0.0
+        if coordinates == "crs":
+            if frame is None or frame.origin_easting_m is None or frame.origin_northing_m is None:
+                raise ChannelFileError(
+                    f"{label}: frame: coordinates='crs' needs [frame] origin_easting_m/origin_northing_m"
+                )
+            dx, dy = frame.origin_easting_m, frame.origin_northing_m
+
+        def coords(points: Any) -> list[list[float]]:
+            return [[float(x) + dx, float(y) + dy] for x, y in np.asarray(points, dtype=np.float64).reshape(-1, 2)]
+
+    def line(role: str, points: Any, **properties: Any) -> dict[str, Any]:
+        return {
+            "type": "Feature",
+            "geometry": {"type": "LineString", "coordinates": coords(points)},
+            "properties": {"role": role, "kind": role, **properties},
+        }
+
+    features = [
+        line("left_margin", channel.left_margin),
+        line("right_margin", channel.right_margin),
+        line("centerline", channel.centerline, length_m=channel.length_m),
+    ]
+    for index, (point, station) in enumerate(zip(coords(channel.waypoints), channel.waypoint_stations_m,
+                                                 strict=True)):
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": point},
+                "properties": {"role": "waypoint", "kind": "waypoint", "index": index, "station_m": float(station)},
+            }
+        )
+    properties: dict[str, Any] = {
+        "name": channel.name,
+        "title": channel.title,
+        "source": channel.source,
+        "provenance": channel.provenance,
+        "min_depth_m": channel.min_depth_m,
+        "waypoint_spacing_m": channel.waypoint_spacing_m,
+    }
+    if coordinates == "lonlat":
+        properties["coordinates"] = "WGS 84 longitude/latitude, deg (RFC 7946), through the channel's [frame]"
+    elif coordinates == "local":
+        properties["units"] = "m"
+        properties["coordinates"] = ("local metres: x east, y north from the frame origin; NOT longitude/latitude, "
+                                     "so not RFC 7946: GIS tools will misplace it")
+    else:
+        properties["units"] = "m"
+        properties["coordinates"] = f"projected easting/northing in {frame.crs}; NOT RFC 7946 longitude/latitude"
+    if frame is not None:
+        properties["crs"] = frame.crs
+        properties["origin"] = {
+            "easting_m": frame.origin_easting_m,
+            "northing_m": frame.origin_northing_m,
+            "lat_deg": frame.origin_lat_deg,
+            "lon_deg": frame.origin_lon_deg,
+        }
+    return {"type": "FeatureCollection", "properties": properties, "features": features}

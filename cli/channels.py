@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from channels.loader import list_channels, load_channel, to_geojson
+from channels.gis import to_geojson
+from channels.loader import list_channels, load_channel
 from channels.report import channel_report, scenario_table
 from channels.scenarios import all_scenarios, get_scenario
 from cli.errors import reports_errors

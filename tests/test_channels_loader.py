@@ -11,7 +11,8 @@ import pytest
 
 import channels
 from channels.errors import ChannelFileError
-from channels.loader import DATA_DIR, list_channels, load_channel, to_geojson
+from channels.gis import to_geojson
+from channels.loader import DATA_DIR, list_channels, load_channel
 
 
 def test_builtin_names_and_paths(tmp_path: Path) -> None:

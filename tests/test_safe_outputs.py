@@ -311,7 +311,8 @@ def test_a_device_is_refused_without_being_opened():
 
 @pytest.fixture(scope="module")
 def lonlat_geojson(tmp_path_factory) -> Path:
-    from channels.loader import load_channel, to_geojson
+    from channels.gis import to_geojson
+    from channels.loader import load_channel
 
     path = tmp_path_factory.mktemp("geo") / "ps.geojson"
     path.write_text(json.dumps(to_geojson(load_channel("porto_sudeste"), coordinates="lonlat")))
