@@ -1,7 +1,7 @@
 """The periodic evaluation in a process of its own, so training goes on while a snapshot of the policy sails.
 
 The evaluation of paper IV-D (every 10 iterations, full channel, dt 0.1 s) runs in the training process in
-:func:`algorithms.trainer.evaluate_fractions`, and training waits for it. Measured on the 2-core development
+:func:`algorithms.periodic_eval.evaluate_fractions`, and training waits for it. Measured on the 2-core development
 machine: the README main job spent about as long in those evaluations as in gradient steps, with the actor
 process idle meanwhile (its queue full). :class:`BackgroundEvaluator` runs the same function on a snapshot of the
 greedy policy (:meth:`Learner.policy_state`) in a spawned process (its own Taichi runtime, one CPU thread), so the
@@ -23,6 +23,8 @@ from typing import Any
 
 from algorithms.base import Learner, RunConfig
 from algorithms.common.processes import ParentWatch, ignore_interrupts
+from algorithms.periodic_eval import evaluate_fractions
+from algorithms.registry import build_learner
 from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
 
@@ -83,9 +85,6 @@ def _evaluator_main(resolved: ResolvedConfig, inbox, outbox) -> None:
     from navsim.runtime import ensure_init
 
     ensure_init("cpu", cpu_threads=1)
-    from algorithms.runner import build_learner
-    from algorithms.trainer import evaluate_fractions
-
     try:
         learner = build_learner(resolved)
     except Exception as exc:  # noqa: BLE001 - reported for the first job

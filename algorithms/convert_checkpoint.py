@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from algorithms.runner import CHECKPOINT_VERSION, CheckpointError, load_checkpoint
+from algorithms.checkpoints import CHECKPOINT_VERSION, CheckpointError, load_checkpoint
 
 __all__ = ["convert"]
 

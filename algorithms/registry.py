@@ -12,8 +12,12 @@ from __future__ import annotations
 import importlib
 import importlib.util
 from importlib.metadata import entry_points
+from typing import TYPE_CHECKING, Any
 
 from channels.errors import NavsimError
+
+if TYPE_CHECKING:
+    from algorithms.base import Learner
 
 ENTRY_POINT_GROUP = "navsim.learners"
 
@@ -64,3 +68,17 @@ def get_learner_class(name: str):
     if name in eps:
         return eps[name].load()
     raise UnknownAlgorithmError(f"unknown algorithm {name!r}; known: {', '.join(sorted(available()))}")
+
+
+def build_learner(resolved: Any, vessel: Any = None) -> Learner:
+    """The run's learner, untrained (``resolved``: an :class:`algorithms.run_config.ResolvedConfig`; its rudder
+    levels are fractions of the run's vessel's maximum angle; ``vessel``: that :class:`navsim.vessels.Vessel` when
+    already loaded, else loaded from the run's setting)."""
+    from navsim.env.batch import LearnerEnvInfo
+    from navsim.vessels import load_vessel
+
+    cls = get_learner_class(resolved.algo)
+    ship = vessel if vessel is not None else load_vessel(resolved.run.vessel)
+    info = LearnerEnvInfo.for_observation(resolved.run.observation, resolved.run.rudder_set,
+                                          max_rudder_angle_rad=ship.max_angle_rad)
+    return cls(info, resolved.algo_config, resolved.run.seed, resolved.run)

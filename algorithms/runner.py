@@ -1,4 +1,4 @@
-"""Training runs, as every learner shares them: ``train``, ``load_policy`` and the names other packages import.
+"""Training runs, as every learner shares them: ``train``, ``load_policy`` and the environment factory.
 
 Run directory layout::
 
@@ -32,33 +32,17 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from algorithms.base import Learner, RunConfig
-from algorithms.checkpoints import (
-    CHECKPOINT_VERSION,
-    CONVERT_COMMAND,
-    CheckpointError,
-    load_checkpoint,
-    restore_learner,
-    save_checkpoint,
-)
-from algorithms.registry import get_learner_class
+from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner
+from algorithms.registry import build_learner
 from algorithms.run_config import ResolvedConfig, RunDirectoryError, load_run_config, resolve_config
-from algorithms.run_dir import RUN_LAYOUT, check_run_dir, pin_vessel, prepare_run_dir
-from algorithms.run_dir import truncate_metrics as _truncate_metrics
-from algorithms.trainer import (
-    ADOPTION_FRACTION,
-    BASE_COLUMNS,
-    Trainer,
-    TrainerState,
-    TrainResult,
-    evaluate_fraction,
-)
+from algorithms.run_dir import RUN_LAYOUT, check_run_dir, pin_vessel
+from algorithms.trainer import Trainer, TrainResult
 from channels.errors import NavsimError
 from navsim.files import DirectoryLock
 
-__all__ = ["ADOPTION_FRACTION", "BASE_COLUMNS", "CHECKPOINT_VERSION", "CONVERT_COMMAND", "CheckpointError",
-           "EnvFactory", "ResolvedConfig", "RunDirectoryError", "TrainResult", "TrainerState", "build_learner",
-           "evaluate_fraction", "load_checkpoint", "load_policy", "load_run_config", "prepare_run_dir",
-           "resolve_config", "restore_learner", "save_checkpoint", "train", "_truncate_metrics"]
+#: what the CLI and the other packages import from here (settings: algorithms.run_config; checkpoint files:
+#: algorithms.checkpoints; the run directory: algorithms.run_dir; the learner: algorithms.registry)
+__all__ = ["EnvFactory", "load_policy", "load_run_config", "resolve_config", "train"]
 
 
 @dataclass
@@ -108,19 +92,6 @@ class EnvFactory:
         return BatchChannelEnv(self.channel, list(scenarios or self.scenarios), n, dt=self.dt, seed=seed,
                                observation=self.observation, rudder_set=self.rudder_set,
                                margin_penalty=self.margin_penalty, **kwargs)
-
-
-def build_learner(resolved: ResolvedConfig, vessel: Any = None) -> Learner:
-    """The run's learner, untrained (its rudder levels are fractions of the run's vessel's maximum angle;
-    ``vessel``: that :class:`navsim.vessels.Vessel` when already loaded, else loaded from the run's setting)."""
-    from navsim.env.batch import LearnerEnvInfo
-    from navsim.vessels import load_vessel
-
-    cls = get_learner_class(resolved.algo)
-    ship = vessel if vessel is not None else load_vessel(resolved.run.vessel)
-    info = LearnerEnvInfo.for_observation(resolved.run.observation, resolved.run.rudder_set,
-                                          max_rudder_angle_rad=ship.max_angle_rad)
-    return cls(info, resolved.algo_config, resolved.run.seed, resolved.run)
 
 
 def load_policy(run_dir: str | Path, checkpoint: str | Path | None = None) -> tuple[Learner, ResolvedConfig]:

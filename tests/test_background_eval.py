@@ -13,12 +13,14 @@ import torch
 
 from algorithms import runner
 from algorithms.background_eval import AUTO_MIN_STEPS, BackgroundEvaluator, use_background_eval
+from algorithms.registry import build_learner
+from algorithms.run_config import ResolvedConfig
 from channels.errors import NavsimError
 
 TIMING = {"wall_s", "env_steps_per_s", "learner_updates_per_s", "experiences_per_s"}
 
 
-def tiny(eval_process: str, steps: int = 12_000) -> runner.ResolvedConfig:
+def tiny(eval_process: str, steps: int = 12_000) -> ResolvedConfig:
     return runner.resolve_config("apex-dqn", settings={
         "n_vessels": "8", "mode": "sync", "learning_starts": "500", "replay_capacity": "8192",
         "eval_every_iterations": "3", "checkpoint_every_iterations": "3", "eval_process": eval_process},
@@ -76,11 +78,11 @@ def test_a_dead_evaluation_process_falls_back_to_inline(inline_run, tmp_path, mo
 
 
 def test_the_setting_is_checked_and_auto_means_long_runs():
-    learner = runner.build_learner(tiny("auto"))
+    learner = build_learner(tiny("auto"))
     assert not use_background_eval(tiny("auto").run, learner)
     assert use_background_eval(tiny("auto", steps=AUTO_MIN_STEPS).run, learner)
     assert not use_background_eval(tiny("off", steps=AUTO_MIN_STEPS).run, learner)
-    q = runner.build_learner(runner.resolve_config("q-learning"))
+    q = build_learner(runner.resolve_config("q-learning"))
     assert not use_background_eval(tiny("on").run, q)  # a learner without a policy export: inline
     with pytest.raises(NavsimError, match="'eval_process' must be one of auto, on, off"):
         use_background_eval(tiny("sometimes").run, learner)

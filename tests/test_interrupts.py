@@ -491,11 +491,11 @@ def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_pa
 
 
 def test_resume_drops_a_metrics_row_that_a_kill_cut_short(tmp_path):
-    from algorithms.runner import _truncate_metrics
+    from algorithms.run_dir import truncate_metrics
 
     path = tmp_path / "metrics.csv"
     path.write_text("iteration,env_steps,wall_s\n1,100,0.1\n2,200,0.2\n3,300,0.3\n1")  # "1" of a cut "12,..."
-    _truncate_metrics(path, 2)
+    truncate_metrics(path, 2)
     assert path.read_text() == "iteration,env_steps,wall_s\n1,100,0.1\n2,200,0.2\n"
 
 

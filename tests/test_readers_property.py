@@ -80,7 +80,7 @@ def _run_config() -> bytes:
 
 
 def _metrics() -> bytes:
-    from algorithms.runner import BASE_COLUMNS
+    from algorithms.trainer import BASE_COLUMNS
 
     out = io.StringIO()
     writer = csv.writer(out)
@@ -207,7 +207,8 @@ def _figure_npz() -> bytes:
 
 
 def _build_readers() -> dict[str, Reader]:
-    from algorithms.runner import _truncate_metrics, load_run_config, resolve_config
+    from algorithms.run_dir import truncate_metrics
+    from algorithms.runner import load_run_config, resolve_config
     from channels.campaign import load_campaign
     from channels.loader import load_channel
     from channels.scenarios import load_scenario_file
@@ -240,7 +241,7 @@ def _build_readers() -> dict[str, Reader]:
         Reader("train-config", "train.toml", lambda p: resolve_config("q-learning", config_file=str(p)),
                _run_config(), "toml", may_load=frozenset({"empty"})),
         Reader("run-config", "run/config.toml", lambda p: load_run_config(p.parent), _run_config(), "toml"),
-        Reader("metrics-resume", "run/metrics.csv", lambda p: _truncate_metrics(p, 3), _metrics(), "csv",
+        Reader("metrics-resume", "run/metrics.csv", lambda p: truncate_metrics(p, 3), _metrics(), "csv",
                may_load=frozenset({"missing", "empty"})),
         Reader("metrics-figures", "run/metrics.csv", figure_metrics, _metrics(), "csv",
                may_load=frozenset({"empty", "nul"})),

@@ -160,14 +160,14 @@ def test_session_profile_trains_three_seeds_of_the_comparison_and_the_peers():
 
 # ------------------------------------------------------------------ best.pt
 def test_best_checkpoint_follows_the_training_scenarios_and_keeps_the_latest_of_equal_scores(monkeypatch, tmp_path):
-    from algorithms import trainer
+    from algorithms import periodic_eval, trainer
 
     saved: list[tuple[str, int]] = []
     scores = iter([(0.2, 1.0), (0.9, 0.3), (0.9, 0.9), (0.5, 0.1)])  # (select, E10)
 
     def fractions(learner, run):
         select, e10 = next(scores)
-        return {"eval_fraction_E10": e10, trainer.SELECT_COLUMN: select}
+        return {"eval_fraction_E10": e10, periodic_eval.SELECT_COLUMN: select}
 
     monkeypatch.setattr(trainer, "evaluate_fractions", fractions)
     host = trainer.Trainer.__new__(trainer.Trainer)
@@ -180,7 +180,7 @@ def test_best_checkpoint_follows_the_training_scenarios_and_keeps_the_latest_of_
         host.state.iteration = iteration
         row: dict = {}
         host.evaluate(row)
-        assert row[trainer.SELECT_COLUMN] is not None and "eval_fraction_E10" in row
+        assert row[periodic_eval.SELECT_COLUMN] is not None and "eval_fraction_E10" in row
     best = [it for name, it in saved if name == "best"]
     assert best == [1, 2, 3]  # E10's 1.0 at iteration 1 never chose it; the tie at iteration 3 replaced 2
     assert host.state.best_select == 0.9 and host.state.best_eval == 1.0

@@ -22,15 +22,18 @@ import torch
 from click.testing import CliRunner
 from test_qlearning import GAMMA, GOAL, ChainSpec, chain_obs, make_chain_env
 
-from algorithms import runner
+from algorithms import checkpoints, runner
 from algorithms.base import ConfigError, Learner, RunConfig
+from algorithms.checkpoints import CheckpointError
 from algorithms.common import checkpoint_codec as codec
 from algorithms.common.array_forest import ArrayForest
 from algorithms.convert_checkpoint import convert
 from algorithms.convert_checkpoint import main as convert_main
 from algorithms.fqi import Config as FQIConfig
 from algorithms.fqi import FittedQIteration, _Constant, model_from_state, model_state
-from algorithms.runner import CheckpointError, EnvFactory
+from algorithms.registry import build_learner
+from algorithms.run_config import ResolvedConfig
+from algorithms.runner import EnvFactory
 from cli.main import cli
 
 LEARNERS = ("apex-dqn", "autopilot", "fqi", "ppo", "q-learning")
@@ -39,7 +42,7 @@ TINY = {"fqi": {"n_estimators": "5", "n_regression_iterations": "2", "round_step
 GRID = Path(__file__).resolve().parents[1] / "channels" / "data" / "campaigns" / "campaign_example.toml"
 
 
-def tiny_config(algo: str, steps: int = 2_000) -> runner.ResolvedConfig:
+def tiny_config(algo: str, steps: int = 2_000) -> ResolvedConfig:
     return runner.resolve_config(algo, settings={"n_vessels": "8", "eval_every_iterations": "1",
                                                  "eval_scenario": "calm", **TINY.get(algo, {})},
                                  overrides={"steps": steps, "seed": 1, "channel": "straight", "scenarios": ("calm",)})
@@ -114,7 +117,7 @@ class Payload:
 
 def crafted(path: Path, marker: Path, **save_kwargs) -> None:
     """A file that looks like a checkpoint (version, algo, driver...) with the payload as the learner state."""
-    torch.save({"version": runner.CHECKPOINT_VERSION, "algo": "q-learning", "learner": Payload(marker),
+    torch.save({"version": checkpoints.CHECKPOINT_VERSION, "algo": "q-learning", "learner": Payload(marker),
                 "driver": {"iteration": 2, "env_steps": 2000}, "config": {}}, path, **save_kwargs)
 
 
@@ -150,7 +153,7 @@ def test_load_checkpoint_refuses_a_payload(tmp_path, legacy_format):
     marker, path = tmp_path / "PWNED", tmp_path / "latest.pt"
     crafted(path, marker, _use_new_zipfile_serialization=not legacy_format)
     with pytest.raises(CheckpointError) as info:
-        runner.load_checkpoint(path)
+        checkpoints.load_checkpoint(path)
     message = str(info.value)
     assert str(path) in message and "objects other than tensors and plain data" in message and "refused" in message
     assert "weights_only=False" not in message and "convert_checkpoint" not in message
@@ -199,12 +202,12 @@ def test_version_1_is_refused_with_the_conversion_hint_and_converts(tiny_run, tm
     latest = run_dir / "checkpoints" / "latest.pt"
     learner, _ = runner.load_policy(run_dir)
     expected = learner.act(probe())
-    write_v1(latest, runner.load_checkpoint(latest))
+    write_v1(latest, checkpoints.load_checkpoint(latest))
     with pytest.raises(CheckpointError) as info:
         runner.load_policy(run_dir)
     message = str(info.value)
     assert str(latest) in message and "earlier navsim release" in message and "unsafe pickling" in message
-    assert runner.CONVERT_COMMAND in message and "--trust" in message
+    assert checkpoints.CONVERT_COMMAND in message and "--trust" in message
     with pytest.raises(CheckpointError, match="--trust"):
         convert(latest, latest)
     assert convert_main([str(latest), str(latest), "--trust"]) == 0 and "converted" in capsys.readouterr().out
@@ -216,7 +219,7 @@ def test_version_1_is_refused_with_the_conversion_hint_and_converts(tiny_run, tm
     plain = tmp_path / "plain-v1.pt"
     torch.save({"version": 1, "algo": "autopilot", "learner": {}, "driver": {}, "config": {}}, plain)
     with pytest.raises(CheckpointError, match="earlier navsim release"):
-        runner.load_checkpoint(plain)
+        checkpoints.load_checkpoint(plain)
 
 
 def test_converter_turns_pickled_fqi_forests_into_arrays(tmp_path):
@@ -227,10 +230,10 @@ def test_converter_turns_pickled_fqi_forests_into_arrays(tmp_path):
     torch.save({"version": 1, "algo": "fqi", "learner": state, "driver": {"iteration": 1, "env_steps": 1000},
                 "config": {}}, old)
     with pytest.raises(CheckpointError, match="convert_checkpoint"):
-        runner.load_checkpoint(old)
+        checkpoints.load_checkpoint(old)
     new = convert(old, tmp_path / "fqi-v2.pt", trust=True)
     clone = fresh_fqi()
-    clone.load_state_dict(runner.load_checkpoint(new)["learner"])
+    clone.load_state_dict(checkpoints.load_checkpoint(new)["learner"])
     assert isinstance(clone.models[0], ArrayForest)
     np.testing.assert_array_equal(clone._q(clone.models, probe_chain()), learner._q(learner.models, probe_chain()))
 
@@ -264,11 +267,11 @@ def probe_chain() -> np.ndarray:
 @pytest.mark.parametrize("encoding", ["input", "per_action"])
 def test_fqi_forests_reload_bit_identical_and_resume(tmp_path, encoding):
     learner = chain_fqi(encoding)
-    resolved = runner.ResolvedConfig("fqi", learner.run, learner.config)
+    resolved = ResolvedConfig("fqi", learner.run, learner.config)
     path = tmp_path / "fqi.pt"
-    runner.save_checkpoint(path, learner, {"iteration": 5, "env_steps": learner.env_steps}, resolved)
+    checkpoints.save_checkpoint(path, learner, {"iteration": 5, "env_steps": learner.env_steps}, resolved)
     clone = fresh_fqi(encoding)
-    clone.load_state_dict(runner.load_checkpoint(path)["learner"])
+    clone.load_state_dict(checkpoints.load_checkpoint(path)["learner"])
     obs = probe_chain()
     assert all(isinstance(m, ArrayForest) for m in clone.models)
     np.testing.assert_array_equal(clone._q(clone.models, obs), learner._q(learner.models, obs))
@@ -313,31 +316,31 @@ def test_fqi_constants_store_and_other_regressors_are_refused():
 def test_every_learner_round_trips_through_the_safe_format(tmp_path, algo):
     resolved = tiny_config(algo)
     run = resolved.run
-    learner = runner.build_learner(resolved)
+    learner = build_learner(resolved)
     learner.setup(EnvFactory(run.channel, tuple(run.scenarios), run.dt, run.n_vessels, run.seed))
     result = learner.run_iteration()
     path = tmp_path / "latest.pt"
-    runner.save_checkpoint(path, learner, {"iteration": 1, "env_steps": int(result.env_steps)}, resolved)
+    checkpoints.save_checkpoint(path, learner, {"iteration": 1, "env_steps": int(result.env_steps)}, resolved)
     torch.load(path, map_location="cpu", weights_only=True)  # nothing but tensors and plain data
-    data = runner.load_checkpoint(path)
+    data = checkpoints.load_checkpoint(path)
     assert data["version"] == 2 and data["algo"] == algo
-    clone = runner.build_learner(resolved)
+    clone = build_learner(resolved)
     clone.load_state_dict(data["learner"])
     np.testing.assert_array_equal(clone.act(probe()), learner.act(probe()))
     # best.pt / adopted.pt: the policy alone where the learner exports it (no replay), else the whole state
     chosen = tmp_path / "best.pt"
-    runner.save_checkpoint(chosen, learner, {"iteration": 1, "env_steps": int(result.env_steps)}, resolved,
+    checkpoints.save_checkpoint(chosen, learner, {"iteration": 1, "env_steps": int(result.env_steps)}, resolved,
                            policy_only=True)
-    data = runner.load_checkpoint(chosen)
+    data = checkpoints.load_checkpoint(chosen)
     exports = type(learner).policy_state is not Learner.policy_state
     assert ("policy" in data) == exports and ("learner" in data) == (not exports)
-    again = runner.build_learner(resolved)
-    runner.restore_learner(again, data, chosen)
+    again = build_learner(resolved)
+    checkpoints.restore_learner(again, data, chosen)
     np.testing.assert_array_equal(again.act(probe()), learner.act(probe()))
     if exports:
         assert chosen.stat().st_size < path.stat().st_size
-        with pytest.raises(runner.CheckpointError, match="cannot be resumed from"):
-            runner.restore_learner(runner.build_learner(resolved), data, chosen, for_resume=True)
+        with pytest.raises(CheckpointError, match="cannot be resumed from"):
+            checkpoints.restore_learner(build_learner(resolved), data, chosen, for_resume=True)
     learner.close()
 
 
@@ -362,12 +365,12 @@ def test_malformed_checkpoints_are_checkpoint_errors(tmp_path):
     }
     for name, (obj, message) in cases.items():
         with pytest.raises(CheckpointError, match=message):
-            runner.load_checkpoint(_save(tmp_path / f"{name}.pt", obj))
+            checkpoints.load_checkpoint(_save(tmp_path / f"{name}.pt", obj))
     garbage = tmp_path / "garbage.pt"
     garbage.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="is corrupt or holds objects other than .* refused"):
-        runner.load_checkpoint(garbage)
+        checkpoints.load_checkpoint(garbage)
     truncated = tmp_path / "truncated.pt"
     truncated.write_bytes(_save(tmp_path / "whole.pt", good).read_bytes()[:200])
     with pytest.raises(CheckpointError, match="corrupt or unreadable"):
-        runner.load_checkpoint(truncated)
+        checkpoints.load_checkpoint(truncated)

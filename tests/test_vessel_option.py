@@ -21,7 +21,7 @@ import tomllib
 from cli_helpers import assert_one_line_error
 from click.testing import CliRunner
 
-from algorithms import runner, trainer
+from algorithms import periodic_eval, runner
 from algorithms.run_config import VESSEL_FILE, load_run_config
 from channels.campaign import load_campaign
 from cli.main import cli
@@ -70,7 +70,7 @@ def train_recording(*args) -> tuple[object, list[str]]:
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(runner.EnvFactory, "__call__", recording_call)
         mp.setattr(navsim.evaluation, "evaluation_env", recording_eval)
-        trainer._EVAL_ENVS.clear()  # every evaluation batch is built (and seen) again
+        periodic_eval._EVAL_ENVS.clear()  # every evaluation batch is built (and seen) again
         result = invoke("train", *args)
     return result, ships
 

@@ -106,7 +106,7 @@ def load_pilot(name: str, root: Path = PILOTS_DIR) -> tuple[Learner, ResolvedCon
     """A shipped pilot's learner (ready to ``act(obs, explore=False)``), its run settings and its description."""
     import torch
 
-    from algorithms.runner import build_learner
+    from algorithms.registry import build_learner
 
     info = get_pilot(name, root)
     try:
