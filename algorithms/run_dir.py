@@ -1,5 +1,6 @@
 """The files of a run directory that are not checkpoints: checking and clearing it (navsim's own files only),
-config.toml, meta.json, metrics.csv and, for a run on a vessel file, vessel.toml (the run's copy of it).
+config.toml, meta.json, metrics.csv (cut back on resume, read, judged finished) and, for a run on a vessel file,
+vessel.toml (the run's copy of it).
 
 Layout: see :mod:`algorithms.runner`.
 """
@@ -10,10 +11,13 @@ import csv
 import dataclasses
 import hashlib
 import json
+import math
 import platform
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunDirectoryError, is_vessel_file
 from channels.files import read_bytes, read_text, read_toml
@@ -206,3 +210,46 @@ def truncate_metrics(path: Path, last_iteration: int) -> None:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(keep)
+
+
+def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
+    """metrics.csv as float64 columns (an empty or unreadable cell is NaN); RunDirectoryError naming the file when
+    it is missing, not UTF-8 text or not CSV."""
+    try:
+        rows = list(csv.reader(read_text(path, RunDirectoryError, "metrics file", "CSV").splitlines()))
+    except csv.Error as exc:
+        raise RunDirectoryError(f"{path}: not readable as CSV ({exc})") from None
+    if not rows:
+        return {}
+    header, body = rows[0], [r for r in rows[1:] if r]
+
+    def number(text: str) -> float:
+        try:
+            return float(text) if text != "" else math.nan
+        except ValueError:
+            return math.nan
+
+    return {name: np.array([number(r[i]) if i < len(r) else math.nan for r in body]) for i, name in
+            enumerate(header)}
+
+
+def metrics_progress(run_dir: Path) -> tuple[int, float]:
+    """The last metrics row's (env_steps, wall_s) of the run directory (0, 0.0 without rows; wall_s NaN when the
+    column is short)."""
+    metrics_path = run_dir / "metrics.csv"
+    if not metrics_path.is_file():
+        return 0, 0.0
+    metrics = read_metrics(metrics_path)
+    steps, wall = metrics.get("env_steps", np.zeros(0)), metrics.get("wall_s", np.zeros(0))
+    if not len(steps):
+        return 0, 0.0
+    if not (math.isfinite(steps[-1]) and steps[-1] >= 0):
+        raise RunDirectoryError(f"{metrics_path}: the last row's env_steps is not a number of experiences; the file "
+                                f"is damaged (restore it, or move the run away to train it again)")
+    return int(steps[-1]), float(wall[-1]) if len(wall) == len(steps) else math.nan
+
+
+def is_finished(run_dir: Path, budget: int) -> bool:
+    """The run's metrics reach ``budget`` experiences and its checkpoints/latest.pt exists (the run is never touched
+    again)."""
+    return (run_dir / "checkpoints" / "latest.pt").is_file() and metrics_progress(run_dir)[0] >= budget

@@ -8,7 +8,6 @@ first) is trained again from scratch; a non-empty directory that is not a navsim
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -16,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from algorithms.run_dir import is_finished, metrics_progress, read_metrics
 from channels.errors import NavsimError
-from channels.files import read_text
 from paper_figures.profiles import AlgoPlan, Profile, RunEstimate, estimate_run
 
 Log = Callable[[str], None]
@@ -82,46 +81,6 @@ def run_dir_for(runs_dir: Path, algo: str, seed: int) -> Path:
     return Path(runs_dir) / f"{algo}-s{seed}"
 
 
-def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
-    """metrics.csv as float64 columns (an empty or unreadable cell is NaN); RunsError naming the file when it is
-    missing, not UTF-8 text or not CSV."""
-    try:
-        rows = list(csv.reader(read_text(path, RunsError, "metrics file", "CSV").splitlines()))
-    except csv.Error as exc:
-        raise RunsError(f"{path}: not readable as CSV ({exc})") from None
-    if not rows:
-        return {}
-    header, body = rows[0], [r for r in rows[1:] if r]
-
-    def number(text: str) -> float:
-        try:
-            return float(text) if text != "" else math.nan
-        except ValueError:
-            return math.nan
-
-    return {name: np.array([number(r[i]) if i < len(r) else math.nan for r in body]) for i, name in
-            enumerate(header)}
-
-
-def _progress(run_dir: Path) -> tuple[int, float]:
-    metrics_path = run_dir / "metrics.csv"
-    if not metrics_path.is_file():
-        return 0, 0.0
-    metrics = read_metrics(metrics_path)
-    steps, wall = metrics.get("env_steps", np.zeros(0)), metrics.get("wall_s", np.zeros(0))
-    if not len(steps):
-        return 0, 0.0
-    if not (math.isfinite(steps[-1]) and steps[-1] >= 0):
-        raise RunsError(f"{metrics_path}: the last row's env_steps is not a number of experiences; the file is "
-                        f"damaged (restore it, or move the run away to train it again)")
-    return int(steps[-1]), float(wall[-1]) if len(wall) == len(steps) else math.nan
-
-
-def is_finished(run_dir: Path, budget: int) -> bool:
-    """The run's metrics reach ``budget`` experiences and its final checkpoint exists."""
-    return (run_dir / "checkpoints" / "latest.pt").is_file() and _progress(run_dir)[0] >= budget
-
-
 def plan_runs(profile: Profile, runs_dir: Path, wanted: Iterable[tuple[str, int]] | None = None) -> list[RunPlan]:
     """The runs of ``profile`` (or only the (algo, seed) pairs of ``wanted``) and their status."""
     wanted_set = None if wanted is None else set(wanted)
@@ -132,7 +91,7 @@ def plan_runs(profile: Profile, runs_dir: Path, wanted: Iterable[tuple[str, int]
                 continue
             run_dir = run_dir_for(runs_dir, plan.algo, seed)
             budget = plan.budget()
-            steps, wall = _progress(run_dir)
+            steps, wall = metrics_progress(run_dir)
             if is_finished(run_dir, budget):
                 status = "finished"
             elif (run_dir / "checkpoints" / "latest.pt").is_file() and (run_dir / "config.toml").is_file():
@@ -157,7 +116,8 @@ def _comparable(doc: dict) -> dict:
 def matching_throughput(profile: Profile, plan: AlgoPlan, search_dirs: Iterable[Path]) -> tuple[float, str] | None:
     """Experiences per second of the longest existing run trained with exactly the settings this profile
     resolves today (any seed and budget), found one level under ``search_dirs``; None if there is none."""
-    from algorithms.runner import RunDirectoryError, load_run_config
+    from algorithms.run_config import RunDirectoryError
+    from algorithms.runner import load_run_config
 
     wanted = _comparable(resolve(profile, plan, plan.seeds[0]).to_toml_dict())
     best: tuple[int, float, Path] | None = None
@@ -174,7 +134,7 @@ def matching_throughput(profile: Profile, plan: AlgoPlan, search_dirs: Iterable[
                 continue
             if _comparable(stored) != wanted:
                 continue
-            steps, wall = _progress(run_dir)
+            steps, wall = metrics_progress(run_dir)
             if steps > 0 and wall > 0 and (best is None or steps > best[0]):
                 best = (steps, wall, run_dir)
     if best is None:

@@ -83,7 +83,7 @@ def _cache_key(run_dir: Path, checkpoint: Path, scenarios: Sequence[str], dt: fl
 
 def _checkpoint_env_steps(run_dir: Path) -> int:
     """Experiences of the run's final checkpoint: the last row of its metrics.csv."""
-    from paper_figures.figure_runs import read_metrics
+    from algorithms.run_dir import read_metrics
 
     steps = read_metrics(Path(run_dir) / "metrics.csv").get("env_steps", np.zeros(0))
     return int(steps[-1]) if len(steps) else 0

@@ -98,8 +98,8 @@ def run_sweep(profile: Any, runs_dir: Path, log: Callable[[str], None] = print,
               record_path: Path = RECORD_PATH) -> dict[str, Any]:
     """Train every candidate of :data:`SWEEPS` for the profile's learners (seed :data:`TUNING_SEED`, the profile's
     budget and settings), score each on the training scenarios and write the record."""
+    from algorithms.run_dir import is_finished
     from algorithms.runner import load_run_config, resolve_config, train
-    from paper_figures.figure_runs import is_finished
 
     learners: dict[str, Any] = {}
     for algo, candidates in SWEEPS.items():

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from algorithms.run_dir import is_finished, read_metrics
 from cli.figures import figures as figures_cmd
 from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, MissingInputError
 from paper_figures.data_io import pack_ragged, read_npz, read_table, unpack_ragged, write_npz, write_table
-from paper_figures.figure_runs import RunData, RunsError, is_finished, plan_runs, read_metrics, run_listing
+from paper_figures.figure_runs import RunData, RunsError, plan_runs, run_listing
 from paper_figures.figures import FIGURES, FiguresError, get_profile, needed_runs, select
 from paper_figures.profiles import (
     PAPER,

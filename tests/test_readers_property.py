@@ -207,7 +207,7 @@ def _figure_npz() -> bytes:
 
 
 def _build_readers() -> dict[str, Reader]:
-    from algorithms.run_dir import truncate_metrics
+    from algorithms.run_dir import metrics_progress, read_metrics, truncate_metrics
     from algorithms.runner import load_run_config, resolve_config
     from channels.campaign import load_campaign
     from channels.loader import load_channel
@@ -216,14 +216,13 @@ def _build_readers() -> dict[str, Reader]:
     from navsim.vessels import load_vessel
     from paper_figures import transits
     from paper_figures.data_io import read_npz, read_table
-    from paper_figures.figure_runs import _progress, read_metrics
 
     campaign = _Campaign()
     meta, npz, key = _transit_files()
 
     def figure_metrics(path: Path) -> None:
         read_metrics(path)
-        _progress(path.parent)
+        metrics_progress(path.parent)
 
     def transit_files(directory: Path) -> None:
         (directory / "evaluation.json").write_bytes(meta)
