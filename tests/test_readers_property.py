@@ -80,7 +80,7 @@ def _run_config() -> bytes:
 
 
 def _metrics() -> bytes:
-    from algorithms.runner import BASE_COLUMNS
+    from algorithms.trainer import BASE_COLUMNS
 
     out = io.StringIO()
     writer = csv.writer(out)
@@ -207,7 +207,8 @@ def _figure_npz() -> bytes:
 
 
 def _build_readers() -> dict[str, Reader]:
-    from algorithms.runner import _truncate_metrics, load_run_config, resolve_config
+    from algorithms.run_dir import metrics_progress, read_metrics, truncate_metrics
+    from algorithms.runner import load_run_config, resolve_config
     from channels.campaign import load_campaign
     from channels.loader import load_channel
     from channels.scenarios import load_scenario_file
@@ -215,14 +216,13 @@ def _build_readers() -> dict[str, Reader]:
     from navsim.vessels import load_vessel
     from paper_figures import transits
     from paper_figures.data_io import read_npz, read_table
-    from paper_figures.figure_runs import _progress, read_metrics
 
     campaign = _Campaign()
     meta, npz, key = _transit_files()
 
     def figure_metrics(path: Path) -> None:
         read_metrics(path)
-        _progress(path.parent)
+        metrics_progress(path.parent)
 
     def transit_files(directory: Path) -> None:
         (directory / "evaluation.json").write_bytes(meta)
@@ -240,7 +240,7 @@ def _build_readers() -> dict[str, Reader]:
         Reader("train-config", "train.toml", lambda p: resolve_config("q-learning", config_file=str(p)),
                _run_config(), "toml", may_load=frozenset({"empty"})),
         Reader("run-config", "run/config.toml", lambda p: load_run_config(p.parent), _run_config(), "toml"),
-        Reader("metrics-resume", "run/metrics.csv", lambda p: _truncate_metrics(p, 3), _metrics(), "csv",
+        Reader("metrics-resume", "run/metrics.csv", lambda p: truncate_metrics(p, 3), _metrics(), "csv",
                may_load=frozenset({"missing", "empty"})),
         Reader("metrics-figures", "run/metrics.csv", figure_metrics, _metrics(), "csv",
                may_load=frozenset({"empty", "nul"})),
