@@ -14,15 +14,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TOPS = ("channels", "navsim", "algorithms", "paper_figures", "cli")
 
-# Circles another change of issue 28 (helper h6) unties; expected here until it is merged. The coordinator deletes
-# this set (and its use below) after merging h6: from then on any circle fails.
-KNOWN_CIRCLES = {
-    "algorithms.runner -> algorithms.trainer -> algorithms.background_eval -> algorithms.runner",
-    "algorithms.trainer -> algorithms.background_eval -> algorithms.trainer",
-    "algorithms.runner -> algorithms.trainer -> algorithms.runner",
-    "paper_figures.figure_runs -> paper_figures.profiles -> paper_figures.tuning -> paper_figures.figure_runs",
-}
-
 
 def test_import_contracts_are_kept():
     command = shutil.which("lint-imports") or str(Path(sys.executable).with_name("lint-imports"))
@@ -111,5 +102,4 @@ def test_finder_reports_a_circle_lazy_or_not_and_spares_a_package_and_its_submod
 
 def test_no_import_circle_between_modules() -> None:
     circles = find_circles(import_graph(ROOT))
-    unexpected = [c for c in circles if c not in KNOWN_CIRCLES]
-    assert not unexpected, "import circles (untie each with one move):\n" + "\n".join(unexpected)
+    assert not circles, "import circles (untie each with one move):\n" + "\n".join(circles)
