@@ -1,4 +1,4 @@
-"""The README's demo: a few vessels with fixed rudder programs in a uniform current and wind."""
+"""The demo of `navsim simulate`: a few vessels with fixed rudder programs in a uniform current and wind."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Writes the example inputs of the README's "Study your own channel" walk-through (run from the repository root:
-``python examples/study/make_inputs.py``); the committed files are its output.
+"""Writes the example inputs of the "Study your own channel" walk-through (docs/study_your_channel.md; run from the
+repository root: ``python examples/study/make_inputs.py``); the committed files are its output.
 
 They stand in for what a port engineer brings, and are synthetic:
 
