@@ -18,7 +18,7 @@ _EXPORTS = {
     "MarginIndex": "channels.geometry",
     "load_channel": "channels.loader",
     "list_channels": "channels.loader",
-    "to_geojson": "channels.gis",
+    "to_geojson": "channels.geojson",
     "Scenario": "channels.scenarios",
     "all_scenarios": "channels.scenarios",
     "get_scenario": "channels.scenarios",

@@ -1,6 +1,6 @@
 """Channels from GIS files: GeoJSON (RFC 7946) and, through ``pip install navsim[gis]`` (pyogrio), Shapefile,
-GeoPackage and the other formats GDAL reads; the mapping between a channel's local frame and WGS 84; and the
-GeoJSON export of a channel (:func:`to_geojson`).
+GeoPackage and the other formats GDAL reads (the reading is in :mod:`channels.gis_features`); the mapping between a
+channel's local frame and WGS 84. The GeoJSON export is :mod:`channels.geojson`.
 
 Input coordinates are WGS 84 longitude/latitude (RFC 7946 sec. 4: GeoJSON has no other CRS; a Shapefile or
 GeoPackage layer in another CRS is reprojected to lon/lat first). They are projected with pyproj onto a
@@ -19,54 +19,29 @@ naming the file, the feature and the problem.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from channels.crs import _pyproj, projected_crs, transformer
-from channels.errors import ChannelFileError, NavsimError
-from channels.files import check_regular_file, decode_utf8, describe, finite_float, is_number, read_bytes
-from channels.limits import MAX_INPUT_FILE_BYTES, MAX_LINE_POINTS
+from channels.crs import projected_crs, transformer
+from channels.errors import ChannelFileError
+from channels.files import is_number
+from channels.gis_features import LineFeature, read_features
+from channels.limits import MAX_LINE_POINTS
 
-if TYPE_CHECKING:
-    from channels.model import Channel
-
-__all__ = ["GEOJSON_COORDINATES", "GEOJSON_SUFFIXES", "ROLES", "ImportedChannel", "LineFeature", "classify",
-           "derive_centerline", "frame_projection", "import_channel", "lonlat_to_local", "local_to_lonlat",
-           "read_features", "to_geojson", "utm_crs"]
+__all__ = ["ROLES", "ImportedChannel", "classify", "derive_centerline", "frame_projection", "import_channel",
+           "lonlat_to_local", "local_to_lonlat", "utm_crs"]
 
 #: Roles a feature's ``role`` property may take (the channel file's polylines).
 ROLES = ("left_margin", "right_margin", "centerline")
 #: Roles that are recognised and skipped (derived data in navsim's own export).
 IGNORED_ROLES = ("waypoint",)
-#: Suffixes read as GeoJSON without pyogrio.
-GEOJSON_SUFFIXES = (".geojson", ".json")
 #: Spacing of the derived centerline's points, m (as the built-in files' arcs).
 DERIVED_STEP_M = 25.0
-#: Decimal places of the degrees written by the export (1e-9 deg is 0.1 mm; RFC 7946 sec. 11.2 suggests 6 for
-#: display, but a round trip to 0.1 m needs more).
-LONLAT_DECIMALS = 9
-
-
-@dataclass(frozen=True)
-class LineFeature:
-    """One usable feature of a GIS file: ``coords`` (K, 2) WGS 84 lon/lat, deg; ``order`` for buoys."""
-
-    index: int
-    geometry_type: str
-    coords: np.ndarray
-    role: str | None = None
-    order: float | None = None
-
-    @property
-    def label(self) -> str:
-        role = f", role {self.role!r}" if self.role else ""
-        return f"feature {self.index} ({self.geometry_type}{role})"
 
 
 @dataclass
@@ -116,187 +91,6 @@ def lonlat_to_local(frame: Any, lonlat: np.ndarray, label: str) -> np.ndarray:
     pts = np.asarray(lonlat, dtype=np.float64)
     e, n = to_crs.transform(pts[..., 0], pts[..., 1])
     return np.stack([np.asarray(e) - e0, np.asarray(n) - n0], axis=-1)
-
-
-# ------------------------------------------------------------------ reading features
-def read_features(path: str | os.PathLike[str]) -> tuple[list[LineFeature], dict[str, Any]]:
-    """The features of a GIS file (lon/lat) and its collection-level properties (GeoJSON only, else ``{}``)."""
-    path = Path(path)
-    if path.suffix.lower() in GEOJSON_SUFFIXES:
-        return _read_geojson(path)
-    return _read_ogr(path), {}
-
-
-def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
-    text = decode_utf8(read_bytes(path, ChannelFileError, "GeoJSON file"), path, ChannelFileError, "GeoJSON file",
-                       "JSON")
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ChannelFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    except RecursionError:
-        raise ChannelFileError(f"{path}: not valid JSON: nested too deeply") from None
-    except ValueError as exc:  # an integer of more digits than Python converts (sys.get_int_max_str_digits)
-        raise ChannelFileError(f"{path}: not valid JSON ({' '.join(str(exc).split())[:120]})") from None
-    if not isinstance(document, dict) or document.get("type") != "FeatureCollection":
-        found = document.get("type") if isinstance(document, dict) else type(document).__name__
-        raise ChannelFileError(f"{path}: not a GeoJSON FeatureCollection (type {found!r}); RFC 7946 sec. 3.3")
-    crs_member = document.get("crs")
-    if crs_member is not None:
-        name = json.dumps(crs_member)
-        if not any(tag in name for tag in ("CRS84", "4326")):
-            raise ChannelFileError(
-                f"{path}: crs: names {name[:80]}; RFC 7946 GeoJSON is WGS 84 longitude/latitude only: reproject it "
-                "to EPSG:4326 first (e.g. ogr2ogr -t_srs EPSG:4326 out.geojson in.geojson)")
-    properties = document.get("properties") if isinstance(document.get("properties"), dict) else {}
-    coordinates_note = str(properties.get("coordinates", ""))
-    if coordinates_note.startswith("local metres") or properties.get("units") == "m":
-        raise ChannelFileError(
-            f"{path}: written in local metres ({coordinates_note or 'units m'}), not longitude/latitude; export "
-            "the channel with `navsim channels show NAME --geojson FILE` (needs a [frame]) to re-import it")
-    features = document.get("features")
-    if not isinstance(features, list):
-        raise ChannelFileError(f"{path}: features: must be a list of GeoJSON Features, got {describe(features)}")
-    if len(features) > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: {len(features):,} features, above the limit of {MAX_LINE_POINTS:,} points "
-                               "in one file (MAX_LINE_POINTS)")
-    out = []
-    total = 0
-    for k, feature in enumerate(features):
-        if not isinstance(feature, dict) or feature.get("type") != "Feature":
-            raise ChannelFileError(f"{path}: feature {k}: not a GeoJSON Feature ({describe(feature)})")
-        props = feature.get("properties") or {}
-        if not isinstance(props, dict):
-            raise ChannelFileError(f"{path}: feature {k}: properties must be an object or null")
-        geometry = feature.get("geometry")
-        if not isinstance(geometry, dict):
-            raise ChannelFileError(f"{path}: feature {k}: has no geometry (LineString or Point expected)")
-        kind = geometry.get("type")
-        raw = geometry.get("coordinates")
-        if kind == "MultiLineString" and isinstance(raw, list) and len(raw) == 1:
-            kind, raw = "LineString", raw[0]
-        if kind == "LineString":
-            total += len(raw) if isinstance(raw, list) else 0
-            _check_points(len(raw) if isinstance(raw, list) else 0, total, path, k)
-            coords = _positions(raw, path, k)
-        elif kind == "Point":
-            total += 1
-            _check_points(1, total, path, k)
-            coords = _positions([raw], path, k)
-        else:
-            parts = f" with {len(raw)} parts" if kind == "MultiLineString" and isinstance(raw, list) else ""
-            raise ChannelFileError(f"{path}: feature {k}: geometry type {kind!r}{parts} is not usable; a channel "
-                                   "is made of LineStrings (margins, centerline) and Points (buoys)")
-        out.append(_feature(path, k, str(kind), coords, props))
-    return out, properties
-
-
-def _check_points(line_points: int, total: int, path: Path, k: int) -> None:
-    """Refuse a feature of more than MAX_LINE_POINTS positions, or a file of more than that many in all, before
-    its positions are converted."""
-    if line_points > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: feature {k}: {line_points:,} positions, above the limit of "
-                               f"{MAX_LINE_POINTS:,} points per line (MAX_LINE_POINTS); simplify the line first")
-    if total > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: feature {k}: more than {MAX_LINE_POINTS:,} positions in the file "
-                               "(MAX_LINE_POINTS); simplify the lines first")
-
-
-def _positions(raw: object, path: Path, k: int) -> np.ndarray:
-    """RFC 7946 positions ``[lon, lat(, alt)]`` as a (K, 2) float array, range-checked."""
-    if not isinstance(raw, list) or not raw:
-        raise ChannelFileError(f"{path}: feature {k}: coordinates must be a non-empty list of positions")
-    pairs = []
-    for j, position in enumerate(raw):
-        if not (isinstance(position, list) and len(position) in (2, 3) and all(is_number(v) for v in position)):
-            raise ChannelFileError(f"{path}: feature {k}: position {j} must be [longitude, latitude] numbers, got "
-                                   f"{describe(position)}")
-        lon, lat = finite_float(position[0]), finite_float(position[1])
-        if lon is None or lat is None:  # NaN, inf, or an integer too large for a float (400 digits)
-            raise ChannelFileError(f"{path}: feature {k}: position {j} is not a pair of finite numbers: "
-                                   f"{describe(position)}")
-        pairs.append((lon, lat))
-    return _checked_lonlat(np.array(pairs), f"{path}: feature {k}")
-
-
-def _checked_lonlat(coords: np.ndarray, where: str) -> np.ndarray:
-    for j, (lon, lat) in enumerate(coords):
-        if not (math.isfinite(lon) and math.isfinite(lat)):
-            raise ChannelFileError(f"{where}: position {j} is not finite: [{lon}, {lat}]")
-        if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
-            hint = (" (these look like projected metres: RFC 7946 positions are [longitude, latitude] in WGS 84)"
-                    if max(abs(lon), abs(lat)) > 360.0 else " (RFC 7946 positions are [longitude, latitude])")
-            raise ChannelFileError(f"{where}: position {j} [{lon:g}, {lat:g}] is outside longitude [-180, 180], "
-                                   f"latitude [-90, 90]{hint}")
-    return coords
-
-
-def _feature(path: Path, k: int, kind: str, coords: np.ndarray, props: dict[str, Any]) -> LineFeature:
-    role = props.get("role", props.get("kind"))  # "kind": what navsim's export wrote before "role"
-    if role is not None and not isinstance(role, str):
-        raise ChannelFileError(f"{path}: feature {k}: role must be a string, got {describe(role)}")
-    order = props.get("order", props.get("index"))
-    if order is not None and not (is_number(order) and math.isfinite(order)):
-        raise ChannelFileError(f"{path}: feature {k}: order must be a number, got {describe(order)}")
-    return LineFeature(k, kind, coords, role, None if order is None else float(order))
-
-
-def _read_ogr(path: Path) -> list[LineFeature]:
-    """A Shapefile, GeoPackage, ... layer through pyogrio (the first layer), reprojected to WGS 84 lon/lat."""
-    try:
-        import pyogrio
-    except ImportError:
-        raise NavsimError(f"{path}: reading {path.suffix or 'this'} files needs pyogrio: pip install navsim[gis] "
-                          f"(GeoJSON, {', '.join(GEOJSON_SUFFIXES)}, needs nothing more)") from None
-    import shapely
-
-    if not path.exists():
-        raise ChannelFileError(f"{path}: no such GIS file")
-    check_regular_file(path, ChannelFileError, "GIS file", MAX_INPUT_FILE_BYTES)
-    try:
-        meta, _, wkb, field_data = pyogrio.raw.read(path)
-    except Exception as exc:  # noqa: BLE001 - GDAL raises many kinds; each becomes one line naming the file
-        raise ChannelFileError(f"{path}: not readable by pyogrio/GDAL ({' '.join(str(exc).split())[:120]})") from None
-    if not meta.get("crs"):
-        raise ChannelFileError(f"{path}: the layer has no coordinate reference system (a Shapefile needs its .prj)")
-    pyproj = _pyproj()
-    try:
-        layer_crs = pyproj.CRS.from_user_input(meta["crs"])
-    except pyproj.exceptions.CRSError as exc:
-        raise ChannelFileError(f"{path}: the layer's CRS is not one pyproj knows ({' '.join(str(exc).split())[:120]})"
-                               ) from None
-    to_lonlat = transformer(layer_crs, "EPSG:4326", str(path), "the layer's CRS", str(meta["crs"]))
-    names = list(meta.get("fields", []))
-    if len(wkb) > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: {len(wkb):,} features, above the limit of {MAX_LINE_POINTS:,} points in "
-                               "one file (MAX_LINE_POINTS)")
-    out = []
-    total = 0
-    for k, blob in enumerate(wkb):
-        geometry = shapely.from_wkb(blob) if blob is not None else None
-        if geometry is not None:
-            count = int(shapely.get_num_coordinates(geometry))
-            total += count
-            _check_points(count, total, path, k)
-        if geometry is None:
-            raise ChannelFileError(f"{path}: feature {k}: has no geometry (LineString or Point expected)")
-        kind = geometry.geom_type
-        if kind == "MultiLineString" and len(geometry.geoms) == 1:
-            geometry, kind = geometry.geoms[0], "LineString"
-        if kind not in ("LineString", "Point"):
-            raise ChannelFileError(f"{path}: feature {k}: geometry type {kind!r} is not usable; a channel is made "
-                                   "of LineStrings (margins, centerline) and Points (buoys)")
-        xy = shapely.get_coordinates(geometry)
-        lon, lat = to_lonlat.transform(xy[:, 0], xy[:, 1])
-        coords = _checked_lonlat(np.column_stack([lon, lat]), f"{path}: feature {k}")
-        props = {}
-        for name, column in zip(names, field_data, strict=False):
-            value = column[k]
-            props[name] = value.item() if hasattr(value, "item") else value
-        if props.get("role") == "":
-            props["role"] = None
-        out.append(_feature(path, k, kind, coords, props))
-    return out
 
 
 # ------------------------------------------------------------------ classification
@@ -517,98 +311,3 @@ def import_channel(path: str | os.PathLike[str], *, crs: str | None = None, orig
     label = Path(f"{path} (imported as {out_label})") if out_label else path
     channel = channel_from_document(tomllib.loads(text), label)
     return ImportedChannel(text, channel, crs_text, crs_reason, derived, defaults)
-
-
-# ------------------------------------------------------------------ export
-#: What ``to_geojson(coordinates=...)`` writes.
-GEOJSON_COORDINATES = ("lonlat", "local", "crs")
-
-
-def to_geojson(channel: Channel, *, coordinates: str = "lonlat") -> dict[str, Any]:
-    """The channel as a GeoJSON FeatureCollection (dict, ready for ``json.dump``).
-
-    Features: ``left_margin``, ``right_margin`` and ``centerline`` LineStrings and one Point per way-point
-    (``index``, ``station_m``), each with ``role`` (and the older ``kind``) naming it. ``coordinates``:
-
-    - ``"lonlat"`` (default): WGS 84 longitude/latitude as RFC 7946 requires, through the channel's ``[frame]``
-      (a channel without a frame and origin raises ChannelFileError); 9 decimals (0.1 mm);
-    - ``"local"``: the channel's local metres (x east, y north), which no GIS tool places correctly: the
-      collection's ``coordinates`` property says so, ``units`` is ``"m"``;
-    - ``"crs"``: the ``[frame]`` CRS's easting/northing (local + origin; not RFC 7946 either).
-
-    The collection's ``properties`` carry the channel metadata, ``min_depth_m``, ``waypoint_spacing_m`` and,
-    with a ``[frame]``, ``crs`` and ``origin``, so that ``navsim channels import`` restores the same frame.
-    """
-    if coordinates not in GEOJSON_COORDINATES:
-        raise NavsimError(f"coordinates must be one of {', '.join(GEOJSON_COORDINATES)}, got {coordinates!r}")
-    frame = channel.frame
-    label = str(channel.path or channel.name)
-    if coordinates == "lonlat":
-        if frame is None:
-            raise ChannelFileError(
-                f"{label}: frame: the channel has no [frame] (crs, origin_easting_m/origin_northing_m), so it cannot "
-                "be written as RFC 7946 longitude/latitude; add one, or write local metres explicitly "
-                "(navsim channels show --geojson-local)"
-            )
-        def coords(points: Any) -> list[list[float]]:
-            lonlat = local_to_lonlat(frame, np.asarray(points, dtype=np.float64).reshape(-1, 2), label)
-            return [[round(float(lon), LONLAT_DECIMALS), round(float(lat), LONLAT_DECIMALS)] for lon, lat in lonlat]
-    else:
-        dx = dy = 0.0
-        if coordinates == "crs":
-            if frame is None or frame.origin_easting_m is None or frame.origin_northing_m is None:
-                raise ChannelFileError(
-                    f"{label}: frame: coordinates='crs' needs [frame] origin_easting_m/origin_northing_m"
-                )
-            dx, dy = frame.origin_easting_m, frame.origin_northing_m
-
-        def coords(points: Any) -> list[list[float]]:
-            return [[float(x) + dx, float(y) + dy] for x, y in np.asarray(points, dtype=np.float64).reshape(-1, 2)]
-
-    def line(role: str, points: Any, **properties: Any) -> dict[str, Any]:
-        return {
-            "type": "Feature",
-            "geometry": {"type": "LineString", "coordinates": coords(points)},
-            "properties": {"role": role, "kind": role, **properties},
-        }
-
-    features = [
-        line("left_margin", channel.left_margin),
-        line("right_margin", channel.right_margin),
-        line("centerline", channel.centerline, length_m=channel.length_m),
-    ]
-    for index, (point, station) in enumerate(zip(coords(channel.waypoints), channel.waypoint_stations_m,
-                                                 strict=True)):
-        features.append(
-            {
-                "type": "Feature",
-                "geometry": {"type": "Point", "coordinates": point},
-                "properties": {"role": "waypoint", "kind": "waypoint", "index": index, "station_m": float(station)},
-            }
-        )
-    properties: dict[str, Any] = {
-        "name": channel.name,
-        "title": channel.title,
-        "source": channel.source,
-        "provenance": channel.provenance,
-        "min_depth_m": channel.min_depth_m,
-        "waypoint_spacing_m": channel.waypoint_spacing_m,
-    }
-    if coordinates == "lonlat":
-        properties["coordinates"] = "WGS 84 longitude/latitude, deg (RFC 7946), through the channel's [frame]"
-    elif coordinates == "local":
-        properties["units"] = "m"
-        properties["coordinates"] = ("local metres: x east, y north from the frame origin; NOT longitude/latitude, "
-                                     "so not RFC 7946: GIS tools will misplace it")
-    else:
-        properties["units"] = "m"
-        properties["coordinates"] = f"projected easting/northing in {frame.crs}; NOT RFC 7946 longitude/latitude"
-    if frame is not None:
-        properties["crs"] = frame.crs
-        properties["origin"] = {
-            "easting_m": frame.origin_easting_m,
-            "northing_m": frame.origin_northing_m,
-            "lat_deg": frame.origin_lat_deg,
-            "lon_deg": frame.origin_lon_deg,
-        }
-    return {"type": "FeatureCollection", "properties": properties, "features": features}

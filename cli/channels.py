@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from channels.gis import to_geojson
+from channels.geojson import to_geojson
 from channels.loader import list_channels, load_channel
 from channels.report import channel_report, scenario_table
 from channels.scenarios import all_scenarios, get_scenario

@@ -16,7 +16,8 @@ from click.testing import CliRunner
 
 from channels.errors import ChannelFileError, NavsimError
 from channels.generate import generate_channels
-from channels.gis import derive_centerline, import_channel, local_to_lonlat, lonlat_to_local, to_geojson, utm_crs
+from channels.geojson import to_geojson
+from channels.gis import derive_centerline, import_channel, local_to_lonlat, lonlat_to_local, utm_crs
 from channels.loader import load_channel
 from channels.model import Frame
 from cli.channels import channels

@@ -11,7 +11,7 @@ import pytest
 
 import channels
 from channels.errors import ChannelFileError
-from channels.gis import to_geojson
+from channels.geojson import to_geojson
 from channels.loader import DATA_DIR, list_channels, load_channel
 
 

@@ -311,7 +311,7 @@ def test_a_device_is_refused_without_being_opened():
 
 @pytest.fixture(scope="module")
 def lonlat_geojson(tmp_path_factory) -> Path:
-    from channels.gis import to_geojson
+    from channels.geojson import to_geojson
     from channels.loader import load_channel
 
     path = tmp_path_factory.mktemp("geo") / "ps.geojson"
