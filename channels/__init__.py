@@ -11,8 +11,8 @@ from typing import Any
 
 _EXPORTS = {
     "Channel": "channels.model",
-    "Frame": "channels.model",
-    "TidalCurrentParams": "channels.model",
+    "Frame": "channels.tables",
+    "TidalCurrentParams": "channels.tables",
     "Leg": "channels.geometry",
     "Bend": "channels.geometry",
     "MarginIndex": "channels.geometry",

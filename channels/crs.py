@@ -1,6 +1,6 @@
 """Projected CRSs of channel frames (pyproj, imported on first use so that loading channels stays light).
 
-Both :mod:`channels.model` (the ``[frame] crs`` check at load time) and :mod:`channels.gis` (imports and
+Both :mod:`channels.validation` (the ``[frame] crs`` check at load time) and :mod:`channels.gis` (imports and
 exports) use these, so neither imports the other.
 """
 

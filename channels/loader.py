@@ -19,7 +19,8 @@ import numpy as np
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import describe, is_number, kind_hint, read_toml
 from channels.limits import MAX_LINE_POINTS
-from channels.model import WAYPOINT_SPACING_M, Bathymetry, Channel, CurrentGrids, Frame, TidalCurrentParams
+from channels.model import WAYPOINT_SPACING_M, Channel
+from channels.tables import Bathymetry, CurrentGrids, Frame, TidalCurrentParams
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 

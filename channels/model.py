@@ -1,4 +1,5 @@
-"""The :class:`Channel` dataclass: its inputs, their validation, and the derived geometry it holds.
+"""The :class:`Channel` dataclass: its inputs, and the derived geometry it holds; the inputs are checked by
+:mod:`channels.validation`, the optional tables are :mod:`channels.tables`.
 
 Frame: local metric, x east, y north, metres; headings and turn angles as in :mod:`channels.geometry`,
 which computes every derived field (way-points, headings, legs and bends, margin index, partitions).
@@ -16,7 +17,6 @@ Every geometric check raises :class:`~channels.errors.ChannelFileError` with a m
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,7 +25,6 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from channels import geometry
-from channels.crs import projected_crs
 from channels.errors import ChannelFileError
 from channels.geometry import (
     LEG_HEADING_TOLERANCE_DEG,
@@ -40,12 +39,20 @@ from channels.geometry import (
     segment_distances,
     wrap_angle,
 )
-from channels.limits import GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS, MAX_GRID_MARGIN_M, MAX_LINE_POINTS
+from channels.tables import DEFAULT_TRENCH_HEIGHT_M, Bathymetry, CurrentGrids, Frame, TidalCurrentParams
+from channels.validation import (
+    check_bathymetry,
+    check_current_grids,
+    check_frame,
+    check_grid_size,
+    check_orientation,
+    check_tidal,
+    checked_polyline,
+)
 
 __all__ = ["GEOMETRY_TOLERANCE_M", "LEG_HEADING_TOLERANCE_DEG", "LEG_MIN_LENGTH_M", "LEG_TRIM_TOLERANCE_DEG",
-           "MAX_COORDINATE_M", "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "DirectionSpec", "FailFn", "Frame",
-           "Leg", "MarginIndex", "TidalCurrentParams", "fit_circle", "nautical_heading", "segment_distances",
-           "wrap_angle"]
+           "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "Leg", "MarginIndex", "fit_circle", "nautical_heading",
+           "segment_distances", "wrap_angle"]
 
 #: Accepted values of :attr:`Channel.provenance`.
 PROVENANCES = ("approximate", "chart", "synthetic")
@@ -53,109 +60,10 @@ PROVENANCES = ("approximate", "chart", "synthetic")
 #: Slack allowed by the "inside the channel polygon" checks, m (absorbs rounding of file coordinates).
 GEOMETRY_TOLERANCE_M = 0.01
 
-#: Largest coordinate magnitude accepted, m (local frame; far beyond any channel, small enough that squared
-#: distances cannot overflow).
-MAX_COORDINATE_M = 1e9
 #: Way-point spacing along the path, m (paper III-B: way-points every 650 m)
 WAYPOINT_SPACING_M = 650.0
 #: Most way-points a channel may have (``waypoint_spacing_m`` too small for the channel length otherwise).
 MAX_WAYPOINTS = 10_000
-
-#: Builds the error for (field name, problem); the channel's label is bound in.
-FailFn = Callable[[str, str], ChannelFileError]
-
-
-@dataclass(frozen=True)
-class Frame:
-    """Where the local frame sits in a projected CRS (optional ``[frame]`` of a channel file).
-
-    The local frame is the CRS's axes translated to the origin (no rotation): ``easting = x +
-    origin_easting_m``, ``northing = y + origin_northing_m``. ``origin_lat_deg``/``origin_lon_deg``
-    (WGS 84 degrees, south and west negative) are informative.
-    """
-
-    crs: str
-    origin_easting_m: float | None = None
-    origin_northing_m: float | None = None
-    origin_lat_deg: float | None = None
-    origin_lon_deg: float | None = None
-
-
-DirectionSpec = float | tuple[tuple[float, float], ...]
-
-
-#: the cross-section of a channel file without a [bathymetry] table (assumptions, as Porto Sudeste's): banks
-#: rising 1 m per 5 m (1:5) from the dredged depth to an overbank this many metres shallower
-DEFAULT_BANK_SLOPE = 5.0
-DEFAULT_TRENCH_HEIGHT_M = 8.0
-DEPTH_GRID_RESOLUTION_M = 25.0
-DEPTH_GRID_MARGIN_M = 1000.0
-
-
-@dataclass(frozen=True)
-class Bathymetry:
-    """The depth (m below the chart datum, + down) around a channel: a parametric cross-section or a grid file.
-
-    Parametric: ``dredged_depth_m`` between the margins (default: ``geometry.min_depth_m``), banks of slope
-    1:``bank_slope`` (horizontal metres per metre of rise; 0 = vertical walls) outside them up to the
-    ``outside_depth_m`` of the surrounding water (0: banks that pierce the surface, i.e. land), sampled on a
-    grid of ``grid_resolution_m`` reaching ``grid_margin_m`` beyond the margins. Grid file: ``grid`` (an NPZ,
-    CSV or NetCDF file, path relative to the channel file; the same readers as current grids) with the depth
-    in ``variable`` on the axes ``coords`` (channel frame, m).
-    """
-
-    dredged_depth_m: float | None = None
-    outside_depth_m: float | None = None
-    bank_slope: float = DEFAULT_BANK_SLOPE
-    grid_resolution_m: float = DEPTH_GRID_RESOLUTION_M
-    grid_margin_m: float = DEPTH_GRID_MARGIN_M
-    grid: str | None = None
-    variable: str = "depth"
-    coords: tuple[str, str] = ("x", "y")
-    notes: str = ""
-
-
-@dataclass(frozen=True)
-class TidalCurrentParams:
-    """Parameters of the synthetic flood/ebb current pattern (stored here, the fields are made elsewhere).
-
-    Directions are nautical degrees the current sets *towards*. Each is either one number or a tuple of
-    ``(station_m, deg)`` pairs with strictly increasing stations (the direction turns with the bay along
-    the centerline; the field generator, ``navsim.fields.tidal``, interpolates between pairs along the
-    shorter turn and holds the end values).
-    The scenario's current speed applies at ``reference_station_m`` (the main curve); far from it the
-    speed tends to ``min_speed_ratio`` times that speed over ``decay_length_m`` (m). The field grid has
-    ``grid_resolution_m`` spacing and extends ``grid_margin_m`` beyond the channel's bounding box.
-    """
-
-    flood_towards_deg: DirectionSpec
-    ebb_towards_deg: DirectionSpec
-    reference_station_m: float
-    decay_length_m: float
-    min_speed_ratio: float
-    grid_resolution_m: float = 50.0
-    grid_margin_m: float = 1000.0
-
-
-@dataclass(frozen=True)
-class CurrentGrids:
-    """A hydrodynamic model's current per tide (optional ``[current_grids]`` of a channel file), in place of the
-    synthetic pattern.
-
-    ``ebb`` and ``flood`` name grid files (NPZ, CSV or NetCDF, paths relative to the channel file; lon/lat or
-    another CRS is reprojected through ``[frame]``). A scenario of that tide sails the file's field scaled so that
-    its speed at ``reference_station_m`` (default: ``[tidal_current]``'s) is the scenario's current speed:
-    the spatial pattern is the model's, the strength the scenario's (as for the synthetic pattern).
-    """
-
-    ebb: str | None = None
-    flood: str | None = None
-    reference_station_m: float | None = None
-    variables: tuple[str, str] | None = None
-    coords: tuple[str, str] | None = None
-
-    def file_for(self, tide: str) -> str | None:
-        return {"ebb": self.ebb, "flood": self.flood}.get(tide)
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,7 +133,7 @@ class Channel:
 
         polylines = {}
         for key in ("centerline", "left_margin", "right_margin"):
-            polylines[key] = _checked_polyline(getattr(self, key), f"geometry.{key}", fail)
+            polylines[key] = checked_polyline(getattr(self, key), f"geometry.{key}", fail)
             object.__setattr__(self, key, readonly(polylines[key]))
         center, left, right = polylines["centerline"], polylines["left_margin"], polylines["right_margin"]
 
@@ -251,7 +159,7 @@ class Channel:
                 "geometry.left_margin/right_margin",
                 "the left margin lies to starboard of the right one (left = port side looking towards the end)",
             )
-        _check_orientation(center, left, right, fail)
+        check_orientation(center, left, right, fail)
         tolerant_polygon = polygon.buffer(GEOMETRY_TOLERANCE_M)
         if not tolerant_polygon.covers(center_line):
             outside = shapely.get_coordinates(center_line.difference(tolerant_polygon))[0]
@@ -301,18 +209,18 @@ class Channel:
         object.__setattr__(self, "margin_index", self.build_margin_index())
 
         if self.tidal_current is not None:
-            _check_tidal(self.tidal_current, length, fail)
-            _check_grid_size("tidal_current", self.tidal_current.grid_resolution_m,
+            check_tidal(self.tidal_current, length, fail)
+            check_grid_size("tidal_current", self.tidal_current.grid_resolution_m,
                              self.tidal_current.grid_margin_m, center, fail)
         if self.bathymetry is not None:
-            _check_bathymetry(self.bathymetry, self.min_depth_m, fail)
+            check_bathymetry(self.bathymetry, self.min_depth_m, fail)
             if self.bathymetry.grid is None:  # the parametric cross-section is sampled on this grid
-                _check_grid_size("bathymetry", self.bathymetry.grid_resolution_m, self.bathymetry.grid_margin_m,
+                check_grid_size("bathymetry", self.bathymetry.grid_resolution_m, self.bathymetry.grid_margin_m,
                                  np.vstack([left, right]), fail)
         if self.frame is not None:
-            _check_frame(self.frame, label, fail)
+            check_frame(self.frame, label, fail)
         if self.current_grids is not None:
-            _check_current_grids(self.current_grids, self.tidal_current, length, fail)
+            check_current_grids(self.current_grids, self.tidal_current, length, fail)
 
     # ------------------------------------------------------------------ derived views
     @property
@@ -361,150 +269,3 @@ class Channel:
             normals.append((-ty, tx))
         return geometry.partition_polygons(self.polygon, self.waypoints, np.asarray(normals),
                                            3.0 * self.max_margin_offset_m)
-
-
-def _checked_polyline(value: object, field_name: str, fail: FailFn) -> np.ndarray:
-    """``value`` as a float64 (K, 2) array with K >= 2, finite, no repeated consecutive points."""
-    try:
-        array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise fail(field_name, f"must be a list of [x, y] number pairs ({exc})") from None
-    if array.ndim != 2 or array.shape[1] != 2:
-        raise fail(field_name, f"must be a list of [x, y] pairs, got shape {array.shape}")
-    if len(array) < 2:
-        raise fail(field_name, f"needs at least two points, got {len(array)}")
-    if len(array) > MAX_LINE_POINTS:
-        raise fail(field_name, f"{len(array):,} points exceed MAX_LINE_POINTS = {MAX_LINE_POINTS:,}")
-    bad = np.nonzero(~np.all(np.isfinite(array), axis=1))[0]
-    if bad.size:
-        raise fail(field_name, f"point {bad[0]} is not finite: {array[bad[0]].tolist()}")
-    far = np.nonzero(np.any(np.abs(array) > MAX_COORDINATE_M, axis=1))[0]
-    if far.size:
-        raise fail(field_name, f"point {far[0]} is beyond {MAX_COORDINATE_M:g} m of the origin: "
-                               f"{array[far[0]].tolist()}")
-    repeated = np.nonzero(np.all(np.diff(array, axis=0) == 0.0, axis=1))[0]
-    if repeated.size:
-        k = int(repeated[0])
-        raise fail(field_name, f"points {k} and {k + 1} coincide (zero-length segment)")
-    return array
-
-
-def _check_orientation(center: np.ndarray, left: np.ndarray, right: np.ndarray, fail: FailFn) -> None:
-    """The centerline runs from the entrance (the margins' first points) to the end (their last points).
-
-    The margins' order is fixed by the polygon checks (left = port looking towards the end); a centerline that
-    starts nearer the margins' end line than their entrance line, and ends nearer the entrance line, runs
-    end -> entrance (its stations, way-points and the tidal reference would be measured from the wrong end)."""
-    entrance, end = LineString([left[0], right[0]]), LineString([left[-1], right[-1]])
-    first, last = Point(center[0]), Point(center[-1])
-    if first.distance(end) < first.distance(entrance) and last.distance(entrance) < last.distance(end):
-        raise fail("geometry.centerline", f"runs end -> entrance: its first point ({center[0][0]:.1f}, "
-                   f"{center[0][1]:.1f}) is at the margins' end and its last at their entrance; order it from the "
-                   "entrance to the end, as the margins are")
-
-
-def _check_range(value: float, low: float, high: float, field_name: str, unit: str, fail: FailFn) -> None:
-    if not (math.isfinite(value) and low <= value <= high):
-        raise fail(field_name, f"must be a finite number {'> 0' if low > 0 else '>= 0'}, in [{low:g}, {high:g}] "
-                               f"{unit}, got {value!r}")
-
-
-def _check_grid_size(table: str, resolution_m: float, margin_m: float, points: np.ndarray, fail: FailFn) -> None:
-    """The grid spacing (m) and margin (m) of a field grid in range, and its nodes over the channel's bounding box
-    plus the margin at most ``MAX_GRID_CELLS`` (counted in floats, before any integer conversion)."""
-    _check_range(resolution_m, *GRID_RESOLUTION_RANGE_M, f"{table}.grid_resolution_m", "m", fail)
-    _check_range(margin_m, 0.0, MAX_GRID_MARGIN_M, f"{table}.grid_margin_m", "m", fail)
-    span = points.max(axis=0) - points.min(axis=0) + 2.0 * margin_m
-    nx, ny = (math.floor(float(v) / resolution_m) + 2 for v in span)
-    if nx * ny > MAX_GRID_CELLS:
-        raise fail(f"{table}.grid_resolution_m", f"{resolution_m:g} m with grid_margin_m {margin_m:g} m gives a "
-                   f"{nx:,} x {ny:,} grid, more than MAX_GRID_CELLS = {MAX_GRID_CELLS:,} cells; use a coarser "
-                   "resolution or a smaller margin")
-
-
-def _check_direction(spec: DirectionSpec, field_name: str, fail: FailFn) -> None:
-    if isinstance(spec, (int, float)):
-        pairs: tuple[tuple[float, float], ...] = ((0.0, float(spec)),)
-    else:
-        pairs = tuple(spec)
-        if not pairs:
-            raise fail(field_name, "needs at least one [station_m, deg] pair")
-    previous = -math.inf
-    for k, (station, degrees) in enumerate(pairs):
-        if not (math.isfinite(station) and station >= 0):
-            raise fail(field_name, f"pair {k}: station must be a finite number >= 0 m, got {station!r}")
-        if station <= previous:
-            raise fail(field_name, f"pair {k}: stations must increase strictly ({station!r} after {previous!r})")
-        if not (math.isfinite(degrees) and 0.0 <= degrees < 360.0):
-            raise fail(field_name, f"pair {k}: direction must be in [0, 360) deg, got {degrees!r}")
-        previous = station
-
-
-def _check_tidal(params: TidalCurrentParams, length_m: float, fail: FailFn) -> None:
-    _check_direction(params.flood_towards_deg, "tidal_current.flood_towards_deg", fail)
-    _check_direction(params.ebb_towards_deg, "tidal_current.ebb_towards_deg", fail)
-    s_ref = params.reference_station_m
-    if not (math.isfinite(s_ref) and 0.0 <= s_ref <= length_m):
-        raise fail("tidal_current.reference_station_m", f"must lie on the channel, 0-{length_m:.1f} m, got {s_ref!r}")
-    if not (math.isfinite(params.decay_length_m) and params.decay_length_m > 0):
-        raise fail("tidal_current.decay_length_m", f"must be a finite number > 0, got {params.decay_length_m!r}")
-    if not (math.isfinite(params.min_speed_ratio) and 0.0 <= params.min_speed_ratio <= 1.0):
-        raise fail("tidal_current.min_speed_ratio", f"must be in [0, 1], got {params.min_speed_ratio!r}")
-
-
-def _check_bathymetry(b: Bathymetry, min_depth_m: float, fail: FailFn) -> None:
-    if b.dredged_depth_m is not None and not (math.isfinite(b.dredged_depth_m) and b.dredged_depth_m > 0):
-        raise fail("bathymetry.dredged_depth_m", f"must be a finite number > 0, got {b.dredged_depth_m!r}")
-    _check_range(b.grid_resolution_m, *GRID_RESOLUTION_RANGE_M, "bathymetry.grid_resolution_m", "m", fail)
-    _check_range(b.grid_margin_m, 0.0, MAX_GRID_MARGIN_M, "bathymetry.grid_margin_m", "m", fail)
-    for key in ("outside_depth_m", "bank_slope"):
-        value = getattr(b, key)
-        if value is not None and not (math.isfinite(value) and value >= 0):
-            raise fail(f"bathymetry.{key}", f"must be a finite number >= 0, got {value!r}")
-    dredged = min_depth_m if b.dredged_depth_m is None else b.dredged_depth_m
-    if b.outside_depth_m is not None and b.outside_depth_m > dredged:
-        raise fail("bathymetry.outside_depth_m", f"{b.outside_depth_m:g} m is deeper than the dredged depth "
-                   f"{dredged:g} m (a channel is dredged below its surroundings)")
-    if b.grid is not None and (not isinstance(b.grid, str) or not b.grid.strip()):
-        raise fail("bathymetry.grid", "must be a file name")
-    if len(b.coords) != 2:
-        raise fail("bathymetry.coords", f"must name two axes (east, north), got {list(b.coords)}")
-
-
-def _check_current_grids(g: CurrentGrids, tidal: TidalCurrentParams | None, length: float, fail: FailFn) -> None:
-    if g.ebb is None and g.flood is None:
-        raise fail("current_grids", "name a grid file for ebb, flood or both")
-    for key in ("ebb", "flood"):
-        value = getattr(g, key)
-        if value is not None and (not isinstance(value, str) or not value.strip()):
-            raise fail(f"current_grids.{key}", "must be a file name")
-    station = g.reference_station_m if g.reference_station_m is not None else (
-        tidal.reference_station_m if tidal is not None else None)
-    if station is None:
-        raise fail("current_grids.reference_station_m", "required without a [tidal_current] table: the station "
-                   "(m along the centerline) where a scenario's current speed applies")
-    if not (math.isfinite(station) and 0.0 <= station <= length):
-        raise fail("current_grids.reference_station_m", f"must be in [0, {length:.1f}] m (the centerline), "
-                   f"got {station!r}")
-    for key in ("variables", "coords"):
-        value = getattr(g, key)
-        if value is not None and len(value) != 2:
-            raise fail(f"current_grids.{key}", f"must name two (east, north), got {list(value)}")
-
-
-def _check_frame(frame: Frame, label: str, fail: FailFn) -> None:
-    """The frame's fields, and its CRS one PROJ can project with (as ``channels show --geojson`` needs it)."""
-    if not isinstance(frame.crs, str) or not frame.crs.strip():
-        raise fail("frame.crs", "must be a non-empty string (e.g. 'EPSG:32723')")
-    for a, b in (("origin_easting_m", "origin_northing_m"), ("origin_lat_deg", "origin_lon_deg")):
-        if (getattr(frame, a) is None) != (getattr(frame, b) is None):
-            raise fail(f"frame.{a}/{b}", "give both or neither")
-    for key, low, high in (("origin_lat_deg", -90.0, 90.0), ("origin_lon_deg", -180.0, 180.0)):
-        value = getattr(frame, key)
-        if value is not None and not (math.isfinite(value) and low <= value <= high):
-            raise fail(f"frame.{key}", f"must be in [{low:g}, {high:g}] deg, got {value!r}")
-    for key in ("origin_easting_m", "origin_northing_m"):
-        value = getattr(frame, key)
-        if value is not None and not math.isfinite(value):
-            raise fail(f"frame.{key}", f"must be finite, got {value!r}")
-    projected_crs(frame.crs, label, "frame.crs")

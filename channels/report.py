@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from channels.model import Channel, DirectionSpec
+from channels.model import Channel
 from channels.scenarios import Scenario
+from channels.tables import DirectionSpec
 
 
 def channel_report(channel: Channel) -> str:

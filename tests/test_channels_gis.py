@@ -19,7 +19,7 @@ from channels.generate import generate_channels
 from channels.geojson import to_geojson
 from channels.gis import derive_centerline, import_channel, local_to_lonlat, lonlat_to_local, utm_crs
 from channels.loader import load_channel
-from channels.model import Frame
+from channels.tables import Frame
 from cli.channels import channels
 from tests.cli_helpers import assert_one_line_error
 

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from channels.loader import load_channel
-from channels.model import Frame
+from channels.tables import Frame
 from cli.channels import channels
 from navsim.errors import SimulationInputError
 from navsim.fields.bathymetry import channel_depth_field

@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from channels.model import Channel, Frame
+from channels.model import Channel
+from channels.tables import Frame
 from navsim.errors import SimulationInputError
 from navsim.fields.external import (
     UNITS,
