@@ -1,52 +1,7 @@
-"""Campaign files: the condition grid, per-run randomisation and acceptance criteria of a fast-time study.
-
-Pure data and validation (no navsim or Taichi imports), so a campaign file can be checked anywhere. The
-simulation lives in :mod:`navsim.campaign`. A campaign file is TOML with these tables (units in the key
-names; every key of a table is optional unless marked *required*)::
-
-    [campaign]
-    name = "porto-sudeste-table3"     # label of the report
-    description = ""
-    vessel = "suezmax"                # built-in vessel name or vessel TOML
-    vessels_per_case = 100            # randomised runs per condition (CLI --vessels-per-case overrides)
-    dt_s = 1.0                        # RK4 step (s; CAMPAIGN_DT_S: measured equal to 0.1 s within sampling error)
-    chunk_conditions = 0              # conditions per batched simulation (0: as many as fit 512 vessels)
-
-    [[grid]]                          # *required*: one or more tables; each is a full Cartesian product
-    tide = ["ebb"]                    # "ebb", "flood" or "none" (none needs current speed 0)
-    current_speed_kn = [0.4, 0.7, 1.0]  # at the channel's tidal reference point (main curve), kn
-    wind_speed_kn = [20.0]            # kn
-    wind_from_deg = [0.0]             # nautical direction the wind blows FROM, deg in [0, 360)
-    current_scale = [1.0]             # optional multiplier of the current speed
-
-    [randomisation]                   # each run draws uniformly in [-value, +value]
-    seed = 0                          # seed of the draws (an integer >= 0)
-    lateral_offset_m = 20.0           # start offset from the path, m (+ = starboard)
-    heading_deg = 3.0                 # start heading offset, deg
-    speed_kn = 0.3                    # start speed offset, kn
-    wind_direction_deg = 15.0         # wind direction spread about the condition's, deg
-    wind_direction_resolution_deg = 1.0  # drawn directions are rounded to this, deg (0: no rounding)
-    max_reaction_delay_s = 20.0       # pilot reaction delay: a whole number of 10 s control steps drawn
-                                      # uniformly in 0 .. this; the action takes effect that late
-
-    [acceptance]                      # typical pilot criteria (practice values, our summary; unverified)
-    min_distance_beam = 0.5           # minimum hull-to-margin distance as a multiple of the beam ...
-    min_distance_m = 25.0             # ... or in metres (overrides min_distance_beam when given)
-    max_mean_abs_rudder_deg = 15.0    # mean |rudder| over the run, deg (practice 10-15)
-    max_peak_rudder_deg = 20.0        # peak |rudder|, deg (practice 20-25; 15 deg reserve to 35 deg hard over)
-    max_commands_per_min = 4.0        # rudder orders per minute (practice 2-4)
-    max_drift_straight_deg = 10.0     # drift angle in straight reaches, deg (practice 5-10)
-    max_drift_bend_deg = 15.0         # drift angle in bends, deg (practice 10-15)
-    min_ukc_m = 0.5                   # under-keel clearance at bow and stern, m (restricted-water physics)
-
-    [output]
-    track_every_s = 5.0               # sampling of the stored tracks, s (a multiple of 1 s)
-    envelope_bin_m = 50.0             # station bins of the swept-path envelope, m
-    percentiles = [5.0, 50.0, 95.0]   # envelope percentiles, %
-
-Several ``[[grid]]`` tables combine into their union (e.g. ebb with a north wind and flood with a west
-wind, the paper's Table 3); a condition listed twice is an error. A single ``[grid]`` table is accepted too.
-Every problem raises :class:`CampaignFileError` naming the file, the field and the problem.
+"""Campaign files (format: ``docs/campaign_file.md``): the condition grid, per-run randomisation and acceptance
+criteria of a fast-time study, loaded into a :class:`CampaignSpec`. Pure data and validation (no navsim or Taichi
+imports); the simulation lives in :mod:`navsim.campaign`. Every problem raises :class:`CampaignFileError` naming
+the file, the field and the problem.
 """
 
 from __future__ import annotations
@@ -76,11 +31,8 @@ from channels.limits import (
 
 TIDES = ("ebb", "flood", "none")
 TIDE_LETTERS = {"ebb": "E", "flood": "F", "none": "N"}
-#: Default RK4 step of a campaign, s. Measured on the Table 3 example (14 conditions x 100 runs, restricted water,
-#: the LOS autopilot): against the paper's evaluation step of 0.1 s (IV-C), 1.0 s changes no condition's success
-#: rate beyond its two-proportion 95 % sampling error and the runs' minimum margin distance by +0.02 m on average
-#: (95 % CI -0.03..+0.06 m, paired runs), at 4.2 times the speed (786 -> 3,290 transits/min of simulation).
-#: The margin and collision checks still run every second (CHECKS_PER_ACTION): a longer step is cut to 1 s.
+#: Default RK4 step of a campaign, s (why 1 s: ``docs/campaign_file.md``); the margin and collision checks
+#: still run every second.
 CAMPAIGN_DT_S = 1.0
 
 #: Largest batch the automatic chunking puts into one simulation (vessels).
