@@ -25,6 +25,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from channels import geometry
+from channels.distances import polyline_distance
 from channels.errors import ChannelFileError
 from channels.geometry import (
     LEG_HEADING_TOLERANCE_DEG,
@@ -36,7 +37,6 @@ from channels.geometry import (
     fit_circle,
     nautical_heading,
     readonly,
-    segment_distances,
     wrap_angle,
 )
 from channels.tables import DEFAULT_TRENCH_HEIGHT_M, Bathymetry, CurrentGrids, Frame, TidalCurrentParams
@@ -52,7 +52,7 @@ from channels.validation import (
 
 __all__ = ["GEOMETRY_TOLERANCE_M", "LEG_HEADING_TOLERANCE_DEG", "LEG_MIN_LENGTH_M", "LEG_TRIM_TOLERANCE_DEG",
            "MAX_WAYPOINTS", "PROVENANCES", "Bend", "Channel", "Leg", "MarginIndex", "fit_circle", "nautical_heading",
-           "segment_distances", "wrap_angle"]
+           "wrap_angle"]
 
 #: Accepted values of :attr:`Channel.provenance`.
 PROVENANCES = ("approximate", "chart", "synthetic")
@@ -202,7 +202,7 @@ class Channel:
         object.__setattr__(self, "segment_headings_rad", readonly(headings))
         object.__setattr__(self, "next_segment_diff_rad", readonly(next_diff))
         object.__setattr__(self, "polygon", polygon)
-        object.__setattr__(self, "min_width_m", geometry.polyline_distance(left, right))
+        object.__setattr__(self, "min_width_m", polyline_distance(left, right))
         legs, bends = geometry.legs_and_bends(center, stations)
         object.__setattr__(self, "legs", legs)
         object.__setattr__(self, "bends", bends)

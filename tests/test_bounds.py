@@ -28,7 +28,7 @@ from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from channels import geometry
+from channels import distances, geometry
 from channels.campaign import CampaignFileError, load_campaign, parse_campaign
 from channels.errors import ChannelFileError, NavsimError
 from channels.files import read_npz
@@ -466,13 +466,13 @@ def test_fast_geometry_equals_the_all_pairs_values(seed: int, n: int, m: int) ->
     rng = np.random.default_rng(seed)
     a, b = _random_polyline(rng, n), _random_polyline(rng, m) + rng.normal(size=2) * 50.0
     points = rng.normal(size=(20, 2)) * 100.0
-    assert np.array_equal(geometry.nearest_distances(points, a),
+    assert np.array_equal(distances.nearest_distances(points, a),
                           shapely.distance(shapely.LineString(a), shapely.points(points)))
-    assert geometry.polyline_distance(a, b) == shapely.LineString(a).distance(shapely.LineString(b))
+    assert distances.polyline_distance(a, b) == shapely.LineString(a).distance(shapely.LineString(b))
     wp = a[:: max(1, n // 5)]
     if len(wp) >= 2:
         reach = float(rng.uniform(1.0, 300.0))
-        near = geometry.segment_distances(wp[:-1], wp[1:], b[:-1], b[1:]) <= reach
+        near = distances.segment_distances(wp[:-1], wp[1:], b[:-1], b[1:]) <= reach
         index = geometry.margin_index(wp, b, b, reach)
         assert np.array_equal(index.left_offsets, np.concatenate([[0], np.cumsum(near.sum(axis=1))]))
         assert np.array_equal(index.left_indices, np.nonzero(near)[1])
@@ -489,7 +489,7 @@ def test_margin_index_of_a_long_dense_channel_needs_no_all_pairs_array() -> None
     with memory_cap(512 * 1024 ** 2):
         offset = geometry.max_margin_offset(center, left, right)
         index = geometry.margin_index(waypoints, left, right, 4.0 * offset)
-        width = geometry.polyline_distance(left, right)
+        width = distances.polyline_distance(left, right)
     assert offset == pytest.approx(100.0, rel=1e-3) and width == pytest.approx(200.0, rel=1e-2)
     assert len(index.left_offsets) == len(waypoints) and index.left_indices.size > 0
 
@@ -664,7 +664,7 @@ def _shapely_width_and_offset(channel) -> tuple[float, float]:
 
 
 def test_min_width_and_margin_offset_are_geos_values_on_built_in_and_generated_channels() -> None:
-    """min_width_m (now geometry.polyline_distance) and max_margin_offset_m equal shapely's all-pairs values
+    """min_width_m (now distances.polyline_distance) and max_margin_offset_m equal shapely's all-pairs values
     exactly, so no channel report changes."""
     import tomllib
 
@@ -694,9 +694,9 @@ def test_dense_oblique_margins_give_exact_distances(bend: bool) -> None:
     """The densified straight channel at 045 deg (the worst case of axis-aligned trees) and a dense arc: the fast
     distances are GEOS's exactly."""
     center, left, right = _oblique_channel(1500, bend)
-    assert geometry.polyline_distance(left, right) == shapely.LineString(left).distance(shapely.LineString(right))
+    assert distances.polyline_distance(left, right) == shapely.LineString(left).distance(shapely.LineString(right))
     points = np.vstack([left, right])
-    assert np.array_equal(geometry.nearest_distances(points, center),
+    assert np.array_equal(distances.nearest_distances(points, center),
                           shapely.distance(shapely.LineString(center), shapely.points(points)))
 
 

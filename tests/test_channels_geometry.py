@@ -10,8 +10,9 @@ import shapely
 from shapely.geometry import LineString
 
 from channels.build_data import route_centerline
+from channels.distances import segment_distances
 from channels.loader import load_channel
-from channels.model import Channel, nautical_heading, segment_distances, wrap_angle
+from channels.model import Channel, nautical_heading, wrap_angle
 
 R = 1600.0
 ARC = R * math.pi / 2.0  # 90 deg arc of the S-curve, m
