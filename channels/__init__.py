@@ -11,14 +11,14 @@ from typing import Any
 
 _EXPORTS = {
     "Channel": "channels.model",
-    "Frame": "channels.model",
-    "TidalCurrentParams": "channels.model",
+    "Frame": "channels.tables",
+    "TidalCurrentParams": "channels.tables",
     "Leg": "channels.geometry",
     "Bend": "channels.geometry",
     "MarginIndex": "channels.geometry",
     "load_channel": "channels.loader",
     "list_channels": "channels.loader",
-    "to_geojson": "channels.gis",
+    "to_geojson": "channels.geojson",
     "Scenario": "channels.scenarios",
     "all_scenarios": "channels.scenarios",
     "get_scenario": "channels.scenarios",
