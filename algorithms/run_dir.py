@@ -17,14 +17,12 @@ from typing import Any
 
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunDirectoryError, is_vessel_file
 from channels.files import read_bytes, read_text, read_toml
-from navsim.files import (
+from navsim.files import atomic_path, atomic_write_text, write_failed
+from navsim.output_dirs import (
     Layout,
-    atomic_path,
-    atomic_write_text,
     clear_own_files,
     directory_state,
     refuse_unless_accepted,
-    write_failed,
     write_marker,
 )
 

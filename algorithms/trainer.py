@@ -375,7 +375,7 @@ class Trainer:
     def start(self, *, force: bool) -> None:
         """A new run: prepare the directory, write vessel.toml (a run on a vessel file), config.toml and meta.json.
         What navsim did not write in the directory is kept (and named, unless quiet)."""
-        from navsim.files import describe_entries
+        from navsim.output_dirs import describe_entries
 
         kept = prepare_run_dir(self.out, force=force)
         if kept and not self.quiet:

@@ -178,8 +178,9 @@ def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_
     """Write COUNT random channel files (2-6 legs, 10-90 deg bends, 3-15 ship lengths radius, 3.5-6 beams wide,
     synthetic tide), each valid for `navsim channels check`; navigable ones only unless told otherwise."""
     from channels.generate import GeneratorSettings, check_request, generate_channels
-    from navsim.files import atomic_write_text, write_failed, write_marker
+    from navsim.files import atomic_write_text, write_failed
     from navsim.maneuvers import steady_turning_radius_m
+    from navsim.output_dirs import write_marker
     from navsim.vessels import load_vessel
 
     check_request(seed, count)  # the count and seed before the turning-circle simulation
@@ -220,14 +221,15 @@ def _recognise_generated(directory: Path) -> bool:
 
 def _generated_layout():
     """The names ``channels generate`` writes in its output directory."""
-    from navsim.files import Layout
+    from navsim.output_dirs import Layout
 
     return Layout("generated channels directory", ("gen-s*-*.toml", "generated.json"), recognise=_recognise_generated)
 
 
 def check_generated_dir(out_dir: Path) -> None:
     """Refuse an output directory of ``channels generate`` that navsim did not make (not empty, no marker)."""
-    from navsim.files import OutputError, directory_state, refuse_unless_accepted
+    from navsim.files import OutputError
+    from navsim.output_dirs import directory_state, refuse_unless_accepted
 
     layout = _generated_layout()
     state = directory_state(out_dir, layout)

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from channels.errors import NavsimError
-from navsim.files import DirectoryLock, Layout, directory_state, refuse_unless_accepted, write_marker
+from navsim.files import DirectoryLock
+from navsim.output_dirs import Layout, directory_state, refuse_unless_accepted, write_marker
 from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.figure_runs import Log, RunPlan, estimates, load_run, plan_runs, train_missing

@@ -144,7 +144,7 @@ def test_atomic_path_leaves_the_old_file_on_failure(tmp_path):
 
 def test_taking_the_lock_removes_temporaries_a_killed_writer_left(tmp_path):
     from navsim.campaign.storage import CAMPAIGN_LAYOUT
-    from navsim.files import write_marker
+    from navsim.output_dirs import write_marker
 
     (tmp_path / "chunks").mkdir()
     leftovers = [tmp_path / "campaign_success.tmp-22113.png", tmp_path / "chunks" / "chunk-0003.tmp-7.json"]

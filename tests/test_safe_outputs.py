@@ -35,10 +35,8 @@ from navsim.files import (
     OutputError,
     atomic_write_text,
     check_output_file,
-    clear_own_files,
-    read_marker,
-    write_marker,
 )
+from navsim.output_dirs import clear_own_files, read_marker, write_marker
 
 TRAIN = ["train", "--algo", "q-learning", "--steps", "2000", "--seed", "1", "--channel", "straight", "--scenarios",
          "calm", "--set", "n_vessels=8", "--set", "eval_scenario=calm", "--set", "eval_every_iterations=1000"]

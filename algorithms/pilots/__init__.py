@@ -32,15 +32,17 @@ from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
 from channels.errors import NavsimError
 from channels.files import describe, read_bytes, read_toml
 from navsim.files import (
-    Layout,
     atomic_write_bytes,
     atomic_write_text,
     check_not_input,
+    write_failed,
+)
+from navsim.output_dirs import (
+    Layout,
     clear_own_files,
     describe_entries,
     directory_state,
     unrecognised_entries,
-    write_failed,
     write_marker,
 )
 
@@ -214,7 +216,7 @@ PILOT_LAYOUT = Layout("pilot folder", (PILOT_FILE, CONFIG_FILE, WEIGHTS_FILE, VE
 
 def _check_pilot_folder(out: Path, force: bool) -> str:
     """Whether ``out`` may receive a pilot: missing or empty, or with ``force`` a pilot folder navsim made (its
-    :func:`navsim.files.directory_state`); PilotError otherwise."""
+    :func:`navsim.output_dirs.directory_state`); PilotError otherwise."""
     state = directory_state(out, PILOT_LAYOUT)
     if state == "empty":
         return state

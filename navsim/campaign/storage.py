@@ -35,14 +35,16 @@ from navsim.campaign.statistics import (
 )
 from navsim.files import (
     MARKER_NAME,
-    Layout,
     atomic_path,
     atomic_write_text,
+    write_failed,
+)
+from navsim.output_dirs import (
+    Layout,
     clear_own_files,
     describe_entries,
     directory_state,
     unrecognised_entries,
-    write_failed,
     write_marker,
 )
 
@@ -103,7 +105,7 @@ CAMPAIGN_LAYOUT = Layout("campaign directory", _OUTPUT_FILES + ("campaign_*.png"
 
 def check_campaign_dir(out: Path) -> str:
     """Refuse ``out`` before anything in it is touched when it is not a campaign directory navsim made (nor
-    empty); return its :func:`navsim.files.directory_state`. A directory with a campaign manifest made before
+    empty); return its :func:`navsim.output_dirs.directory_state`. A directory with a campaign manifest made before
     the marker is accepted (to resume; ``--force`` needs it to hold only a campaign's files)."""
     state = directory_state(out, CAMPAIGN_LAYOUT)
     if state.startswith("other:"):
