@@ -49,9 +49,10 @@ from channels.limits import (
 from channels.loader import load_channel
 from cli.main import cli
 from navsim.errors import SimulationInputError
-from navsim.fields.external import _check_netcdf_size, save_field_grid_npz
+from navsim.fields.external import save_field_grid_npz
 from navsim.fields.geographic import load_field_grid
 from navsim.fields.grid import FieldGrid
+from navsim.fields.readers import _check_netcdf_size
 from tests.cli_helpers import assert_one_line_error
 from tests.memory_cap import GIB, current_data_bytes, memory_cap
 
@@ -244,9 +245,9 @@ def test_netcdf_variable_size_is_checked_from_its_shape(tmp_path: Path) -> None:
 
 
 def test_csv_grid_rows_are_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import navsim.fields.external as external
+    import navsim.fields.readers as readers
 
-    monkeypatch.setattr(external, "MAX_GRID_CELLS", 3)
+    monkeypatch.setattr(readers, "MAX_GRID_CELLS", 3)
     path = tmp_path / "g.csv"
     path.write_text("x,y,u,v\n0,0,0,0\n1,0,0,0\n0,1,0,0\n1,1,0,0\n")
     with pytest.raises(SimulationInputError, match="4 data rows.*MAX_GRID_CELLS"):

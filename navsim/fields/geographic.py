@@ -35,10 +35,10 @@ from navsim.fields.external import (
     check_cells,
     check_extent,
     field_error,
-    read_field,
     regular_axis,
 )
 from navsim.fields.grid import FieldGrid
+from navsim.fields.readers import read_field
 
 __all__ = ["MAX_NODES", "LoadedField", "load_channel_field", "load_field_grid", "load_on_frame", "reproject",
            "grid_north_azimuth_deg"]
