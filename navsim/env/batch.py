@@ -23,8 +23,18 @@ import numpy as np
 
 from channels.loader import load_channel
 from channels.model import Channel
-from channels.scenarios import Scenario, get_scenario
+from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (short alias for the column constants)
+from navsim.env.batch_checks import (
+    check_actions,
+    check_depth_above_draft,
+    check_env_settings,
+    checked_state,
+    resolve_scenarios,
+    scaled_limit,
+    start_offsets,
+    vessel_channel_indices,
+)
 from navsim.env.spec import (
     APPROACH_SPEED_MPS,
     COLLISION_PENALTY,
@@ -55,8 +65,6 @@ from navsim.runtime import PreparedLaunch, serial_launch
 from navsim.timing import TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
-MODES = ("segment", "full")
-ACTION_MODES = ("discrete", "continuous")
 #: continuous action mode: a command moving the commanded rudder angle by at least this much (deg) counts as
 #: one rudder change in the episode statistics (the discrete mode counts every change of level)
 DEFAULT_RUDDER_CHANGE_DEG = 1.0
@@ -94,15 +102,6 @@ _EPISODE_COLUMNS = (K.O_RETURN, K.O_LENGTH, K.O_FRACTION, K.O_MIN_MARGIN, K.O_MI
                     K.O_REASON, K.O_MAX_DRIFT, K.O_CHANGES, K.O_MIN_UKC, K.O_LIMITED)
 #: an episode's ``min_ukc_m`` at or above this is "no under-keel clearance computed" (the paper's model)
 NO_UKC_M = 0.5 * NO_UKC
-
-
-def _resolve_scenarios(scenarios: Sequence[str | Scenario]) -> list[Scenario]:
-    if isinstance(scenarios, (str, Scenario)):
-        scenarios = [scenarios]
-    out = [s if isinstance(s, Scenario) else get_scenario(s) for s in scenarios]
-    if not out:
-        raise SimulationInputError("at least one scenario is needed")
-    return out
 
 
 class BatchChannelEnv:
@@ -180,20 +179,7 @@ class BatchChannelEnv:
         physics: PhysicsTerms = RESTRICTED_TERMS,
         grounding: bool = True,
     ):
-        if not isinstance(physics, PhysicsTerms):
-            raise SimulationInputError(f"physics must be a PhysicsTerms, got {type(physics).__name__}")
-        if mode not in MODES:
-            raise SimulationInputError(f"mode must be one of {MODES}, got {mode!r}")
-        if action_mode not in ACTION_MODES:
-            raise SimulationInputError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        if not (isinstance(action_interval_s, (int, float)) and np.isfinite(action_interval_s)
-                and action_interval_s > 0):
-            raise SimulationInputError(f"action_interval_s must be a finite number > 0 s, got {action_interval_s!r}")
-        if not (isinstance(rudder_change_deg, (int, float)) and np.isfinite(rudder_change_deg)
-                and rudder_change_deg >= 0):
-            raise SimulationInputError(f"rudder_change_deg must be a finite number >= 0, got {rudder_change_deg!r}")
-        if not (isinstance(checks_per_action, int) and checks_per_action >= 1):
-            raise SimulationInputError(f"checks_per_action must be a positive integer, got {checks_per_action!r}")
+        check_env_settings(physics, mode, action_mode, action_interval_s, rudder_change_deg, checks_per_action)
         check_s = float(action_interval_s) / checks_per_action
         # dt against MIN_DT_S and the control interval, before any channel, field or simulator is built
         substeps, h = substeps_for(check_s, dt, control_interval_s=float(action_interval_s))
@@ -208,20 +194,11 @@ class BatchChannelEnv:
                                        f"{sorted(depths)} m")
         self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
         if not physics.depth_field:
-            _check_depth_above_draft(self.channels, self.vessel)
-        self.scenarios = _resolve_scenarios(scenarios)
+            check_depth_above_draft(self.channels, self.vessel)
+        self.scenarios = resolve_scenarios(scenarios)
         self.n = int(n_vessels)
         n_ch = len(self.channels)
-        if vessel_channels is None:
-            vch = np.arange(self.n) % n_ch
-        else:
-            vch = np.asarray(vessel_channels)
-            if vch.shape != (self.n,) or not np.issubdtype(vch.dtype, np.integer):
-                raise SimulationInputError(f"vessel_channels needs {self.n} integer channel indices, got shape "
-                                           f"{vch.shape} of {vch.dtype}")
-            if vch.size and (vch.min() < 0 or vch.max() >= n_ch):
-                raise SimulationInputError(f"vessel_channels must be in [0, {n_ch})")
-        self.vessel_channels = vch.astype(np.int32)
+        self.vessel_channels = vessel_channel_indices(vessel_channels, self.n, n_ch)
         self.mode = mode
         self.action_mode = action_mode
         self.action_interval_s = float(action_interval_s)
@@ -267,13 +244,13 @@ class BatchChannelEnv:
         min_seg = int(self.packed_geometry.n_segments.min())
         if mode == "segment":
             start_lo, start_n = 0, max(1, n_seg - SEGMENTS_PER_EPISODE + 1)
-            limit = _scaled_limit(DEFAULT_SEGMENT_MAX_STEPS, per_action) if max_episode_steps is None \
+            limit = scaled_limit(DEFAULT_SEGMENT_MAX_STEPS, per_action) if max_episode_steps is None \
                 else max_episode_steps
         else:
             if not 0 <= start_waypoint < min_seg:
                 raise SimulationInputError(f"start_waypoint must be in [0, {min_seg}), got {start_waypoint}")
             start_lo, start_n = int(start_waypoint), 1
-            limit = _scaled_limit(DEFAULT_FULL_MAX_STEPS, per_action) if max_episode_steps is None \
+            limit = scaled_limit(DEFAULT_FULL_MAX_STEPS, per_action) if max_episode_steps is None \
                 else max_episode_steps
         if not (isinstance(limit, int) and limit >= 1):
             raise SimulationInputError(f"max_episode_steps must be a positive integer, got {limit!r}")
@@ -337,7 +314,7 @@ class BatchChannelEnv:
         """
         if not self._reset_done:
             raise SimulationInputError("call reset() before step()")
-        a = self._check_actions(actions)
+        a = check_actions(actions, self.n, self.action_mode, self.n_actions, self.rudder_set, self.vessel, self.dtype)
         self._actions[:] = a
         d = self.sim.device_arrays
         t0 = self.step_count * self.action_interval_s
@@ -379,16 +356,8 @@ class BatchChannelEnv:
                    "sim_diag": self.sim.device_arrays["diag"]}
         own = {"episode_int": self._ep_i, "episode_float": self._ep_f, "out": self._out, "env_int": self._env_i,
                "actions": self._actions}
-        try:
-            arrays = {key: np.asarray(state[key]) for key in (*targets, *own)}
-            step_count, reset_done = int(state["step_count"]), bool(state["reset_done"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SimulationInputError(f"environment state: missing or malformed entry ({exc})") from None
-        for key, value in arrays.items():
-            expected = targets[key].shape if key in targets else own[key].shape
-            if tuple(value.shape) != tuple(expected):
-                raise SimulationInputError(f"environment state {key!r}: shape {value.shape}, this batch has "
-                                           f"{tuple(expected)} (another number of vessels or another version?)")
+        arrays, step_count, reset_done = checked_state(state, {key: array.shape for key, array in
+                                                              (*targets.items(), *own.items())})
         for key, field_ in targets.items():
             field_.from_numpy(np.ascontiguousarray(arrays[key], dtype=self.dtype))
         for key, array in own.items():
@@ -398,13 +367,7 @@ class BatchChannelEnv:
     def set_start_offsets(self, lateral_m: Any = 0.0, heading_rad: Any = 0.0, speed_mps: Any = 0.0) -> None:
         """Per-vessel perturbation of every start (teleporting reset): lateral offset from the path (m, + to
         starboard), heading offset (rad) and speed offset (m/s) relative to the approach speed. Scalars or (N,)."""
-        values = [np.broadcast_to(np.asarray(v, dtype=np.float64), (self.n,))
-                  for v in (lateral_m, heading_rad, speed_mps)]
-        for name, v in zip(("lateral_m", "heading_rad", "speed_mps"), values, strict=True):
-            if not np.all(np.isfinite(v)):
-                raise SimulationInputError(f"start offset {name} must be finite")
-        if np.any(APPROACH_SPEED_MPS + values[2] <= 0):
-            raise SimulationInputError("start speed offset would make the start speed <= 0")
+        values = start_offsets(lateral_m, heading_rad, speed_mps, self.n)
         self._ep_f[:, K.EF_OFF_LATERAL] = values[0]
         self._ep_f[:, K.EF_OFF_HEADING] = values[1]
         self._ep_f[:, K.EF_OFF_SPEED] = values[2]
@@ -428,53 +391,3 @@ class BatchChannelEnv:
     @staticmethod
     def reason_name(code: float) -> str:
         return REASON_NAMES[int(code)]
-
-    def _check_actions(self, actions: Any) -> np.ndarray:
-        if hasattr(actions, "detach"):
-            actions = actions.detach().cpu().numpy()
-        a = np.asarray(actions)
-        if a.shape != (self.n,):
-            raise SimulationInputError(f"actions: expected shape ({self.n},), got {a.shape}")
-        if self.action_mode == "continuous":
-            return self._check_rudder_fractions(a)
-        if not np.issubdtype(a.dtype, np.integer):
-            if np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
-                a = a.astype(np.int64)
-            else:
-                raise SimulationInputError(f"actions must be integers in [0, {self.n_actions}), got dtype {a.dtype}")
-        if a.size and (a.min() < 0 or a.max() >= self.n_actions):
-            bad = int(np.flatnonzero((a < 0) | (a >= self.n_actions))[0])
-            raise SimulationInputError(f"action {int(a[bad])} for vessel {bad} is outside [0, {self.n_actions}) "
-                                       f"(rudder set {self.rudder_set!r})")
-        return a.astype(np.int32)
-
-    def _check_rudder_fractions(self, a: np.ndarray) -> np.ndarray:
-        """Continuous mode: finite real fractions in [-1, 1] of the maximum rudder angle."""
-        if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
-            raise SimulationInputError(f"continuous actions must be real rudder fractions, got dtype {a.dtype}")
-        a = a.astype(np.float64)
-        if not np.all(np.isfinite(a)):
-            bad = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise SimulationInputError(f"continuous action for vessel {bad} is not finite ({a[bad]})")
-        if a.size and np.abs(a).max() > 1.0:
-            bad = int(np.flatnonzero(np.abs(a) > 1.0)[0])
-            raise SimulationInputError(f"continuous action {a[bad]} for vessel {bad} is outside [-1, 1] (a fraction "
-                                       f"of the maximum rudder angle, {self.vessel.max_angle_deg:g} deg)")
-        return a.astype(self.dtype)
-
-
-def _check_depth_above_draft(channels: Sequence[Channel], vessel: Vessel) -> None:
-    """Without a depth field the physics sails one nominal depth and never grounds: a channel whose depth (m) is
-    not above the ship's draft (m) would be sailed through ground, so it is refused before anything is built."""
-    for c in channels:
-        if c.min_depth_m <= vessel.draft_m:
-            label = str(c.path) if c.path is not None else repr(c.name)
-            raise SimulationInputError(
-                f"channel {label}: geometry.min_depth_m {c.min_depth_m:g} m is not above the draft of {vessel.name} "
-                f"({vessel.draft_m:g} m) and the physics has no depth field (depth_field=false) to ground it: every "
-                "transit would sail through ground; use a deeper channel or --set depth_field=true")
-
-
-def _scaled_limit(steps_of_10s: int, per_action: float) -> int:
-    """A default time limit given in 10 s actions, in steps of another action interval (at least 1)."""
-    return max(1, int(round(steps_of_10s * per_action)))

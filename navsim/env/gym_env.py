@@ -35,7 +35,8 @@ from gymnasium import spaces
 
 from channels.scenarios import Scenario, get_scenario
 from navsim.env import registration
-from navsim.env.batch import EPISODE_KEYS, MODES, NO_UKC_M, BatchChannelEnv
+from navsim.env.batch import EPISODE_KEYS, NO_UKC_M, BatchChannelEnv
+from navsim.env.batch_checks import MODES
 from navsim.env.render import ChannelRenderer
 from navsim.env.settings import ChannelEnvSettings
 from navsim.env.spec import (
