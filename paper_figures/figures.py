@@ -5,7 +5,7 @@ runs folder (``<runs>/<algo>-s<seed>``; finished runs are reused untouched, see
 :mod:`paper_figures.figure_runs`), print the time estimate, train the missing runs, evaluate the first
 Ape-X seed's policy in E08 and the eight unseen scenarios (cached, :mod:`paper_figures.transits`), draw
 each figure from the data file it writes beside it, and write ``README.md`` with the paper's claims next
-to ours (:mod:`paper_figures.results`).
+to ours (:mod:`paper_figures.results`, written by :mod:`paper_figures.results_readme`).
 
 Files are named by the paper's numbering, ``figNN_<subject>.png`` with ``figNN_<subject>.csv`` or
 ``.npz``; figures 24-27 are beyond the paper (every learner side by side, the autopilot's search,
@@ -261,7 +261,7 @@ def _evaluate_and_draw(profile: Profile, report: FiguresReport, specs: list[Figu
         report.outputs.append(output)
         log(f"  {output.png}  ({output.data.name})")
     if readme:
-        from paper_figures.results import write_readme
+        from paper_figures.results_readme import write_readme
 
         drawn = {o.key for o in report.outputs}
         for spec in FIGURES:  # embed the figures of earlier calls that are present in out_dir

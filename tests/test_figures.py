@@ -30,7 +30,9 @@ from paper_figures.profiles import (
     estimate_run,
     format_duration,
 )
-from paper_figures.results import AGREES, DIFFERS, INCONCLUSIVE, compute_claims, write_readme
+from paper_figures.results import compute_claims
+from paper_figures.results_readme import write_readme
+from paper_figures.seed_stats import AGREES, DIFFERS, INCONCLUSIVE
 from paper_figures.style import pixel_size
 from paper_figures.transits import TransitData
 

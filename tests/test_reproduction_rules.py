@@ -13,7 +13,8 @@ import pytest
 from paper_figures.context import FigureContext
 from paper_figures.figure_runs import RunData
 from paper_figures.profiles import PROFILES, QUICK
-from paper_figures.results import claim_adoption, claim_convergence, peer_rows
+from paper_figures.results import claim_adoption, claim_convergence
+from paper_figures.results_readme import peer_rows
 from paper_figures.seed_stats import (
     AGREES,
     DIFFERS,

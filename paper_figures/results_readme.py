@@ -1,0 +1,199 @@
+"""The results README beside the figures: the claims table (:mod:`paper_figures.results`), the verdict rules, the
+outside peers, the tuning record, the runs, the transits and the figure gallery."""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from navsim.files import atomic_write_text
+from paper_figures.context import FigureContext, FigureOutput
+from paper_figures.fig_training import ADOPTION_FRACTION
+from paper_figures.results import MISSING, compute_claims, eval_column, final_reward
+from paper_figures.seed_stats import DIFFERS, INCONCLUSIVE, first_time, fmt_median_ci, median_ci
+from paper_figures.style import algo_label
+
+
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _last_finite(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(finite[-1]) if len(finite) else math.nan
+
+
+def _num(value: float, spec: str) -> str:
+    return format(value, spec) if math.isfinite(value) else "n/a"
+
+
+def _training_rows(ctx: FigureContext) -> list[str]:
+    rows = ["| learner | run | experiences | wall time (s) | final reward (100-ep. mean) | last E10 evaluation | "
+            "settings differing from the profile today |", "|---|---|---|---|---|---|---|"]
+    for algo, runs in ctx.runs.items():
+        for r in runs:
+            reward = _last_finite(r.metrics.get("reward_mean_100", np.zeros(0)))
+            evaluation = _last_finite(r.metrics.get(r.eval_column, np.zeros(0)))
+            drift = "; ".join(r.config_drift) or "none"
+            rows.append(f"| {algo_label(algo)} | `{r.run_dir}` | {r.env_steps:,} | {_num(r.wall_s, ',.0f')} | "
+                        f"{_num(reward, '.2f')} | {_num(evaluation, '.2f')} | {_cell(drift)} |")
+    return rows
+
+
+PEERS = ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo")
+
+
+def _window_time(run, column: str, axis: str, limit: float) -> tuple[float, float, bool]:
+    """(first ``axis`` value with E10 >= 95 % inside the window ``axis`` <= limit, best fraction inside it,
+    whether the run covers the window)."""
+    x = run.metrics.get(axis, np.zeros(0))
+    y = run.metrics.get(column, np.full(len(x), np.nan))
+    inside = np.isfinite(x) & (x <= limit)
+    best = float(np.nanmax(y[inside])) if np.isfinite(y[inside]).any() else math.nan
+    covered = bool(len(x)) and float(np.nanmax(x)) >= limit * 0.999
+    return first_time(x[inside], y[inside], ADOPTION_FRACTION), best, covered
+
+
+def peer_rows(ctx: FigureContext) -> list[str]:
+    """Ape-X DQN, PPO and the SB3 peers on the same scenarios: time to 95 % of E10 within Ape-X's experience
+    budget and within its wall time, seed medians with bootstrap CIs, and the wall-time ratio."""
+    present = [a for a in PEERS if ctx.runs.get(a)]
+    if "apex-dqn" not in present or len(present) < 2:
+        return []
+    apex = ctx.runs_of("apex-dqn")
+    column = eval_column(apex)
+    budget = float(np.median([r.env_steps for r in apex]))
+    wall = float(np.median([r.wall_s for r in apex]))
+    apex_wall = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in apex])
+    rows = [f"Budgets of the comparison: Ape-X DQN's {budget:,.0f} experiences and its median wall time {wall:,.0f} s "
+            f"(same machine, one run at a time). Medians over seeds with 95 % bootstrap CIs; 'never' = not within "
+            f"the window (or the run).", "",
+            "| learner | seeds | experiences to 95 % of E10, within the experience budget | best E10 in it | "
+            "wall time to 95 %, within the wall budget | best E10 in it | final reward | wall time to 95 % "
+            "(whole run) | Ape-X / learner wall-time ratio |", "|---|---|---|---|---|---|---|---|---|"]
+    for algo in present:
+        runs = ctx.runs_of(algo)
+        by_exp = [_window_time(r, column, "env_steps", budget) for r in runs]
+        by_wall = [_window_time(r, column, "wall_s", wall) for r in runs]
+        whole = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in runs])
+        final = median_ci([final_reward(r) for r in runs])
+        short = [r.label for r, w in zip(runs, by_wall, strict=True) if not w[2] and algo != "apex-dqn"]
+        note = f" (runs shorter than the wall budget: {', '.join(short)})" if short else ""
+        if algo == "apex-dqn":
+            ratio = "1"
+        elif math.isfinite(whole[0]) and math.isfinite(apex_wall[0]):
+            ratio = f"{apex_wall[0] / whole[0]:.2f}"
+        elif not math.isfinite(whole[0]):
+            ratio = f"{algo_label(algo)} never reaches 95 % (best E10 {np.nanmedian([w[1] for w in by_exp]):.2f})"
+        else:
+            ratio = "Ape-X never reaches 95 %"
+        to_exp = fmt_median_ci(median_ci([w[0] for w in by_exp]), "experiences")
+        rows.append(f"| {algo_label(algo)} | {len(runs)} | {to_exp} | {np.nanmedian([w[1] for w in by_exp]):.2f} | "
+                    f"{fmt_median_ci(median_ci([w[0] for w in by_wall]), 's')}{note} | "
+                    f"{np.nanmedian([w[1] for w in by_wall]):.2f} | {fmt_median_ci(final, '')} | "
+                    f"{fmt_median_ci(whole, 's')} | {ratio} |")
+    return rows
+
+
+def tuning_rows() -> list[str]:
+    """The tuning record (paper_figures/tuning_record.json): candidates, scores on the training scenarios, choice."""
+    from paper_figures.tuning import RECORD_PATH, SWEEPS, read_record
+
+    record = read_record()
+    if record is None:
+        return [f"No tuning record ({RECORD_PATH.name}): every learner keeps its first candidate "
+                f"({', '.join(f'{a}: {c[0]}' for a, c in SWEEPS.items())})."]
+    rows = [f"From `{RECORD_PATH.name}` (written {record.get('written', '?')}, profile {record.get('profile', '?')}, "
+            f"seed {record.get('seed', '?')}, held out from the figure runs). Score: {record.get('score', '?')}. "
+            f"Rule: {record.get('rule', '?')}. E10 and the Table 4 scenarios are never read.", "",
+            "| learner | candidate | budget | score | run | chosen |", "|---|---|---|---|---|---|"]
+    for algo, entry in record["learners"].items():
+        for c in entry.get("candidates", []):
+            chosen = "**yes**" if c.get("settings") == entry.get("chosen") else ""
+            settings = ", ".join(f"{k} = {v}" for k, v in c.get("settings", {}).items())
+            rows.append(f"| {algo_label(algo)} | {settings} | {entry.get('budget', 0):,} | "
+                        f"{float(c.get('score', math.nan)):.3f} | `{c.get('run', '')}` | {chosen} |")
+    return rows
+
+
+RULES_TEXT = (
+    "Each ranking claim (Figs. 13, 15) is judged by two readings of the paper's words, fixed in "
+    "`paper_figures/results.py` and `paper_figures/seed_stats.py` before the runs were read. Each reading turns a run "
+    "into a number (experiences until ...; never = infinite); the learners are compared by their seed medians, each "
+    "with a 95 % bootstrap CI over seeds. A reading *separates* the learners when the two CIs do not overlap. "
+    "**agrees**: every reading puts Ape-X first and at least one separates them; **DIFFERS**: every reading puts "
+    "PPO first (or level) and at least one separates them; **inconclusive**: the readings disagree, or none separates "
+    "the learners beyond the seed spread. Transit claims judge the final policy (`latest.pt`) of Ape-X seed 0 "
+    "with the threshold in the row; a safe distance is >= 0.5 beam, the paper's lower acceptable value (Fig. 17).")
+
+
+def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Sequence, path: Path) -> Path:
+    """The results table and the figure gallery; figures are linked relative to ``path``."""
+    claims = compute_claims(ctx)
+    profile = ctx.profile
+    lines = [
+        "# Paper figures and results: reproduction of the Ape-X DQN channel-navigation paper",
+        "",
+        f"Written by `navsim figures --profile {profile.name}` on {time.strftime('%Y-%m-%d %H:%M')} "
+        f"({platform.node()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}). "
+        f"Profile `{profile.name}`: {profile.description}.",
+        "",
+        "Every figure is drawn from the data file beside it (CSV or NPZ, computed by the command from the runs and "
+        "evaluations listed here); nothing in this table is typed in. The channel is an approximate reconstruction "
+        "and the currents are a synthetic pattern, not the paper's hydrodynamic model.",
+        "",
+        "## Claims of the paper",
+        "",
+        "| claim | paper | ours | verdict | produced by | figures |",
+        "|---|---|---|---|---|---|",
+    ]
+    names = {o.key: o.png.name for o in outputs}
+    for c in claims:
+        figs = ", ".join(f"[{k}]({names[k]})" if k in names else k for k in c.figures)
+        lines.append(f"| {_cell(c.claim)} | {_cell(c.paper)} | {_cell(c.ours)} | **{_cell(c.verdict)}** | "
+                     f"{_cell(c.run)} | {figs} |")
+    differing = [c for c in claims if c.verdict.startswith(DIFFERS)]
+    missing = [c for c in claims if c.verdict.startswith(MISSING)]
+    unsure = [c for c in claims if c.verdict.startswith(INCONCLUSIVE)]
+    agreeing = len(claims) - len(differing) - len(missing) - len(unsure)
+    lines += ["", f"{agreeing} of {len(claims)} claims agree, {len(differing)} differ, {len(unsure)} inconclusive, "
+              f"{len(missing)} could not be computed."]
+    if differing:
+        lines.append("Differing: " + "; ".join(c.claim for c in differing) + ".")
+    if unsure:
+        lines.append("Inconclusive: " + "; ".join(c.claim for c in unsure) + ".")
+    lines += ["", "### Verdict rules", "", RULES_TEXT]
+    peers = peer_rows(ctx)
+    if peers:
+        lines += ["", "## Outside peers: what a user would pick instead", ""] + peers
+    lines += ["", "## Tuning record", ""] + tuning_rows()
+    lines += ["", "## Runs", ""] + _training_rows(ctx)
+    if ctx.transits is not None:
+        t = ctx.transits
+        lines += ["", "## Transits (Figs. 16-23)", "",
+                  f"Policy {t.policy_label} from `{t.run_dir}`, full channel at dt = {t.dt:g} s; files "
+                  f"`evaluation.csv`, `evaluation.npz`, `evaluation.json`.", "",
+                  "| scenario | outcome | fraction | min margin (m) | at t (s) | max drift (deg) | "
+                  "rudder changes/min |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, s in zip(t.scenarios, t.summaries, strict=True):
+            lines.append(f"| {name} | {s['reason'].replace('_', ' ')} | {s['fraction_reached']:.3f} | "
+                         f"{s['min_margin_distance_m']:.1f} | {s['min_margin_at_t_s']:.0f} | "
+                         f"{s['max_drift_deg']:.2f} | {s['rudder_changes_per_min']:.2f} |")
+    lines += ["", "## Figures", ""]
+    by_key = {o.key: o for o in outputs}
+    for spec in specs:
+        out = by_key.get(spec.key)
+        if out is None:
+            continue
+        tag = "paper" if spec.paper else "beyond the paper"
+        lines += [f"### {spec.key}: {spec.subject} ({tag})", "", out.caption, "",
+                  f"![{spec.key}]({out.png.name})", "", f"Data: [`{out.data.name}`]({out.data.name})", ""]
+    atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
+    return path
