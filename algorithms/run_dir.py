@@ -61,7 +61,7 @@ def has_checkpoint(out: Path) -> bool:
 
 def check_run_dir(out: Path, *, force: bool, resume: bool = False) -> str:
     """Whether ``out`` may be written by this call, before anything in it is touched: its
-    :func:`navsim.files.directory_state`; RunDirectoryError when it may not.
+    :func:`navsim.output_dirs.directory_state`; RunDirectoryError when it may not.
 
     A new run goes into a missing or empty directory, a run directory navsim made that holds no checkpoint (a
     run that stopped before its first: started again without ``--force``), or with ``force`` one navsim made

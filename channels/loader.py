@@ -121,11 +121,11 @@ def load_channel(name_or_path: str | os.PathLike[str], *, beam_m: float | None =
     return channel
 
 
-#: the suffixes of the grid formats (the readers of ``navsim.fields.external``) and, for NetCDF, the first bytes
+#: the suffixes of the grid formats (the readers of ``navsim.fields.readers``) and, for NetCDF, the first bytes
 #: of a classic (``CDF``) or a NetCDF-4 (HDF5) file
 _NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf")
 _NETCDF_MAGIC = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF\r\n\x1a\n")
-#: the axis names a grid file may use when a channel file names none (``navsim.fields.external.AUTO_COORDS``)
+#: the axis names a grid file may use when a channel file names none (``navsim.fields.readers.AUTO_COORDS``)
 _AUTO_COORDS = (("x", "y"), ("lon", "lat"), ("longitude", "latitude"))
 
 
