@@ -1,15 +1,9 @@
-"""The periodic evaluation in a process of its own, so training goes on while a snapshot of the policy sails.
+"""The periodic evaluation (paper IV-D) in a spawned process, so training goes on while a snapshot of the policy sails.
 
-The evaluation of paper IV-D (every 10 iterations, full channel, dt 0.1 s) runs in the training process in
-:func:`algorithms.periodic_eval.evaluate_fractions`, and training waits for it. Measured on the 2-core development
-machine: the README main job spent about as long in those evaluations as in gradient steps, with the actor
-process idle meanwhile (its queue full). :class:`BackgroundEvaluator` runs the same function on a snapshot of the
-greedy policy (:meth:`Learner.policy_state`) in a spawned process (its own Taichi runtime, one CPU thread), so the
-numbers are those of an inline evaluation of the same weights; only when they arrive differs. One evaluation is in
-flight at a time: submitting the next waits for the previous one.
-
-Only learners that export their policy alone (Ape-X DQN, PPO, the SB3 peers) can be evaluated this way; the
-others are evaluated inline. :func:`use_background_eval` decides from the run's ``eval_process`` setting.
+:class:`BackgroundEvaluator` runs :func:`algorithms.periodic_eval.evaluate_fractions` on a
+:meth:`Learner.policy_state` snapshot (its own Taichi runtime, one CPU thread), one evaluation in flight at a time;
+the numbers are those of an inline evaluation of the same weights. Only learners that export their policy alone
+qualify; :func:`use_background_eval` decides from ``eval_process``. Why: see docs/design_notes.md.
 """
 
 from __future__ import annotations

@@ -145,8 +145,8 @@ def save_checkpoint(path: Path, learner: Learner, driver_state: dict, resolved: 
     """Write atomically (temporary file + rename), so a crash mid-write never destroys the last checkpoint.
 
     ``policy_only``: store :meth:`Learner.policy_state` instead of the whole state when the learner can export it
-    (a full Ape-X state holds the 4.8e5-experience replay: about 40 MB a file, 0.05 s to write, measured), else the
-    whole state. ``policy``: a :meth:`Learner.policy_state` taken earlier (a snapshot), stored as it is.
+    (a full Ape-X state holds the whole replay; size in docs/design_notes.md), else the whole state. ``policy``: a
+    :meth:`Learner.policy_state` taken earlier (a snapshot), stored as it is.
 
     The payload is encoded to tensors and plain data (:mod:`algorithms.common.checkpoint_codec`), so that
     :func:`load_checkpoint` can read it with ``weights_only=True``; a state that holds anything else is refused.

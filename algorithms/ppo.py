@@ -1,30 +1,9 @@
 """Proximal Policy Optimization (Schulman et al. 2017, arXiv:1707.06347): the paper's comparison baseline.
 
-The paper (IV-D) trained PPO next to Ape-X DQN "with the same hyperparameters that are common to both
-algorithms, such as number of actors, batch size, steps collected per training iterations and learning
-rate", the other PPO settings "according to its original paper". Here that reads:
-
-* shared with Ape-X, imported from :mod:`algorithms.apex.config` so the two cannot drift apart: learning
-  rate 1e-3 (``SHARED_LEARNING_RATE``), minibatch 128 (``SHARED_BATCH_SIZE``), hidden layers 64-32 ReLU
-  (``SHARED_HIDDEN``); the run settings ``n_vessels`` (all vessels of the batched environment act, as all of
-  Ape-X's actors together do), ``steps_per_iteration`` (one rollout per iteration) and ``gamma``;
-* PPO-specific, from the PPO paper unless a comment names another source: clip 0.2, GAE lambda 0.95 and 10
-  epochs (its Table 3), entropy coefficient 0.01 (Table 5, the discrete-action setting).
-
-One training iteration (:meth:`PPO.run_iteration`) reads top to bottom as CleanRL's ``ppo.py``:
-
-1. rollout: every vessel acts ``T`` times, ``T = ceil(steps_per_iteration / n_vessels)`` (16 steps x 64
-   vessels = 1,024 experiences with the defaults; a ``n_vessels`` dividing 1,000 gives exactly 1,000);
-2. GAE over the rollout. A segment end (``truncated``) bootstraps the value of ``info["final_obs"]``; a
-   collision or the channel end (``terminated``) does not; either one stops the lambda-trace, because the
-   next row of the rollout belongs to the next episode. Episodes are never merged into one ``done`` flag;
-3. ``update_epochs`` passes over the rollout in shuffled minibatches: clipped surrogate, value loss
-   (optionally clipped), entropy bonus, per-minibatch advantage normalisation, gradient-norm clipping.
-
-Deliberate differences from CleanRL, each stated where it is made: separate gradient-norm clipping of the
-policy and value networks (they share no parameters; one joint norm lets large early value gradients shrink
-the policy step); actions sampled with a numpy Generator (one checkpointable RNG stream); a constant learning
-rate (the shared Ape-X value, which Ape-X does not anneal either).
+Learning rate, minibatch and hidden layers are shared with Ape-X (from :mod:`algorithms.shared_settings`); the
+PPO-specific settings follow the PPO paper. One iteration (:meth:`PPO.run_iteration`) reads as CleanRL's
+``ppo.py``: rollout, GAE, clipped-surrogate epochs. The reading of the paper, the iteration step by step and the
+deliberate differences from CleanRL: see docs/design_notes.md, "PPO".
 """
 
 from __future__ import annotations
@@ -83,7 +62,7 @@ class PPOConfig:
     normalize_advantages: bool = True  # per minibatch, as baselines/CleanRL
     adam_eps: float = PPO_ADAM_EPS
     orthogonal_init: bool = True  # baselines/CleanRL: gain sqrt 2, policy head 0.01, value head 1
-    torch_threads: int = 1  # measured: 1 thread is fastest for this MLP (see common/networks.py)
+    torch_threads: int = 1  # 1 thread is fastest for this MLP (docs/design_notes.md)
 
 
 # ------------------------------------------------------------------ the pieces, testable on their own

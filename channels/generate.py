@@ -1,20 +1,9 @@
-"""Generated channels: seeded random layouts for training a pilot on many channels and for testing it on
-channels it has never seen.
+"""Generated channels: seeded random layouts for training a pilot on many channels and testing it on unseen ones.
 
-A generated channel has 2-6 straight legs of 0.8-5 km joined by circular bends of 10-90 deg to either side,
-bend radii of 3-15 ship lengths, one width of 3.5-6 beams, the paper's 19 m depth (IV-A) and a synthetic
-flood/ebb pattern (``[tidal_current]``) whose directions are drawn relative to the legs, with its
-reference station on a bend. Channel ``i`` of seed ``S`` depends only on ``(S, i)``: the same seed gives the
-same files, and a larger ``count`` only adds channels.
-
-**Feasibility** (:func:`is_navigable`). With the paper's largest rudder level (50 % of 35 deg) a loaded
-Suezmax in 19 m turns on a steady radius of about 1.07 km (``navsim maneuver turning-circle --rudder 17.5
---depth 19``), so a tight bend in a narrow channel can be impossible for any pilot with that rudder set.
-A bend is accepted as navigable when an arc concentric with the bend's centerline, of radius at least the
-ship's steady turning radius, fits inside the margins with the hull's half beam plus a clearance to both
-of them: ``R + W/2 - (B/2 + clearance) >= R_turn``. This is a sufficient condition for the geometry alone
-(a path that cuts the corner can do better; drift, current and wind are not counted): channels it
-accepts are navigable in calm water; channels it rejects may still be.
+2-6 straight legs of 0.8-5 km, circular bends of 10-90 deg and radius 3-15 ship lengths, one width of 3.5-6
+beams, 19 m depth (paper IV-A), a synthetic flood/ebb pattern. Channel ``i`` of seed ``S`` depends only on
+``(S, i)``. :func:`is_navigable` accepts a bend when ``R + W/2 - (B/2 + clearance) >= R_turn`` (a sufficient,
+geometry-only condition): see docs/design_notes.md, "Generated channels".
 """
 
 from __future__ import annotations

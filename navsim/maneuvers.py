@@ -21,7 +21,7 @@ from navsim.physics.params import equilibrium_rps
 from navsim.physics.simulator import BatchSimulator
 from navsim.vessels import load_vessel
 
-DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step; TD changes < 0.1 % from 2 s to 0.25 s (measured on this code)
+DEFAULT_MANEUVER_DT_S = 0.5  # RK4 step, s; TD converged at it (docs/design_notes.md)
 #: the RK4 step of a maneuver, s: from the simulator's smallest step to 10 s (one step per maneuver sample)
 MANEUVER_DT_RANGE_S = (max(MIN_DT_S, 0.01), 10.0)
 #: the largest speed over the approach speed a maneuver may reach: under a fixed shaft speed a turn or a zig-zag only

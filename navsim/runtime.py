@@ -104,8 +104,8 @@ def cuda_available() -> bool:
 
 def serial_launch(n_items: int) -> bool:
     """Whether a kernel's loop over ``n_items`` runs serially: for one item, or when the runtime has one CPU
-    thread. A parallel loop costs the thread pool's dispatch at every launch, also on one thread (measured on this
-    code's 2-core machine: about 0.1 ms against 6 µs for a serial loop), which one item or one thread never repays."""
+    thread (a parallel loop's dispatch cost never pays off there; see docs/design_notes.md, "Kernel launches").
+    """
     config = ensure_init()
     return config.arch == "cpu" and (n_items <= 1 or config.cpu_threads <= 1)
 
@@ -114,14 +114,9 @@ class PreparedLaunch:
     """A Taichi kernel launched again and again with the same array arguments, without Taichi's per-call argument
     handling.
 
-    ``kernel(*args)`` spends, for one vessel, longer in Python than in the kernel (measured on this code's 2-core
-    machine: about 0.2 ms of argument handling for the environment kernel's 20 arguments). This builds the
-    kernel's launch context once (``ti.ndarray``s, C-contiguous numpy arrays, python numbers, as
-    ``Kernel.launch_kernel`` of Taichi 1.7 sets them) and, per call, sets only the scalars and launches. The
-    arrays are kept referenced; a call with any other array object prepares again. Only on the CPU (a GPU launch
-    copies host arrays per call); where the Taichi internals this relies on are missing (another Taichi version),
-    it falls back to the plain call. ``ti.ndarray`` arguments are set again before every launch (a launch does not
-    leave them reusable: measured, a second launch without it crashes).
+    Builds the launch context once and, per call, sets only the scalars (and the ``ti.ndarray`` arguments) and
+    launches; CPU only, a call with other array objects prepares again, and it falls back to the plain call where the
+    Taichi 1.7 internals are missing. Why: see docs/design_notes.md, "Kernel launches".
     """
 
     def __init__(self, kernel_fn: Any) -> None:

@@ -1,23 +1,9 @@
 """What ``navsim figures`` trains: the ``quick``, ``session``, ``paper-core`` and ``paper`` profiles, as data, and
 their time estimate.
 
-A :class:`Profile` lists, per learner, the seeds, the budget in experiences and the settings handed to
-:func:`algorithms.runner.resolve_config` (``settings``: learner or run keys, as ``--set`` takes them).
-Run directories are ``<runs>/<algo>-s<seed>``.
-
-``paper`` is the paper's IV-D experiment with seed statistics: Ape-X DQN, PPO and the outside peers SB3 DQN and
-SB3 PPO, five seeds each (the paper ran three trials), 6e6 experiences, the run defaults (Porto Sudeste,
-E04/E08/F04/F08, dt = 2 s, E10 evaluation every 10 iterations); beyond the paper, FQI, tabular Q-learning and the
-autopilot with three seeds each at their learners' own default budgets. ``paper-core`` is the paper's experiment
-for Ape-X DQN and PPO, three trials at the same budget, with one seed of each baseline (FQI on a reduced budget);
-it was called ``session`` before the ``session`` profile below existed. ``session`` is what one 2-core session
-can train: the comparison at a sixth of the paper's budget (1e6 experiences, the epsilon decay scaled with it to the
-first third, as the paper's 2e6 of 6e6), three seeds of Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO,
-one seed of each baseline. ``quick`` has the same structure on tiny budgets (a test runs it in minutes): two seeds
-of Ape-X, PPO and Q-learning so the mean +- std path is exercised, one of FQI and the autopilot.
-
-The Ape-X and PPO settings that depart from the paper come from the tuning record
-(:mod:`paper_figures.tuning`), chosen on the training scenarios only.
+A :class:`Profile` lists, per learner, the seeds, the budget in experiences and the ``settings`` handed to
+:func:`algorithms.runner.resolve_config`; run directories are ``<runs>/<algo>-s<seed>``. What each profile holds
+and why: see docs/design_notes.md, "The figure profiles".
 """
 
 from __future__ import annotations

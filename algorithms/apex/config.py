@@ -1,37 +1,7 @@
-"""Ape-X DQN settings: the paper's values (IV-C) as defaults, each with its source and interpretation.
+"""Ape-X DQN settings: the paper's values (IV-C) as defaults, each with its source.
 
-How each paper setting is interpreted (the ambiguities are those of RLlib's APEX-DQN, ``ApexDQNConfig`` in
-ray-project/ray ``rllib/algorithms/apex_dqn/apex_dqn.py``):
-
-* ``target_update_every = 800_000`` (T_theta = 8e5 "steps of experience tuples"): counted in *trained
-  samples* (gradient steps x batch size), as RLlib's Ape-X counts it. At the default replay ratio of 1
-  trained sample per collected experience this equals 8e5 collected experiences, so both readings agree:
-  a 6e6-experience run makes about 7 target copies.
-* ``epsilon``: the paper's linear decay from 100 % to 10 % over 2e6 steps (Fig. 12), evaluated at the total
-  number of collected experiences and shared by every actor. RLlib's PerWorkerEpsilonGreedy would override
-  such a schedule; ``exploration = "per-actor"`` gives Ape-X's fixed eps_i = 0.4^(1 + 7 i / (N - 1)) instead.
-* Segment ends bootstrap (they are ``truncated``); only collisions and the channel end are terminal.
-* ``local_buffer = 50`` (b): an actor flushes its local buffer (with priorities from its own parameters,
-  Eq. 11) once it holds at least b experiences; an actor steps all its vessels at once, so with >= 50
-  vessels per actor every step is a flush.
-* ``actor_sync_every = 400``: T_actor is not given in the paper; RLlib's Ape-X default
-  (max_weight_sync_delay = 400 experiences) is used.
-* Targets: Eqs. 11 and 13 are written one-step with a plain max, but the paper ran RLlib's APEX-DQN, whose
-  defaults are 3-step returns and the double-Q target (RLlib ``n_step=3``, ``double_q=True``; Horgan et al. 2018
-  also use 3-step double-Q). We follow the implementation:
-  ``n_step = 3`` (exact at episode ends: a truncated end keeps gamma^k and bootstraps from the final
-  observation, a terminal end does not bootstrap) and ``double_q = True`` (argmax from the online net, value
-  from the target net). ``n_step = 1, double_q = False`` gives the equations as printed. Measured on Porto
-  Sudeste (E04/E08/F04/F08, seed 0): with the printed one-step targets the greedy policy was still stuck at the
-  first bend (E10 fraction 0.37) after 6e6 experiences; with 3-step double-Q it first completed E10 after
-  0.6e6 (replay ratio 4) or 1.65e6 (replay ratio 1) experiences.
-* ``replay_ratio = 4`` trained samples per collected experience: not given by the paper (RLlib's Ape-X default
-  training_intensity is 1). 4 keeps the learner near its measured ~550 updates/s on this 2-core machine while the
-  actors run at ~17k experiences/s. It was first picked by the E10 numbers above, and E10 is a test scenario, so
-  that choice does not count: the figure profiles take the ratio from the tuning record
-  (``paper_figures/tuning.py``), where candidates are scored on the training scenarios only with a held-out seed.
-  In that sweep (1e6 experiences) ratio 4 completed the training scenarios (0.375 for ratio 1), so the
-  default stands.
+How each paper setting is read where the paper is ambiguous (target-copy counting, epsilon, n-step double-Q
+targets, the replay ratio) and the runs behind those choices: see docs/design_notes.md, "Ape-X DQN settings".
 """
 
 from __future__ import annotations
@@ -82,4 +52,4 @@ class ApexConfig:
     backend: str = "local"  # "local" or "ray" (actors as Ray actors)
     ray_address: str = ""  # Ray cluster address; "" starts a local Ray instance
     ray_replay_shards: int = 1  # Ray backend: replay memory shards
-    torch_threads: int = 1  # measured: 1 thread is fastest for this MLP (see common/networks.py)
+    torch_threads: int = 1  # 1 thread is fastest for this MLP (docs/design_notes.md)

@@ -1,13 +1,9 @@
 """One Ape-X DQN gradient step in plain numpy, on the torch modules' own memory.
 
-The learner's update (Algorithm 2, lines 5-9: the n-step double-Q target, the IS-weighted Huber loss, gradient
-clipping by global norm and Adam) written as the handful of matrix products it is, instead of torch autograd:
-for the 7-64-32-5 network at batch 128 autograd's per-operation overhead is most of the cost (measured on this
-code's 2-core machine: forward + backward 0.30 ms, Adam 0.40 ms and clipping 0.17 ms in torch; the whole step
-here, its three forward passes included, 0.44 ms). The parameters, the target
-network and Adam's moments stay torch tensors (numpy views share their memory), so checkpoints, exports and
-``act`` see one set of weights, and ``optimizer.state_dict()`` keeps torch's format. The arithmetic is torch's:
-``tests/test_apex_fused.py`` compares one step with ``torch.optim.Adam`` + ``clip_grad_norm_`` + autograd.
+The learner's update (Algorithm 2, lines 5-9: n-step double-Q target, IS-weighted Huber loss, global-norm
+clipping, Adam) as matrix products instead of torch autograd. Parameters, target network and Adam's moments stay
+torch tensors (numpy views share their memory); ``tests/test_apex_fused.py`` compares one step with torch.
+Why and the timings: see docs/design_notes.md, "One Ape-X gradient step in plain numpy".
 """
 
 from __future__ import annotations

@@ -20,9 +20,8 @@ GAIN_NAMES = ("look_ahead_m", "kp", "kd_s", "ki_per_s", "anticipation_m")
 class AutopilotConfig:
     """Every gain, bound and setting of the autopilot and its search, with its source."""
 
-    # --- initial gains (the start of the search); from a quick LOS study of this ship and channel that
-    #     completed calm and the flood scenarios (issue 11 brief; measured: an independent LOS + PD run on this
-    #     physics model completed them)
+    # --- initial gains (the start of the search); from a quick LOS study of this ship and channel
+    #     (issue 11 brief; see docs/autopilot.md, "Initial gains")
     look_ahead_m: float = 400.0  # LOS look-ahead D (about 1.5 Loa; Fossen 2011 §10.3.2 suggests 2-5 L)
     kp: float = 1.5  # rad of rudder per rad of course error
     kd_s: float = 60.0  # rad of rudder per rad/s of rate of turn

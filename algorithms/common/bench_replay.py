@@ -1,8 +1,6 @@
 """Micro-benchmark of :class:`~algorithms.common.replay.PrioritizedReplay` at navsim scale (not a test).
 
-Run ``python -m algorithms.common.bench_replay``. Reference figures (measured on a 2-core VM): a
-numpy sum tree costs ≈160 µs per 128-sample descent and ≈190 µs per 128-leaf update; the DQN gradient
-step it accompanies costs 1.1-1.5 ms.
+Run ``python -m algorithms.common.bench_replay``; reference figures in docs/design_notes.md.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """Q-network building blocks: an MLP factory, the Huber TD loss, target copies and a numpy twin for actors.
 
-torch is imported inside the functions that need it, so that importing this module (for
-:class:`NumpyMLP`) costs an actor process nothing: actors act with numpy copies of the learner's weights,
-about 3x cheaper than torch at batch 1 (measured for the 7-64-32-5 net on a 2-core machine: 18 µs vs 62 µs).
+torch is imported inside the functions that need it, so importing this module for :class:`NumpyMLP` costs an
+actor process nothing (why numpy for actors: docs/design_notes.md).
 """
 
 from __future__ import annotations
@@ -32,7 +31,7 @@ __all__ = [
 
 PAPER_HIDDEN = (64, 32)  # paper IV-C: two hidden layers of 64 and 32 perceptrons (7-64-32-5)
 HUBER_DELTA = 1.0  # paper III-E / DQN (Mnih et al. 2015): squared inside ±1, absolute outside
-DEFAULT_TORCH_THREADS = 1  # measured: 2 threads is slower than 1 for this MLP; SB3 #90, tianshou #630
+DEFAULT_TORCH_THREADS = 1  # 2 threads are slower than 1 for this MLP (docs/design_notes.md)
 
 Activation = Literal["relu", "tanh"]
 _TORCH_ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh"}  # name -> torch.nn class name

@@ -1,20 +1,8 @@
 """A flat-array proportional sum tree with a companion min tree, vectorised over batches with numpy.
 
-Layout (Schaul et al. 2016, "Prioritized Experience Replay", arXiv:1511.05952, Appendix B.2.1; the same
-heap as OpenAI baselines / RLlib ``segment_tree.py``): the capacity is rounded up to a power of two ``L``;
-node 1 is the root, node ``n`` has children ``2n`` and ``2n + 1``, and the leaves are nodes ``L .. 2L-1``
-(leaf ``i`` is node ``L + i``). Node 0 is unused. Leaves past the capacity ("padding") hold priority 0.
-
-Because the children of node ``n`` are the two consecutive entries ``2n, 2n + 1``, the array viewed as
-``(L, 2)`` holds in row ``n`` exactly the children of node ``n``; every level-by-level step below is one
-gather of those rows, so a batch costs O(B log L) numpy work and no per-item Python loop.
-
-Pitfalls avoided (our design; the first is numpy's documented behaviour, see ``numpy.ufunc.at``):
-
-* updates recompute each touched parent from its two children (never a fancy-index ``+=`` of deltas,
-  which drops updates when a batch repeats an index); within one batch the last write to a leaf wins;
-* the descent never enters an empty subtree, so a draw at or above the total (or one pushed past a
-  boundary by rounding) returns the last non-empty leaf, never a zero-priority or padding slot.
+Heap layout of Schaul et al. 2016 (arXiv:1511.05952, Appendix B.2.1): capacity rounded up to a power of two
+``L``, root at node 1, leaf ``i`` at node ``L + i``, padding leaves at priority 0; a batch costs O(B log L) numpy
+work. The layout and the pitfalls avoided (repeated indices, empty subtrees): see docs/design_notes.md.
 """
 
 from __future__ import annotations
@@ -128,7 +116,7 @@ class SumTree:
         for _ in range(self.depth):
             nodes = nodes >> 1
             # Parents may repeat (siblings); each copy writes the same recomputed value, so that is harmless.
-            # ``take`` on the (L, 2) view is ~3x faster than fancy indexing plus a reduction (measured).
+            # ``take`` on the (L, 2) view beats fancy indexing plus a reduction (docs/design_notes.md).
             children = self._sum_pairs.take(nodes, axis=0)
             self._sum[nodes] = children[:, 0] + children[:, 1]
             children = self._min_pairs.take(nodes, axis=0)

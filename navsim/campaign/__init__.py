@@ -1,30 +1,10 @@
 """Fast-time study campaigns: many randomised full-channel transits per condition, in batched simulations.
 
-What port engineers run a fast-time simulator for (PIANC Report 121, 2014, *Harbour Approach Channels Design
-Guidelines*): the statistics of many transits under varied conditions, to judge a channel layout or an
-operating limit. A campaign (:class:`channels.campaign.CampaignSpec`) is a grid of conditions (tide, current
-speed and scale, wind speed and direction) times N randomised runs each (start lateral offset, heading and
-speed, wind direction spread, pilot reaction delay). The runs are sailed in chunks of whole conditions; each
-chunk is ONE batched simulation.
-
-Modules, in the order a campaign uses them:
-
-- :mod:`~navsim.campaign.plan`: run plans (the randomised draws), condition scenarios and the chunking;
-- :mod:`~navsim.campaign.policy`: :class:`DelayedPolicy`, the pilot's reaction delay (whole 10 s steps);
-- :mod:`~navsim.campaign.frame`: :class:`StationFrame` (station, offset) and the hull corner offsets;
-- :mod:`~navsim.campaign.simulate`: the batched environment of a chunk and sailing it;
-- :mod:`~navsim.campaign.statistics`: per-run and per-condition statistics, swept-path envelopes;
-- :mod:`~navsim.campaign.storage`: the resume manifest, chunk files and the CSV/Parquet/NPZ outputs;
-- :mod:`~navsim.campaign.run`: :func:`run_campaign`, the loop under the run-directory lock.
-
-Outputs (``OUT/``): ``runs.csv`` (and ``runs.parquet`` when pyarrow is installed), one row per run
-(:data:`RUN_COLUMNS`); ``conditions.csv``, one row per condition; ``tracks.npz`` (the runs' tracks,
-float32, every ``output.track_every_s``); ``envelope.npz`` (the swept-path extents per run and station
-bin and their percentiles per condition); ``report.md`` and its PNG figures, drawn by the ``report=`` hook
-(:func:`paper_figures.campaign_report.write_report` from the CLI).
-
-Conventions: stations (m) along the channel centreline from the entrance; lateral offsets (m) from the
-centreline, + to starboard (right, looking towards the channel end), as the cross-track error.
+A campaign (:class:`channels.campaign.CampaignSpec`) is a grid of conditions times N randomised runs each,
+sailed in chunks of whole conditions, each chunk ONE batched simulation (PIANC Report 121, 2014). Stations (m)
+along the centreline from the entrance; lateral offsets (m) from the centreline, + to starboard. The modules in
+order of use and the outputs (``runs.csv``, ``conditions.csv``, ``tracks.npz``, ``envelope.npz``, ``report.md``):
+see docs/design_notes.md, "Campaigns".
 """
 
 from navsim.campaign.frame import PROJECTION_SPACING_M, StationFrame, hull_corner_offsets

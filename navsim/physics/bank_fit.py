@@ -1,22 +1,10 @@
 """How the bank-effect coefficients of :mod:`navsim.physics.confined` were obtained (run: ``python -m
 navsim.physics.bank_fit``; ``tests/test_confined.py`` checks that the constants equal what this prints).
 
-Lataire, Vantorre & Eloot (2009) give the form of the bank forces (their eqs. 18-19), not the coefficients.
-We fit the fewest that the published captive data we could read pin down, each from the tank geometry of the
-test (vertical walls or surface-piercing slopes, so the cross-section is unambiguous):
-
-* MASHCON 2009 open data (FHR / Ghent University, released with Lataire et al. 2009), 8000 TEU container model
-  (B 0.530 m, L_pp 4.01 m), propeller stopped, zero drift: test H (vertical wall, UKC 10 %: the ship is pushed
-  *away* from the wall) and test F (1:3 surface-piercing slope, UKC 100 %: pulled towards it). With the
-  propeller stopped the sway bracket is xi_Y2 T/(h_eff - T) + xi_Y4: two tests, two coefficients. The yaw
-  moment of both (bow away from the bank) gives xi_N1 as the mean of N' / (1/d2b T/(h_eff - T)).
-* van Hoydonck et al. (2019), J. Mar. Sci. Technol., KVLCC2 (1/75) along a vertical quay wall, h/T 1.35,
-  6 kn, gap 0.758 B (the one position inside the model's validity): the propelled / bare-hull ratio of the
-  sway force (0.0478 / 0.0304) gives xi_Y1 (xi_Y3 = 0: the propeller term scales with the depth term, which is
-  what makes the attraction persist at small UKC with the propeller working, as FHR observed).
-
-The tank's far side is taken as a vertical wall (the FHR tank is 7 m wide). Squat is left out of h_eff here
-(the tests' sinkage is < 3 % of T). Everything is non-dimensional with 1/2 rho V^2 L T (and L^2 T).
+Fits the form of Lataire, Vantorre & Eloot (2009, eqs. 18-19) to MASHCON 2009 captive tests H and F
+(xi_Y2, xi_Y4, xi_N1) and van Hoydonck et al. (2019) KVLCC2 quay-wall data (xi_Y1; xi_Y3 = 0). Everything is
+non-dimensional with 1/2 rho V^2 L T (and L^2 T). The tests, tank geometry and assumptions: see
+docs/design_notes.md, "How the bank-effect coefficients were obtained".
 """
 
 from __future__ import annotations

@@ -1,21 +1,9 @@
 """A vessel file from main particulars: MMG coefficients estimated by published regressions and a parent ship.
 
-Two methods, both writing every estimated number with the name of its formula:
-
-- ``scaled`` (default): the **parent's** measured linear hull derivatives Y'_v, Y'_r, N'_v, N'_r, each multiplied by
-  the ratio of the Kijima et al. (1990) regression for the new ship to the same regression for the parent.
-- ``kijima``: the Kijima et al. (1990) linear derivatives themselves, and their t_R, a_H, x'_H and epsilon.
-
-In both: the added masses from the fits of the Motora charts by Zhou et al. (1983), as reproduced in Sukas, Kinaci &
-Bal (2019, Ocean Eng. 192:106239); the rudder lift slope f_alpha of Fujii & Tsuda (as quoted in Yasukawa & Yoshimura
-2015) from the rudder's aspect ratio; every other non-dimensional value (nonlinear hull terms, R'_0, propeller
-open water, wake and thrust deduction, kappa, l'_R, gamma_R) is the parent's, since no reliable regression in the
-MMG definitions was found for them. The parent is KVLCC2 for C_b >= 0.75 and KCS below (or one given).
-
-Kijima, Katsuno, Nakiri & Furukawa (1990), "On the manoeuvring performance of a ship with the parameter of loading
-condition", J. Soc. Naval Arch. Japan 168:141-148 (even keel): k = 2T/L, c = C_b B/L, m' = 2 V/(L^2 T):
-Y'_v = -(pi/2 k + 1.4 c), Y'_r = (m' + m'_x) - 1.5 c, N'_v = -k, N'_r = -(0.54 k - k^2); 1 - t_R = 0.28 C_b + 0.55,
-a_H = 0.627 C_b - 0.153, x'_H = -0.45, epsilon = -156.2 c^2 + 41.6 c - 1.76.
+Methods: ``scaled`` (default; the parent's linear hull derivatives times the ratio of the Kijima et al. 1990
+regression for the new ship to that for the parent) and ``kijima`` (the regression itself). Added masses from
+Zhou et al. (1983) via Sukas et al. (2019), f_alpha from Fujii & Tsuda; the rest is the parent's (KVLCC2 for
+C_b >= 0.75, else KCS). The formulas and sources: see docs/design_notes.md, "A vessel file from main particulars".
 """
 
 from __future__ import annotations
