@@ -115,7 +115,7 @@ def bench_physics(sizes=DEFAULT_SIZES, *, arch: str | None = None, min_time_s: f
             sim.step()
             ti.sync()
 
-        # alternated, best of three each: the two models see the same machine load (a shared 2-core box is noisy)
+        # alternated, best of three each: the two models see the same machine load (a shared machine is noisy)
         t_taichi, t_restricted = math.inf, math.inf
         for _ in range(BENCH_REPEATS):
             t_taichi = min(t_taichi, _timed(run_taichi, min_time_s))

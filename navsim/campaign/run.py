@@ -129,15 +129,11 @@ def run_campaign(
     (:func:`sailing_vessel` picks it for the CLI); a directory holding another ship's results is refused
     (:class:`navsim.campaign.storage.CampaignVesselError`).
 
-    ``backend``: ``"local"`` sails the chunks one after another in this process (with ``policy``, or when it is
-    None a fresh one per chunk from ``policy_factory()``); ``"ray"`` sails every chunk not yet done as a Ray task
-    (:mod:`navsim.campaign.ray_backend`) with a fresh policy from ``policy_factory`` (picklable, no arguments,
-    returns a policy; ``policy`` and ``reset_policy`` are not used), on the Ray of this process, else the cluster
-    at ``ray_address`` (``auto`` or HOST:PORT), else a local Ray with this machine's CPUs. Either backend writes
-    the same chunk files and manifest, and the resume key does not depend on it: a campaign interrupted on one
-    resumes on the other, and the results are the same. ``arch`` (cpu|cuda): the Taichi arch of the simulation
-    (local: initialised here, once per process; Ray: in each task; None: the active one, else ``NAVSIM_ARCH``,
-    else cpu).
+    ``backend``: ``"local"`` (chunks in this process, with ``policy`` or a fresh ``policy_factory()`` per chunk) or
+    ``"ray"`` (each chunk a Ray task with a fresh policy from the picklable ``policy_factory``, on this process's
+    Ray, else the cluster at ``ray_address``: ``auto`` or HOST:PORT, else a local Ray); both write the same files, see
+    docs/design_notes.md, "Campaign backends". ``arch`` (cpu|cuda): the Taichi arch (None: the active one, else
+    ``NAVSIM_ARCH``, else cpu).
     """
     t_start = time.perf_counter()
     if backend not in BACKENDS:
