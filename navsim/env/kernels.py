@@ -14,14 +14,12 @@ each vessel (``out``, N x OUT_WIDTH) holds the new observation, reward, flags, t
 episode statistics when an episode ended (auto-reset, Gymnasium's SAME_STEP semantics).
 """
 
-import math
 from functools import cache
 from types import SimpleNamespace
 
+from navsim.env.observe import observation_funcs
 from navsim.env.spec import (
     AMIDSHIPS,
-    CURRENT_PREVIEW_M,
-    EXTENDED_DIVIDING_FACTORS,
     MAX_OBS_DIM,
     OBS_DIM,
     REASON_CHANNEL_END,
@@ -34,7 +32,7 @@ from navsim.env.spec import (
     RUDDER_LEVELS,
     SEGMENTS_PER_EPISODE,
 )
-from navsim.geometry import H_DIFF, H_N_SEG, H_WP, geometry_funcs
+from navsim.geometry import H_N_SEG, H_WP, geometry_funcs
 from navsim.physics.confined import PAPER_TERMS, PhysicsTerms
 from navsim.physics.kernels import D_LIMITED, D_MIN_UKC, NO_UKC, VALID, physics_kernels
 from navsim.physics.params import P
@@ -101,15 +99,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
     restricted = terms.restricted
     geo = geometry_funcs(real_name)
     real = phys.real
-    PI = math.pi
+    observe = observation_funcs(real_name, obs_dim).observe
     levels = tuple(float(x) for x in rudder_levels)
-    scale = tuple(float(x) for x in EXTENDED_DIVIDING_FACTORS)
-    extended = obs_dim > OBS_DIM
-
-    @ti.func
-    def wrap(a: real) -> real:
-        """Wrap an angle to [-pi, pi) (the convention of channels.geometry.wrap_angle)."""
-        return a - 2.0 * PI * ti.floor((a + PI) / (2.0 * PI))
 
     @ti.func
     def hash_u32(x: ti.u32) -> ti.u32:
@@ -127,58 +118,6 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
         h = hash_u32(ti.cast(seed, ti.u32) * ti.u32(0x9E3779B1) ^ h)
         h = hash_u32(h ^ hash_u32(ti.cast(episode, ti.u32) * ti.u32(0x85EBCA77)))
         return ti.cast(h % ti.cast(n, ti.u32), ti.i32)
-
-    @ti.func
-    def observe(i: ti.i32, k: ti.i32, state: ti.template(), field_ids: ti.template(), grids: ti.template(),
-                meta: ti.template(), gf: ti.template(), gi: ti.template(), hb: ti.i32, env_f: ti.template(),
-                out: ti.template(), col: ti.i32):
-        """Write the scaled observation of vessel i relative to path segment k into out[i, col:col+obs_dim]."""
-        x = state[i, 0]
-        y = state[i, 1]
-        psi = state[i, 2]
-        u = state[i, 3]
-        v = state[i, 4]
-        sn = ti.sin(psi)
-        cs = ti.cos(psi)
-        cross, along, dist_end = geo.segment_frame(gf, gi, hb, k, x, y)
-        vx = u * sn + v * cs
-        vy = u * cs - v * sn
-        cog = psi
-        if vx * vx + vy * vy > 1e-8:
-            cog = ti.atan2(vx, vy)
-        cog_error = wrap(geo.segment_heading(gf, gi, hb, k) - cog)
-        wind, _ = phys.sample_field(grids, meta, field_ids[i, 1], x, y)
-        cur, _g = phys.sample_field(grids, meta, field_ids[i, 0], x, y)
-        out[i, col + 0] = cross / scale[0]
-        out[i, col + 1] = cog_error / scale[1]
-        out[i, col + 2] = state[i, 5] / scale[2]
-        out[i, col + 3] = (wind[0] * cs - wind[1] * sn) / scale[3]
-        out[i, col + 4] = (cur[0] * cs - cur[1] * sn) / scale[4]
-        out[i, col + 5] = dist_end / scale[5]
-        out[i, col + 6] = geo.next_segment_diff(gf, gi, hb, k) / scale[6]
-        if ti.static(extended):
-            dl, dr, _col = geo.margin_clearance(gf, gi, hb, k, x, y, psi, env_f[F_LOA], env_f[F_BEAM])
-            n_seg = gi[hb + H_N_SEG]
-            len1 = ti.cast(0.0, real)
-            turn1 = ti.cast(0.0, real)
-            len2 = ti.cast(0.0, real)
-            turn2 = ti.cast(0.0, real)
-            if k + 1 < n_seg:
-                len1 = geo.segment_length(gf, gi, hb, k + 1)
-                turn1 = gf[gi[hb + H_DIFF] + k + 1]
-            if k + 2 < n_seg:
-                len2 = geo.segment_length(gf, gi, hb, k + 2)
-                turn2 = gf[gi[hb + H_DIFF] + k + 2]
-            h = geo.segment_heading(gf, gi, hb, k)
-            ahead, _ga = phys.sample_field(grids, meta, field_ids[i, 0], x + CURRENT_PREVIEW_M * ti.sin(h),
-                                           y + CURRENT_PREVIEW_M * ti.cos(h))
-            out[i, col + 7] = dl / scale[7]
-            out[i, col + 8] = dr / scale[8]
-            out[i, col + 9] = len1 / scale[9]
-            out[i, col + 10] = turn1 / scale[10]
-            out[i, col + 11] = len2 / scale[11]
-            out[i, col + 12] = turn2 / scale[12]
-            out[i, col + 13] = ((ahead[0] - cur[0]) * cs - (ahead[1] - cur[1]) * sn) / scale[13]
 
     @ti.func
     def start_episode(i: ti.i32, state: ti.template(), command: ti.template(), gf: ti.template(),
@@ -320,7 +259,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             ep_i[i, EI_SEG] = k
             ep_i[i, EI_STEPS] += 1
             kk = ti.min(k, n_seg - 1)
-            observe(i, kk, state, field_ids, grids, meta, gf, gi, hb, env_f, out, O_OBS)
+            observe(i, kk, state, field_ids, grids, meta, gf, gi, hb, env_f[F_LOA], env_f[F_BEAM], out, O_OBS)
             reward = (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 1])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 0])))
             reward *= (1.0 / (1.0 + env_f[F_K] * ti.abs(out[i, O_OBS + 2])))
@@ -373,7 +312,8 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
                     if reason == REASON_SEGMENT_DONE:
                         teleport = 0  # the same ship sails on: the next episode starts where this one ended
                     start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, diag, teleport)
-                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, env_f, out, O_OBS)
+                    observe(i, ep_i[i, EI_SEG], state, field_ids, grids, meta, gf, gi, hb, env_f[F_LOA],
+                            env_f[F_BEAM], out, O_OBS)
                 else:
                     ep_i[i, EI_ACTIVE] = 0
         out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
@@ -416,7 +356,7 @@ def env_kernels(real_name: str = "float32", continuous: bool = False, obs_dim: i
             if mask[i] == 1:
                 start_episode(i, state, command, gf, gi, hb, ep_i, ep_f, env_f, env_i, diag, 1)
             observe(i, ti.min(ep_i[i, EI_SEG], gi[hb + H_N_SEG] - 1), state, field_ids, grids, meta, gf, gi, hb,
-                    env_f, out, O_OBS)
+                    env_f[F_LOA], env_f[F_BEAM], out, O_OBS)
             out[i, O_PROGRESS] = ep_f[i, EF_PROGRESS]
 
     return SimpleNamespace(step=step, step_serial=step_serial, reset=reset, real=real)

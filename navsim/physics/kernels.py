@@ -10,8 +10,7 @@ Kernels are built per floating-point type and set of restricted-water terms by :
 model, without the depth field and its terms); all arrays are ``ti.ndarray``s, so one compiled kernel serves
 every batch size. Layouts: state (N, 8) = x, y, psi, u, v, r, delta, valid; command (N, 2) = delta_cmd (rad),
 rps; field_ids (N, 3) int32 = current field, wind field, depth field; params from :mod:`navsim.physics.params`;
-grids (F, NY, NX, 2) and meta (F, 6) from :class:`navsim.fields.FieldSet`; depth grids (FD, NY, NX, 2) and
-meta (FD, DEPTH_META_WIDTH) of the bathymetry set (depth in m in component 0, + down; land <= 0); diag (N, DIAG_WIDTH).
+the field and depth grids as :mod:`navsim.physics.samplers` reads them; diag (N, DIAG_WIDTH).
 """
 
 
@@ -21,6 +20,7 @@ from types import SimpleNamespace
 
 from navsim.physics import confined as CW  # noqa: N812
 from navsim.physics.params import DC, DEPTH_COLUMNS, TABLE_OFFSET, P
+from navsim.physics.samplers import field_samplers
 from navsim.runtime import ti
 
 STATE_WIDTH = 8  # x, y, psi, u, v, r, delta, valid
@@ -31,9 +31,6 @@ VALID = 7
 D_MIN_UKC, D_LIMITED, D_DEPTH, D_SINK_BOW, D_SINK_STERN = range(5)
 DIAG_WIDTH = 5
 NO_UKC = 1e9  # diag[D_MIN_UKC] of a model without under-keel clearance (the paper's)
-#: the depth set's meta has the field meta's six columns and then the reciprocal grid spacings (1/m)
-DM_INV_DX, DM_INV_DY = 6, 7
-DEPTH_META_WIDTH = 8
 
 
 @cache
@@ -41,8 +38,6 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
     """Build (once per process, dtype and set of terms) the Taichi functions and kernels for ``real`` = f32/f64."""
     real = {"float32": ti.f32, "float64": ti.f64}[real_name]
     vec7 = ti.types.vector(7, real)
-    vec2 = ti.types.vector(2, real)
-    mat2 = ti.types.matrix(2, 2, real)
     ncol = len(DEPTH_COLUMNS)
     vecc = ti.types.vector(ncol, real)
     PI = math.pi
@@ -58,73 +53,10 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         """Where the bank nodes (-ln(1 - s_k), w_k pairs; params.BANK_NODE_OFFSET) start in the vector."""
         return TABLE_OFFSET + ti.cast(p[P["table_rows"]], ti.i32) * ncol
 
-    @ti.func
-    def grid_cell(tx: real, ty: real, nx: ti.i32, ny: ti.i32):
-        """The cell (ix, iy, ix + 1, iy + 1, clamped) and fractions (fx, fy) of grid coordinates (tx, ty), clamped to
-        the grid: the bilinear stencil every field sampler uses."""
-        tx = ti.min(ti.max(tx, 0.0), ti.cast(ti.max(nx - 1, 0), real))
-        ty = ti.min(ti.max(ty, 0.0), ti.cast(ti.max(ny - 1, 0), real))
-        ix = ti.min(ti.cast(ti.floor(tx), ti.i32), ti.max(nx - 2, 0))
-        iy = ti.min(ti.cast(ti.floor(ty), ti.i32), ti.max(ny - 2, 0))
-        fx = ti.cast(0.0, real)
-        fy = ti.cast(0.0, real)
-        if nx > 1:
-            fx = tx - ix
-        if ny > 1:
-            fy = ty - iy
-        return ix, iy, ti.min(ix + 1, nx - 1), ti.min(iy + 1, ny - 1), fx, fy
-
-    @ti.func
-    def sample_field(grids: ti.template(), meta: ti.template(), fid: ti.i32, px: real, py: real):
-        """Bilinear value (east, north) and gradient [[dE/dx, dE/dy], [dN/dx, dN/dy]], clamped at edges."""
-        x0 = meta[fid, 0]
-        y0 = meta[fid, 1]
-        dx = meta[fid, 2]
-        dy = meta[fid, 3]
-        nx = ti.cast(meta[fid, 4], ti.i32)
-        ny = ti.cast(meta[fid, 5], ti.i32)
-        tx = (px - x0) / dx
-        ty = (py - y0) / dy
-        gx = ti.cast(0.0, real)
-        gy = ti.cast(0.0, real)
-        if nx > 1 and tx >= 0.0 and tx <= nx - 1:
-            gx = 1.0
-        if ny > 1 and ty >= 0.0 and ty <= ny - 1:
-            gy = 1.0
-        ix, iy, ix1, iy1, fx, fy = grid_cell(tx, ty, nx, ny)
-        value = vec2(0.0, 0.0)
-        grad = mat2(0.0, 0.0, 0.0, 0.0)
-        for c in ti.static(range(2)):
-            v00 = grids[fid, iy, ix, c]
-            v10 = grids[fid, iy, ix1, c]
-            v01 = grids[fid, iy1, ix, c]
-            v11 = grids[fid, iy1, ix1, c]
-            value[c] = (1.0 - fy) * ((1.0 - fx) * v00 + fx * v10) + fy * ((1.0 - fx) * v01 + fx * v11)
-            grad[c, 0] = ((1.0 - fy) * (v10 - v00) + fy * (v11 - v01)) * gx / dx
-            grad[c, 1] = ((1.0 - fx) * (v01 - v00) + fx * (v11 - v10)) * gy / dy
-        return value, grad
-
-    @ti.func
-    def sample_depth_field(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real,
-                           component: ti.template()) -> real:
-        """Bilinear value of ``component`` of depth field ``fid`` at (px, py), clamped at the grid's edges."""
-        tx = (px - dmeta[fid, 0]) * dmeta[fid, DM_INV_DX]
-        ty = (py - dmeta[fid, 1]) * dmeta[fid, DM_INV_DY]
-        nx = ti.cast(dmeta[fid, 4], ti.i32)
-        ny = ti.cast(dmeta[fid, 5], ti.i32)
-        ix, iy, ix1, iy1, fx, fy = grid_cell(tx, ty, nx, ny)
-        return ((1.0 - fy) * ((1.0 - fx) * dgrid[fid, iy, ix, component] + fx * dgrid[fid, iy, ix1, component])
-                + fy * ((1.0 - fx) * dgrid[fid, iy1, ix, component] + fx * dgrid[fid, iy1, ix1, component]))
-
-    @ti.func
-    def sample_depth(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
-        """Bilinear depth (m) of depth field ``fid`` at (px, py)."""
-        return sample_depth_field(dgrid, dmeta, fid, px, py, 0)
-
-    @ti.func
-    def sample_columns(dgrid: ti.template(), dmeta: ti.template(), fid: ti.i32, px: real, py: real) -> real:
-        """Bilinear column weight (component 1 of the depth field: confined.column_weight) at (px, py)."""
-        return sample_depth_field(dgrid, dmeta, fid, px, py, 1)
+    fields = field_samplers(real_name)
+    sample_field = fields.sample_field
+    sample_depth = fields.sample_depth
+    sample_columns = fields.sample_columns
 
     @ti.func
     def depth_coefficients(p: ti.template(), depth: real):

@@ -18,10 +18,7 @@ from navsim.physics.confined import PAPER_TERMS, RESTRICTED_TERMS, PhysicsTerms,
 from navsim.physics.kernels import (
     D_LIMITED,
     D_MIN_UKC,
-    DEPTH_META_WIDTH,
     DIAG_WIDTH,
-    DM_INV_DX,
-    DM_INV_DY,
     NO_UKC,
     STATE_WIDTH,
     VALID,
@@ -29,6 +26,7 @@ from navsim.physics.kernels import (
 )
 from navsim.physics.params import build_params
 from navsim.physics.reference import N_STATE, STATE_COLUMNS
+from navsim.physics.samplers import DEPTH_META_WIDTH, DM_INV_DX, DM_INV_DY
 from navsim.runtime import PreparedLaunch, ensure_init, serial_launch, ti
 from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
