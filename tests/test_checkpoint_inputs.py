@@ -172,9 +172,9 @@ def test_resume_with_edited_counters_in_latest_pt_is_one_line_and_touches_nothin
 
 # ------------------------------------------------------------------ Ape-X actors that cannot start
 def _fake_actors(n: int = 1):
-    from algorithms.apex.learner import _ProcessActors
+    from algorithms.apex.actor_pools import ProcessActors
 
-    actors = object.__new__(_ProcessActors)
+    actors = object.__new__(ProcessActors)
     actors.procs = [types.SimpleNamespace(pid=100 + p, exitcode=1, is_alive=lambda: False) for p in range(n)]
     actors.restarts = 0
     actors._delivered, actors._in_a_row = [False] * n, [0] * n
@@ -190,7 +190,7 @@ def _fake_actors(n: int = 1):
 
 
 def test_an_actor_failing_the_same_way_at_start_ends_the_run():
-    from algorithms.apex.learner import ActorFailedError
+    from algorithms.apex.actor_pools import ActorFailedError
 
     actors, started = _fake_actors()
     actors._reasons[100] = "SimulationInputError: dt must be positive"
@@ -202,7 +202,7 @@ def test_an_actor_failing_the_same_way_at_start_ends_the_run():
 
 
 def test_an_actor_ending_again_and_again_ends_the_run_after_the_limit():
-    from algorithms.apex.learner import MAX_ACTOR_FAILURES_IN_A_ROW, ActorFailedError
+    from algorithms.apex.actor_pools import MAX_ACTOR_FAILURES_IN_A_ROW, ActorFailedError
 
     actors, started = _fake_actors()
     actors._delivered[0] = True  # it had delivered: each failure differs, none at its start ...
@@ -226,13 +226,13 @@ def test_a_delivering_actor_restarts_without_end():
 def test_real_actor_processes_that_cannot_start_end_with_a_named_error(make_env, fragment):
     import numpy as np
 
+    from algorithms.apex.actor_pools import ActorFailedError, ProcessActors
     from algorithms.apex.config import ApexConfig
-    from algorithms.apex.learner import ActorFailedError, _ProcessActors
     from algorithms.base import RunConfig
 
     config = dataclasses.replace(ApexConfig(), actor_processes=1, n_actors=1)
     weights = [(np.zeros((2, 2), np.float32), np.zeros(2, np.float32))]
-    actors = _ProcessActors(make_env, config, RunConfig(n_vessels=2), weights, 0)
+    actors = ProcessActors(make_env, config, RunConfig(n_vessels=2), weights, 0)
     try:
         with pytest.raises(ActorFailedError, match=fragment):
             for _ in range(20):
