@@ -21,11 +21,11 @@ import queue as queue_module
 from dataclasses import dataclass
 from typing import Any
 
-from algorithms.base import Learner, RunConfig
+from algorithms.base import Learner
 from algorithms.common.processes import ParentWatch, ignore_interrupts
 from algorithms.periodic_eval import evaluate_fractions
 from algorithms.registry import build_learner
-from algorithms.run_config import ResolvedConfig
+from algorithms.run_config import ResolvedConfig, RunConfig
 from channels.errors import NavsimError
 
 #: ``eval_process = "auto"`` evaluates in the background from this run length on (experiences): starting the

@@ -3,7 +3,7 @@
 A checkpoint is ``{"version", "algo", "learner" | "policy", "driver", "config"}``: the learner's whole state
 (``learner``: what a resume needs, replay memory included) or only what greedy acting needs (``policy``:
 :meth:`Learner.policy_state`; best.pt and adopted.pt of the learners that can export it, since those are chosen
-policies, never resumed from), the training driver's state (:class:`algorithms.trainer.TrainerState`) and the
+policies, never resumed from), the training driver's state (:class:`algorithms.trainer_state.TrainerState`) and the
 run's resolved settings.
 """
 
@@ -39,7 +39,7 @@ COUNTER_KEYS = frozenset({"env_steps", "updates", "trained_samples", "last_targe
                           "generation", "num_timesteps", "n_updates"})
 #: fractional counters (Ape-X's gradient steps owed): finite numbers >= 0
 FRACTIONAL_COUNTER_KEYS = frozenset({"owed_updates"})
-#: the driver entry's counts (:class:`algorithms.trainer.TrainerState`); ``adopted_at_env_steps`` once set
+#: the driver entry's counts (:class:`algorithms.trainer_state.TrainerState`); ``adopted_at_env_steps`` once set
 _DRIVER_COUNTS = ("iteration", "env_steps", "episodes")
 
 

@@ -40,19 +40,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import (
-    ConfigError,
-    IterationResult,
-    Learner,
-    MakeEnv,
-    RunConfig,
-    check_sizes,
-    environment_state,
-    episode_seed,
-    start_environment,
-)
+from algorithms.base import IterationResult, Learner, MakeEnv, environment_state, episode_seed, start_environment
 from algorithms.common.array_forest import ArrayForest
 from algorithms.common.collect import step_batch
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError, check_sizes
 from channels.limits import MAX_ENSEMBLE_TREES, MAX_REPEATS, MAX_STEPS_PER_ITERATION, MAX_WORKER_PROCESSES
 from navsim.env.spec import N_ACTIONS
 

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from algorithms.base import Learner, RunConfig
+from algorithms.base import Learner
+from algorithms.run_config import RunConfig
 
 #: metrics.csv column of the selection evaluation: the greedy policy's mean full-channel fraction over the run's
 #: *training* scenarios (a run on generated channels: its validation channels). best.pt is chosen on it, never on

@@ -37,18 +37,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from algorithms.base import (
-    ConfigError,
-    IterationResult,
-    Learner,
-    MakeEnv,
-    RunConfig,
-    check_sizes,
-    environment_state,
-    start_environment,
-)
+from algorithms.base import IterationResult, Learner, MakeEnv, environment_state, start_environment
 from algorithms.common.collect import step_batch
 from algorithms.common.networks import mlp, set_torch_threads
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError, check_sizes
 from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
 from channels.limits import MAX_REPEATS, MAX_STEPS_PER_ITERATION, check_count
 

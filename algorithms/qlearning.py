@@ -29,16 +29,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import (
-    ConfigError,
-    IterationResult,
-    Learner,
-    MakeEnv,
-    RunConfig,
-    environment_state,
-    episode_seed,
-    start_environment,
-)
+from algorithms.base import IterationResult, Learner, MakeEnv, environment_state, episode_seed, start_environment
 from algorithms.common.collect import step_batch
 from algorithms.common.schedules import (
     PAPER_EPSILON_DECAY_STEPS,
@@ -46,6 +37,8 @@ from algorithms.common.schedules import (
     PAPER_EPSILON_START,
     linear_schedule,
 )
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from navsim.env.spec import N_ACTIONS
 

@@ -12,12 +12,9 @@ from __future__ import annotations
 import importlib
 import importlib.util
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from channels.errors import NavsimError
-
-if TYPE_CHECKING:
-    from algorithms.base import Learner
 
 ENTRY_POINT_GROUP = "navsim.learners"
 
@@ -70,10 +67,10 @@ def get_learner_class(name: str):
     raise UnknownAlgorithmError(f"unknown algorithm {name!r}; known: {', '.join(sorted(available()))}")
 
 
-def build_learner(resolved: Any, vessel: Any = None) -> Learner:
-    """The run's learner, untrained (``resolved``: an :class:`algorithms.run_config.ResolvedConfig`; its rudder
-    levels are fractions of the run's vessel's maximum angle; ``vessel``: that :class:`navsim.vessels.Vessel` when
-    already loaded, else loaded from the run's setting)."""
+def build_learner(resolved: Any, vessel: Any = None) -> Any:
+    """The run's learner (an :class:`algorithms.base.Learner`), untrained (``resolved``: an
+    :class:`algorithms.run_config.ResolvedConfig`; its rudder levels are fractions of the run's vessel's maximum
+    angle; ``vessel``: that :class:`navsim.vessels.Vessel` when already loaded, else loaded from the run's setting)."""
     from navsim.env.batch import LearnerEnvInfo
     from navsim.vessels import load_vessel
 

@@ -1,4 +1,6 @@
-"""A run's settings: resolved from defaults, a config file and the command line, or read back from a run directory."""
+"""A run's settings: :class:`RunConfig` (shared by every learner) and :class:`ResolvedConfig` (the algorithm, its
+config and the run settings), resolved from defaults, a config file and the command line, or read back from a run
+directory."""
 
 from __future__ import annotations
 
@@ -7,12 +9,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from algorithms.base import ConfigError, RunConfig, apply_settings, to_plain
 from algorithms.registry import get_learner_class
+from algorithms.settings import ConfigError, apply_settings, to_plain
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
 from channels.files import describe, kind_hint, read_toml
 from channels.limits import MAX_BATCH_VESSELS, MAX_SEED, MAX_STEPS_PER_ITERATION, MIN_DT_S, check_count
-from navsim.timing import CONTROL_INTERVAL_S
+from navsim.env.spec import DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET
+from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S, TRAIN_DT_S
 
 
 class RunDirectoryError(NavsimError):
@@ -27,6 +31,80 @@ VESSEL_FILE = "vessel.toml"
 def is_vessel_file(vessel: str) -> bool:
     """Whether a ``vessel`` setting names a vessel TOML file rather than a built-in ship (load_vessel's rule)."""
     return Path(vessel).suffix == ".toml"
+
+
+#: Discount factor. The paper does not state it; 0.99 is RLlib's DQN/PPO default, which the paper's
+#: RLlib-based training most likely used (our reasoning: an effective horizon 1 / (1 - gamma) of ~100 actions,
+#: 17 min at 10 s per action).
+DEFAULT_GAMMA = 0.99
+
+
+@dataclass
+class RunConfig:
+    """Run-level settings shared by every learner; the defaults reproduce the paper's IV-D training."""
+
+    channel: str = "porto-sudeste"  # paper IV-A
+    #: the ship (paper IV-A: the Suezmax tanker): a built-in vessel name or a vessel TOML file. A run trained on a
+    #: file keeps a copy, RUN/vessel.toml, and its config.toml says ``vessel = "vessel.toml"`` (relative to the run)
+    vessel: str = "suezmax"
+    scenarios: tuple[str, ...] = ("E04", "E08", "F04", "F08")  # paper IV-D multi-scenario training
+    steps: int = PAPER_BUDGET_EXPERIENCES  # paper IV-D: 6e6 collected experiences
+    seed: int = 0
+    n_vessels: int = 64  # vessels stepped together in the batch environment
+    dt: float = TRAIN_DT_S  # Delta T_train, paper IV-C
+    steps_per_iteration: int = 1000  # N_step-per-iter, paper IV-C
+    eval_every_iterations: int = 10  # paper IV-D: evaluation every 10 training iterations
+    eval_scenario: str = "E10"  # paper IV-D: unseen, among the most critical
+    eval_dt: float = EVAL_DT_S  # Delta T_eval, paper IV-C
+    checkpoint_every_iterations: int = 50
+    #: the periodic evaluation in a process of its own while training goes on: "auto" (runs of 2e5 experiences or
+    #: more), "on", "off" (algorithms.background_eval; the same numbers as inline, only sooner)
+    eval_process: str = "auto"
+    gamma: float = DEFAULT_GAMMA
+    #: the observation set: "paper" (Tables 1/2 + context variable) or "extended" (navsim.env.spec)
+    observation: str = DEFAULT_OBSERVATION
+    #: the discrete rudder levels: "paper" (the five of III-C) or "hard-over" (those and +-100 %; navsim.env.spec)
+    rudder_set: str = DEFAULT_RUDDER_SET
+    #: weight of the safe-distance term of the training reward (not in the paper; 0 = Eqs. 6-10; navsim.env.spec)
+    margin_penalty: float = 0.0
+    # channel = "generated" (navsim.env.pool): the training pool, the condition ranges, the validation channels
+    pool_size: int = 64  # generated channels in the pool; vessel i sails channel i % pool_size
+    pool_seed: int = 1  # generator seed of the pool (never the benchmark's 900001)
+    pool_navigable_only: bool = True  # only channels the feasibility rule of channels.generate passes
+    current_kn: tuple[float, float] = (0.0, 1.5)  # current at the reference station, kn, either tide
+    wind_kn: tuple[float, float] = (0.0, 30.0)  # wind, kn, from any direction
+    start_lateral_m: float = 20.0  # largest lateral start offset from the path, m
+    validation_seed: int = 2  # generator seed of the channels of the periodic evaluation
+    validation_count: int = 8
+    # restricted-water physics (navsim.physics.confined.PhysicsTerms; not in the paper: all false = its model)
+    depth_field: bool = True  # the channel's bathymetry at every RK4 stage (false: one nominal depth)
+    very_shallow_factors: bool = True  # shallow-water factors continued below h/T 1.2 (false: clamped at 1.2)
+    bank_effect: bool = True  # Lataire et al. (2009) bank sway force and yaw moment
+    squat: bool = True  # ICORELS / Tuck sinkage in the under-keel clearance
+    shallow_resistance: bool = True  # Lackenby's resistance increase in shallow water
+    grounding: bool = True  # an under-keel clearance <= 0 ends the episode (terminated, collision penalty)
+
+    def physics_terms(self):
+        """The :class:`navsim.physics.confined.PhysicsTerms` of these settings."""
+        from navsim.physics.confined import PhysicsTerms
+
+        return PhysicsTerms(depth_field=self.depth_field, very_shallow_factors=self.very_shallow_factors,
+                            bank_effect=self.bank_effect, squat=self.squat,
+                            shallow_resistance=self.shallow_resistance)
+
+    def pool_settings(self, vessel: str | None = None):
+        """The :class:`navsim.env.pool.PoolSettings` of a generated-channel run (None for a named channel), its
+        channels sized for ``vessel`` (default: the run's own)."""
+        from navsim.env.pool import GENERATED, PoolSettings
+
+        vessel = self.vessel if vessel is None else vessel
+        if self.channel != GENERATED:
+            return None
+        return PoolSettings(pool_size=self.pool_size, pool_seed=self.pool_seed,
+                            navigable_only=self.pool_navigable_only, current_kn=tuple(self.current_kn),
+                            wind_kn=tuple(self.wind_kn), start_lateral_m=self.start_lateral_m,
+                            condition_seed=self.seed, validation_seed=self.validation_seed,
+                            validation_count=self.validation_count, vessel=vessel)
 
 
 @dataclass

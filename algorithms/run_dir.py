@@ -1,6 +1,6 @@
 """The files of a run directory that are not checkpoints: checking and clearing it (navsim's own files only),
-config.toml, meta.json, metrics.csv (cut back on resume, read, judged finished) and, for a run on a vessel file,
-vessel.toml (the run's copy of it).
+config.toml, meta.json, metrics.csv (written, cut back on resume, read, judged finished), final_eval.json and, for a
+run on a vessel file, vessel.toml (the run's copy of it).
 
 Layout: see :mod:`algorithms.runner`.
 """
@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunDirectoryError, is_vessel_file
+from algorithms.periodic_eval import SELECT_COLUMN
+from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunConfig, RunDirectoryError, is_vessel_file
 from channels.files import read_bytes, read_text, read_toml
 from navsim.files import atomic_path, atomic_write_text, write_failed
 from navsim.output_dirs import (
@@ -176,6 +177,62 @@ def write_meta(out: Path, command: str | None = None, vessel: dict | None = None
     if vessel is not None:
         meta["vessel"] = vessel
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2))
+
+
+#: metrics.csv's first columns (then :func:`metric_columns`)
+BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
+                "epsilon", "env_steps_per_s")
+
+
+def metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
+    """metrics.csv's header: the base columns, the evaluation column, then the learner's diagnostics."""
+    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}", SELECT_COLUMN]
+    for key in learner_cls.diagnostic_keys:
+        if key not in cols:
+            cols.append(key)
+    return cols
+
+
+class MetricsWriter:
+    """metrics.csv open for appending, one row per iteration, each flushed as written. A new file gets the header
+    ``columns``; an existing one keeps its own (a run from an older version: new columns are left out), held in
+    ``self.columns``."""
+
+    def __init__(self, path: Path, columns: list[str]) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        new_file = not self.path.exists()
+        if not new_file:
+            with self.path.open(newline="") as existing:
+                header = next(csv.reader(existing), None)
+            if header:
+                self.columns = header
+        self._file = self.path.open("a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=self.columns, extrasaction="ignore", restval="")
+        if new_file:
+            try:
+                self._writer.writeheader()
+                self._file.flush()
+            except BaseException:
+                self._file.close()
+                raise
+
+    @property
+    def closed(self) -> bool:
+        return self._file.closed
+
+    def write(self, row: dict[str, Any]) -> None:
+        """Append ``row`` (keys not in the header are left out, missing ones empty) and flush it."""
+        self._writer.writerow(row)
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def write_final_eval(out: Path, final: dict[str, Any]) -> None:
+    """``out/final_eval.json``: the evaluation at the end of the run (written atomically)."""
+    atomic_write_text(out / "final_eval.json", json.dumps(final, indent=2))
 
 
 def truncate_metrics(path: Path, last_iteration: int) -> None:

@@ -31,12 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from algorithms.base import Learner, RunConfig
+from algorithms.base import Learner
 from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner
 from algorithms.registry import build_learner
-from algorithms.run_config import ResolvedConfig, RunDirectoryError, load_run_config, resolve_config
+from algorithms.run_config import ResolvedConfig, RunConfig, RunDirectoryError, load_run_config, resolve_config
 from algorithms.run_dir import RUN_LAYOUT, check_run_dir, pin_vessel
-from algorithms.trainer import Trainer, TrainResult
+from algorithms.trainer import Trainer
+from algorithms.trainer_state import TrainResult
 from channels.errors import NavsimError
 from navsim.files import DirectoryLock
 

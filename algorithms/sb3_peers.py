@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, episode_seed
+from algorithms.base import IterationResult, Learner, MakeEnv, episode_seed
 from algorithms.common.networks import set_torch_threads
 from algorithms.common.replay import DEFAULT_CAPACITY
 from algorithms.common.schedules import (
@@ -36,6 +36,8 @@ from algorithms.common.schedules import (
     PAPER_EPSILON_START,
     linear_schedule,
 )
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError
 from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
 
 #: SB3's own defaults the peers keep (stable_baselines3 2.x DQN / PPO signatures)

@@ -1,21 +1,16 @@
 """The training loop shared by every learner: iterations, metrics rows, periodic evaluation, checkpoints, resume.
 
-:class:`TrainerState` is the driver's progress, saved as a checkpoint's ``driver`` entry; :class:`Trainer`
-runs one call of :func:`algorithms.runner.train` on a run directory that the caller has locked.
+:class:`Trainer` runs one call of :func:`algorithms.runner.train` on a run directory that the caller has locked;
+its progress (:class:`algorithms.trainer_state.TrainerState`) is saved as a checkpoint's ``driver`` entry.
 """
 
 from __future__ import annotations
 
 import collections
-import csv
-import json
 import math
-import os
-import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -28,166 +23,27 @@ from algorithms.background_eval import (
     snapshot,
     use_background_eval,
 )
-from algorithms.base import Learner, RunConfig
+from algorithms.base import Learner
 from algorithms.checkpoints import CheckpointError, load_checkpoint, restore_learner, save_checkpoint
 from algorithms.periodic_eval import SELECT_COLUMN, evaluate_fractions
 from algorithms.registry import build_learner, get_learner_class
 from algorithms.run_config import ResolvedConfig
 from algorithms.run_dir import (
+    MetricsWriter,
     VesselCopy,
+    metric_columns,
     prepare_run_dir,
     truncate_metrics,
     vessel_meta,
     write_config,
+    write_final_eval,
     write_meta,
     write_vessel_copy,
 )
+from algorithms.trainer_state import SET_LATER, StopRequest, TrainerState, TrainResult, open_progress, open_tensorboard
 from channels.errors import NavsimError
-from navsim.files import atomic_write_text
 
 ADOPTION_FRACTION = 0.95  # paper IV-D: a policy can be adopted once it reaches 95 % of the channel in E10
-BASE_COLUMNS = ("iteration", "env_steps", "wall_s", "episodes", "reward_mean_100", "episode_len_mean_100",
-                "epsilon", "env_steps_per_s")
-#: Episodes in the running means reward_mean_100 and episode_len_mean_100.
-WINDOW_EPISODES = 100
-#: TrainerState fields a checkpoint's driver entry holds only once they are set.
-_SET_LATER = ("best_eval", "best_select", "adopted_at_env_steps", "adopted_at_wall_s")
-
-
-def _window() -> collections.deque:
-    return collections.deque(maxlen=WINDOW_EPISODES)
-
-
-@dataclass
-class TrainerState:
-    """Progress of a run since its start, kept across resumes.
-
-    ``wall_s``: training time, s. ``returns`` / ``lengths``: the last 100 episodes' returns and lengths
-    (steps). ``last_eval`` / ``best_eval``: fraction of the channel reached by the greedy policy in the eval
-    scenario (0-1; NaN / None before the first evaluation); ``best_select``: the best selection evaluation
-    (:data:`SELECT_COLUMN`), the one best.pt follows. ``adopted_at_*``: when an evaluation first reached
-    ADOPTION_FRACTION.
-    ``extra``: keys of a checkpoint's driver entry that this version does not know, written back unchanged.
-    """
-
-    iteration: int = 0
-    env_steps: int = 0
-    wall_s: float = 0.0
-    episodes: int = 0
-    returns: collections.deque = field(default_factory=_window)
-    lengths: collections.deque = field(default_factory=_window)
-    last_eval: float = math.nan
-    best_eval: float | None = None
-    best_select: float | None = None
-    adopted_at_env_steps: int | None = None
-    adopted_at_wall_s: float | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The checkpoint's ``driver`` entry (plain data; the ``_SET_LATER`` keys only once set)."""
-        entry: dict[str, Any] = {"iteration": self.iteration, "env_steps": self.env_steps, "wall_s": self.wall_s,
-                                 "episodes": self.episodes, "returns": list(self.returns),
-                                 "lengths": list(self.lengths), "last_eval": self.last_eval}
-        entry.update({key: getattr(self, key) for key in _SET_LATER if getattr(self, key) is not None})
-        return {**entry, **self.extra}
-
-    @classmethod
-    def from_dict(cls, entry: dict[str, Any]) -> TrainerState:
-        """The state of a checkpoint's ``driver`` entry (missing keys take the values of a new run)."""
-        known = {f.name for f in fields(cls)} - {"extra", "returns", "lengths"}
-        state = cls(**{k: v for k, v in entry.items() if k in known},
-                    extra={k: v for k, v in entry.items() if k not in known | {"returns", "lengths"}})
-        state.returns.extend(entry.get("returns", ()))
-        state.lengths.extend(entry.get("lengths", ()))
-        return state
-
-
-@dataclass
-class TrainResult:
-    run_dir: Path
-    iterations: int
-    env_steps: int
-    wall_s: float
-    interrupted: bool = False
-    last_eval_fraction: float = math.nan
-    metrics_path: Path = field(default=Path())
-    #: an interrupted call: the iteration of checkpoints/latest.pt, the one a resume continues from (None: no
-    #: checkpoint yet, a resume starts the run again from its first iteration)
-    resume_iteration: int | None = None
-    #: an interrupted call: whether the run directory holds a run to resume (False: interrupted before its
-    #: config.toml was written; the command can be given again)
-    resumable: bool = True
-
-
-def metric_columns(learner_cls: type, run: RunConfig) -> list[str]:
-    """metrics.csv's header: the base columns, the evaluation column, then the learner's diagnostics."""
-    cols = list(BASE_COLUMNS) + [f"eval_fraction_{run.eval_scenario}", SELECT_COLUMN]
-    for key in learner_cls.diagnostic_keys:
-        if key not in cols:
-            cols.append(key)
-    return cols
-
-
-def _tensorboard(out: Path):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except Exception:  # noqa: BLE001 - tensorboard is optional
-        return None
-    return SummaryWriter(str(out / "tb"))
-
-
-def _progress(total: int, initial: int):
-    if os.environ.get("CI") or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
-
-
-#: the signals that stop a run: Ctrl-C, ``kill`` (SIGTERM) and a closed terminal
-STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
-
-
-class StopRequest:
-    """The signal handlers of one training call (a context manager; installed only in the main thread).
-
-    While ``graceful`` (the iterations), the first signal only asks the loop to stop at the next iteration
-    boundary, so the checkpoint holds a state an uninterrupted run passes through (exact resume); a second one,
-    and any signal while not ``graceful`` (start-up, the final evaluation), raises KeyboardInterrupt at once.
-    """
-
-    def __init__(self) -> None:
-        self.graceful = False
-        self.requested: int | None = None  # the signal that asked for a stop
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> StopRequest:
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            self._previous = {sig: signal.signal(sig, self._handle) for sig in STOP_SIGNALS}
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        self._previous = {}
-
-    def _handle(self, signum: int, frame: object) -> None:
-        if self.graceful and self.requested is None:
-            self.requested = signum
-            # os.write, not print: a handler may run in the middle of another write to stderr
-            os.write(2, f"\n{_signal_name(signum)}: stopping after the current iteration (signal again to stop at "
-                        f"once; the resume then starts from the last checkpoint)\n".encode())
-            return
-        raise KeyboardInterrupt(f"signal {_signal_name(signum)}")
-
-
-def _signal_name(signum: int) -> str:
-    try:
-        return signal.Signals(signum).name
-    except ValueError:
-        return f"signal {signum}"
 
 
 class Trainer:
@@ -215,8 +71,7 @@ class Trainer:
         self.metrics_path = out / "metrics.csv"
         self.eval_column = f"eval_fraction_{self.run_cfg.eval_scenario}"
         self.columns = metric_columns(get_learner_class(resolved.algo), self.run_cfg)
-        self._metrics_file = None
-        self._writer: csv.DictWriter | None = None
+        self._metrics: MetricsWriter | None = None
         self._tb = None
         self._bar = None
         self._evaluator: BackgroundEvaluator | None = None
@@ -271,15 +126,15 @@ class Trainer:
         except NavsimError:
             # a learner failure (e.g. a lost Ray replay shard): leave a checkpoint to resume from, then report it
             # (where this call did iterations; else the one on disk, if any, is the run's latest state)
-            if self._metrics_file is not None and not self._metrics_file.closed:
+            if self._metrics is not None and not self._metrics.closed:
                 self._finish_evaluations(wait=False)
-                self._metrics_file.close()
+                self._metrics.close()
             if self._iterations_this_call:
                 self.save_checkpoint("latest")
             self.learner.close()
             raise
         finally:
-            if self._metrics_file is not None and not self._metrics_file.closed:
+            if self._metrics is not None and not self._metrics.closed:
                 complete = self._finish_evaluations(wait=consistent)
                 consistent = consistent and complete
             self._close_outputs()
@@ -357,23 +212,14 @@ class Trainer:
         truncate_metrics(self.metrics_path, int(self.state.iteration))
 
     def _open_outputs(self) -> None:
-        new_file = not self.metrics_path.exists()
-        if not new_file:  # a run from an older version keeps its own header (new columns are left out)
-            with self.metrics_path.open(newline="") as existing:
-                header = next(csv.reader(existing), None)
-            if header:
-                self.columns = header
-        self._metrics_file = self.metrics_path.open("a", newline="")
-        self._writer = csv.DictWriter(self._metrics_file, fieldnames=self.columns, extrasaction="ignore", restval="")
-        if new_file:
-            self._writer.writeheader()
-            self._metrics_file.flush()
-        self._tb = _tensorboard(self.out)
-        self._bar = None if self.quiet else _progress(self.run_cfg.steps, int(self.state.env_steps))
+        self._metrics = MetricsWriter(self.metrics_path, self.columns)  # an existing file keeps its own header
+        self.columns = self._metrics.columns
+        self._tb = open_tensorboard(self.out)
+        self._bar = None if self.quiet else open_progress(self.run_cfg.steps, int(self.state.env_steps))
 
     def _close_outputs(self) -> None:
-        if self._metrics_file is not None:
-            self._metrics_file.close()
+        if self._metrics is not None:
+            self._metrics.close()
         if self._bar is not None:
             self._bar.close()
         if self._tb is not None:
@@ -496,8 +342,7 @@ class Trainer:
     def record(self, row: dict[str, Any]) -> None:
         """Append ``row`` to metrics.csv (flushed), TensorBoard and the progress bar."""
         s = self.state
-        self._writer.writerow(row)
-        self._metrics_file.flush()
+        self._metrics.write(row)
         if self._tb is not None:
             for key, value in row.items():
                 if isinstance(value, (int, float)) and key != "iteration" and not math.isnan(float(value)):
@@ -523,7 +368,7 @@ class Trainer:
             return
         s = self.state
         driver = {**job.driver, "last_eval": s.last_eval,
-                  **{key: getattr(s, key) for key in _SET_LATER if getattr(s, key) is not None}}
+                  **{key: getattr(s, key) for key in SET_LATER if getattr(s, key) is not None}}
         save_checkpoint(self.checkpoint_path(name), self.learner, driver, self.resolved, policy=job.policy)
 
     def finish(self) -> None:
@@ -536,4 +381,4 @@ class Trainer:
                  "adopted_at_env_steps": s.adopted_at_env_steps,
                  "adopted_at_wall_s": s.adopted_at_wall_s}
         s.last_eval = final[self.eval_column]
-        atomic_write_text(self.out / "final_eval.json", json.dumps(final, indent=2))
+        write_final_eval(self.out, final)

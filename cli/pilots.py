@@ -38,8 +38,8 @@ class PolicySource:
         settings (a run from before them: the paper's model), each overridable with ``--set NAME=true|false``."""
         import dataclasses
 
-        from algorithms.base import apply_settings
         from algorithms.run_config import PHYSICS_SETTINGS
+        from algorithms.settings import apply_settings
 
         values = {}
         for item in sets:

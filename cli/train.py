@@ -115,7 +115,7 @@ def _train(algo, scenarios, channel, vessel, steps, seed, sets, config_file, out
         if vessel is not None:
             _check_same_vessel(vessel, resolved.run.vessel, resume_dir)
         if steps is not None:
-            from algorithms.base import apply_settings
+            from algorithms.settings import apply_settings
 
             resolved.run = apply_settings(resolved.run, {"steps": steps})
         target = Path(resume_dir)

@@ -168,8 +168,8 @@ def resolve(profile: Profile, plan: AlgoPlan, seed: int):
 
 def train_missing(profile: Profile, plans: Iterable[RunPlan], log: Log = print) -> list[RunPlan]:
     """Train (or resume) every run that is not finished; returns the plans that were trained."""
-    from algorithms.base import apply_settings
     from algorithms.runner import load_run_config, train
+    from algorithms.settings import apply_settings
 
     trained = []
     for p in plans:

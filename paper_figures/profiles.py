@@ -54,7 +54,7 @@ class AlgoPlan:
         default = getattr(get_learner_class(self.algo), "default_steps", None)
         if default is not None:
             return int(default)
-        from algorithms.base import RunConfig
+        from algorithms.run_config import RunConfig
 
         return int(RunConfig().steps)
 

@@ -12,8 +12,8 @@ from fake_envs import ContextBandit
 from algorithms.apex.actor import ActorWorker, NStepAccumulator, td_errors_numpy
 from algorithms.apex.config import ApexConfig
 from algorithms.apex.learner import ApexDQN
-from algorithms.base import RunConfig
 from algorithms.common.networks import NumpyMLP, numpy_weights
+from algorithms.run_config import RunConfig
 from navsim.env.batch import LearnerEnvInfo
 
 

@@ -17,7 +17,7 @@ import fake_envs  # noqa: E402
 
 from algorithms.apex.config import ApexConfig  # noqa: E402
 from algorithms.apex.learner import ApexDQN  # noqa: E402
-from algorithms.base import RunConfig  # noqa: E402
+from algorithms.run_config import RunConfig  # noqa: E402
 from algorithms.runner import resolve_config, train  # noqa: E402
 from navsim.env.batch import LearnerEnvInfo  # noqa: E402
 

@@ -610,8 +610,8 @@ def test_seed_too_large_for_an_integer_option_is_a_usage_error(tmp_path: Path, r
 @few(15)
 @given(dt=st.one_of(st.floats(allow_nan=False), st.sampled_from([0.0, 5e-324, MIN_DT_S, 10.0, 10.000001])))
 def test_dt_setting_at_the_edges_of_float(dt: float) -> None:
-    from algorithms.base import ConfigError
     from algorithms.run_config import resolve_config
+    from algorithms.settings import ConfigError
 
     try:
         resolved = resolve_config("q-learning", settings={"dt": repr(dt), "steps": "10"})

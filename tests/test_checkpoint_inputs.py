@@ -228,7 +228,7 @@ def test_real_actor_processes_that_cannot_start_end_with_a_named_error(make_env,
 
     from algorithms.apex.config import ApexConfig
     from algorithms.apex.learner import ActorFailedError, _ProcessActors
-    from algorithms.base import RunConfig
+    from algorithms.run_config import RunConfig
 
     config = dataclasses.replace(ApexConfig(), actor_processes=1, n_actors=1)
     weights = [(np.zeros((2, 2), np.float32), np.zeros(2, np.float32))]

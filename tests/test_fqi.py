@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from test_qlearning import GAMMA, GOAL, ChainSpec, chain_obs, make_chain_env, value_iteration
 
-from algorithms.base import ConfigError, RunConfig
 from algorithms.fqi import Config, FittedQIteration
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError
 
 
 class LookupTable:

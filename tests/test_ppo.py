@@ -12,8 +12,8 @@ import pytest
 import torch
 
 import algorithms.ppo as ppo_module
-from algorithms.base import RunConfig
 from algorithms.ppo import PPO, PPOConfig, clipped_surrogate, compute_gae, explained_variance, value_loss
+from algorithms.run_config import RunConfig
 from navsim.env.batch import LearnerEnvInfo
 
 N_ACTIONS = 5

@@ -102,8 +102,9 @@ import dataclasses  # noqa: E402
 
 import pytest  # noqa: E402
 
-from algorithms.base import ConfigError, RunConfig  # noqa: E402
 from algorithms.qlearning import EDGE_FIELDS, Config, TabularQLearning  # noqa: E402
+from algorithms.run_config import RunConfig  # noqa: E402
+from algorithms.settings import ConfigError  # noqa: E402
 
 CHAIN_EDGES = {name: () for name in EDGE_FIELDS} | {"edges_dist_to_path": (0.5, 1.5, 2.5, 3.5)}
 

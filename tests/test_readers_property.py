@@ -80,7 +80,7 @@ def _run_config() -> bytes:
 
 
 def _metrics() -> bytes:
-    from algorithms.trainer import BASE_COLUMNS
+    from algorithms.run_dir import BASE_COLUMNS
 
     out = io.StringIO()
     writer = csv.writer(out)

@@ -23,7 +23,7 @@ from click.testing import CliRunner
 from test_qlearning import GAMMA, GOAL, ChainSpec, chain_obs, make_chain_env
 
 from algorithms import checkpoints, runner
-from algorithms.base import ConfigError, Learner, RunConfig
+from algorithms.base import Learner
 from algorithms.checkpoints import CheckpointError
 from algorithms.common import checkpoint_codec as codec
 from algorithms.common.array_forest import ArrayForest
@@ -32,8 +32,9 @@ from algorithms.convert_checkpoint import main as convert_main
 from algorithms.fqi import Config as FQIConfig
 from algorithms.fqi import FittedQIteration, _Constant, model_from_state, model_state
 from algorithms.registry import build_learner
-from algorithms.run_config import ResolvedConfig
+from algorithms.run_config import ResolvedConfig, RunConfig
 from algorithms.runner import EnvFactory
+from algorithms.settings import ConfigError
 from cli.main import cli
 
 LEARNERS = ("apex-dqn", "autopilot", "fqi", "ppo", "q-learning")

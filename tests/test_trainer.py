@@ -3,13 +3,13 @@ keys, round-trips through :class:`TrainerState`, and the progress bar names the 
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from pathlib import Path
 
+from algorithms.run_dir import MetricsWriter
 from algorithms.runner import resolve_config
-from algorithms.trainer import Trainer, TrainerState
+from algorithms.trainer import Trainer
+from algorithms.trainer_state import TrainerState
 
 #: the driver entry of a version-2 checkpoint written before the trainer existed (a new run's keys)
 V2_KEYS = ["iteration", "env_steps", "wall_s", "episodes", "returns", "lengths", "last_eval"]
@@ -40,8 +40,7 @@ class _Bar:
 def test_progress_label_names_the_eval_scenario(tmp_path: Path) -> None:
     resolved = resolve_config("q-learning", settings={"eval_scenario": "E08"})
     trainer = Trainer(resolved, tmp_path, learner=None, factory=None, quiet=True)
-    trainer._metrics_file = io.StringIO()
-    trainer._writer = csv.DictWriter(trainer._metrics_file, fieldnames=trainer.columns, extrasaction="ignore")
+    trainer._metrics = MetricsWriter(tmp_path / "metrics.csv", trainer.columns)
     trainer._bar = _Bar()
     trainer.state.last_eval = 0.25
     trainer.record({"iteration": 1, "env_steps": 1000, "env_steps_per_s": 10.0, "reward_mean_100": 1.0})

@@ -17,8 +17,8 @@ import numpy as np
 from algorithms.apex.actor import ActorWorker
 from algorithms.apex.config import ApexConfig
 from algorithms.apex.learner import ApexDQN
-from algorithms.base import RunConfig
 from algorithms.common.networks import numpy_weights
+from algorithms.run_config import RunConfig
 from algorithms.runner import EnvFactory
 
 

@@ -25,10 +25,12 @@ import numpy as np
 from algorithms.apex.actor import ActorFailure, ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
 from algorithms.apex.fused import FusedDQNStep
-from algorithms.base import ConfigError, IterationResult, Learner, MakeEnv, RunConfig, check_sizes, vessel_slice_env
+from algorithms.base import IterationResult, Learner, MakeEnv, vessel_slice_env
 from algorithms.common.networks import hard_update, mlp, numpy_weights, set_torch_threads
 from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError, check_sizes
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from channels.errors import NavsimError
 from channels.limits import (

@@ -26,7 +26,8 @@ import numpy as np
 
 from algorithms.apex.actor import ActorMessage
 from algorithms.apex.config import REPLAY_EXTRA_COLUMNS, ApexConfig
-from algorithms.base import RunConfig, vessel_slice_env
+from algorithms.base import vessel_slice_env
+from algorithms.run_config import RunConfig
 from channels.errors import NavsimError
 
 SAMPLE_BATCHES_PER_CALL = 8  # prioritized batches fetched per replay RPC (amortises ~2-4 ms per call)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algorithms.base import ConfigError, check_sizes
+from algorithms.settings import ConfigError, check_sizes
 from channels.limits import MAX_BATCH_VESSELS, MAX_REPEATS
 from channels.model import WAYPOINT_SPACING_M
 from navsim.env.spec import DIVIDING_FACTORS, RUDDER_LEVELS

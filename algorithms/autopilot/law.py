@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from algorithms.autopilot.config import _SCALE, GAIN_NAMES, LEVELS, AutopilotConfig, Gains
-from algorithms.base import ConfigError
+from algorithms.settings import ConfigError
 from channels.geometry import wrap_angle
 from navsim.env.batch import LearnerEnvInfo
 from navsim.env.spec import AMIDSHIPS, OBS_DIM, T_TRANSITION_S

@@ -11,7 +11,9 @@ import numpy as np
 from algorithms.autopilot.config import GAIN_NAMES, AutopilotConfig, Gains, _validate
 from algorithms.autopilot.law import TrackKeepingController, paper_columns
 from algorithms.autopilot.search import CrossEntropySearch, GainSpace, transit_objective
-from algorithms.base import ConfigError, ContinuousPolicy, IterationResult, Learner, MakeEnv, RunConfig
+from algorithms.base import ContinuousPolicy, IterationResult, Learner, MakeEnv
+from algorithms.run_config import RunConfig
+from algorithms.settings import ConfigError
 from navsim.env.spec import AMIDSHIPS
 
 

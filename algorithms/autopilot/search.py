@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from algorithms.autopilot.config import GAIN_NAMES, AutopilotConfig, Gains
-from algorithms.base import ConfigError
+from algorithms.settings import ConfigError
 from navsim.env.spec import T_TRANSITION_S
 
 
