@@ -11,7 +11,8 @@ import numpy as np
 
 from algorithms.apex.actor import ActorFailure, ActorMessage, ActorWorker, actor_process_main, flatten_weights
 from algorithms.apex.config import ApexConfig
-from algorithms.base import MakeEnv, RunConfig, vessel_slice_env
+from algorithms.base import MakeEnv, vessel_slice_env
+from algorithms.run_config import RunConfig
 from channels.errors import NavsimError
 
 #: an actor process that ends this many times in a row without delivering an experience in between ends the run
