@@ -44,15 +44,11 @@ from algorithms.base import (
     ConfigError,
     IterationResult,
     Learner,
-    MakeEnv,
     RunConfig,
     check_sizes,
-    environment_state,
-    episode_seed,
-    start_environment,
 )
 from algorithms.common.array_forest import ArrayForest
-from algorithms.common.collect import step_batch
+from algorithms.common.tabular import BatchStepping, greedy
 from channels.limits import MAX_ENSEMBLE_TREES, MAX_REPEATS, MAX_STEPS_PER_ITERATION, MAX_WORKER_PROCESSES
 from navsim.env.spec import N_ACTIONS
 
@@ -91,13 +87,6 @@ class Config:
     warm_start: bool = True
     # worker threads of Extra-Trees fitting and prediction (the development machine has two cores)
     n_jobs: int = 2
-
-
-def greedy(q: np.ndarray) -> np.ndarray:
-    """Argmax over the last axis; ties (e.g. Q̂ ≡ 0 before the first fit) go to the action nearest midships."""
-    n_actions = q.shape[-1]
-    preference = np.argsort(np.abs(np.arange(n_actions) - (n_actions - 1) / 2), kind="stable")
-    return preference[np.argmax(q[..., preference], axis=-1)].astype(np.int64)
 
 
 class Dataset:
@@ -158,7 +147,7 @@ def _predict(model: Regressor, x: np.ndarray, n_jobs: int) -> np.ndarray:
     return total / len(trees)
 
 
-class FittedQIteration(Learner):
+class FittedQIteration(BatchStepping, Learner):
     """FQI: collect F with a random (then ε-greedy) behaviour, regress r + γ max Q̂ N times per round."""
 
     name: ClassVar[str] = "fqi"
@@ -198,12 +187,9 @@ class FittedQIteration(Learner):
         self.models: list[Regressor] | None = None  # one (input) or n_actions (per_action) fitted regressors
         self.data = Dataset(int(spec.obs_dim))
         self.rng = np.random.default_rng(self.seed)
-        self.env_steps = 0
+        self.init_batch()
         self.round = 0  # completed collection rounds (each ended by its regressions)
         self.history: list[dict[str, float]] = []  # one entry per regression
-        self.env: Any = None
-        self._saved_environment: dict[str, Any] | None = None  # a checkpoint's batch, restored by setup
-        self.obs: np.ndarray | None = None
 
     def _extra_trees(self, seed: int) -> Regressor:
         from sklearn.ensemble import ExtraTreesRegressor
@@ -300,38 +286,23 @@ class FittedQIteration(Learner):
         return {**stats, "regression_s": time.perf_counter() - t0}
 
     # ------------------------------------------------------------------ the driver's interface
-    def setup(self, make_env: MakeEnv) -> None:
-        self.env, self.obs = start_environment(make_env, self.run.n_vessels, episode_seed(self.seed, self.env_steps),
-                                               self._saved_environment)
-        self._saved_environment = None
-
     def run_iteration(self) -> IterationResult:
-        n_vessels = len(self.obs)
-        returns: list[float] = []
-        lengths: list[float] = []
         epsilon = self.epsilon()
-        for _ in range(math.ceil(self.run.steps_per_iteration / n_vessels)):
-            # CRUCIAL: a truncated episode bootstraps from the state reached (final_obs), not the next start
-            step = step_batch(self.env, self.obs, self.act(self.obs, explore=True))
-            self.data.add(step.obs, step.action, step.reward, step.reached_obs, step.terminated)
-            returns.extend(step.episode_returns)
-            lengths.extend(step.episode_lengths)
-            self.obs = step.next_obs
-            self.env_steps += n_vessels
+        got = self.collect(lambda s: self.data.add(s.obs, s.action, s.reward, s.reached_obs, s.terminated))
         diagnostics = {"epsilon": epsilon, "dataset_size": float(self.data.size), "fqi_round": float(self.round),
                        "q_delta_max": math.nan, "q_delta_mean": math.nan, "q_mean": math.nan,
                        "regression_s": math.nan}
         round_end = (self.round + 1) * self.config.round_steps
         if self.env_steps >= round_end or self.env_steps >= self.run.steps:
             diagnostics.update(self.regress())
-        return IterationResult(self.env_steps, returns, lengths, diagnostics)
+        return IterationResult(self.env_steps, got.returns, got.lengths, diagnostics)
 
     def state_dict(self) -> dict[str, Any]:
         """The fitted Q̂ as arrays (:func:`model_state`: no pickled objects), F's columns, counters, RNG."""
         return {"models": None if self.models is None else [model_state(m) for m in self.models],
                 "dataset": self.data.columns(), "env_steps": self.env_steps, "round": self.round,
                 "history": list(self.history), "rng": self.rng.bit_generator.state,
-                "environment": environment_state(self.env, self.obs)}
+                "environment": self.batch_state()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restored forests predict with :class:`ArrayForest`; later regressions fit new Extra-Trees."""
@@ -348,7 +319,7 @@ class FittedQIteration(Learner):
         self.round = int(state["round"])
         self.history = list(state["history"])
         self.rng.bit_generator.state = state["rng"]
-        self._saved_environment = state.get("environment")
+        self.restore_batch(state.get("environment"))
 
 
 class _Constant:

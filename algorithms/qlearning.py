@@ -33,19 +33,15 @@ from algorithms.base import (
     ConfigError,
     IterationResult,
     Learner,
-    MakeEnv,
     RunConfig,
-    environment_state,
-    episode_seed,
-    start_environment,
 )
-from algorithms.common.collect import step_batch
 from algorithms.common.schedules import (
     PAPER_EPSILON_DECAY_STEPS,
     PAPER_EPSILON_END,
     PAPER_EPSILON_START,
     linear_schedule,
 )
+from algorithms.common.tabular import BatchStepping, greedy
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from navsim.env.spec import N_ACTIONS
 
@@ -92,13 +88,6 @@ class Config:
     epsilon_start: float = PAPER_EPSILON_START
     epsilon_end: float = PAPER_EPSILON_END
     epsilon_decay_steps: int = PAPER_EPSILON_DECAY_STEPS
-
-
-def greedy(q: np.ndarray) -> np.ndarray:
-    """Argmax over the last axis; ties (e.g. an unvisited state) go to the action nearest midships (rudder 0)."""
-    n_actions = q.shape[-1]
-    preference = np.argsort(np.abs(np.arange(n_actions) - (n_actions - 1) / 2), kind="stable")
-    return preference[np.argmax(q[..., preference], axis=-1)].astype(np.int64)
 
 
 class Discretiser:
@@ -191,7 +180,7 @@ class QTable:
         self.states_visited = int((n.sum(axis=1) > 0).sum())
 
 
-class TabularQLearning(Learner):
+class TabularQLearning(BatchStepping, Learner):
     """Watkins Q-learning (Eq. 3) with ε-greedy collection on the batched environment."""
 
     name: ClassVar[str] = "q-learning"
@@ -231,10 +220,7 @@ class TabularQLearning(Learner):
         sparse = config.table == "sparse" or (config.table == "auto" and cells > config.dense_max_cells)
         self.table = QTable(self.discretise.n_states, self.n_actions, config.q_init, sparse)
         self.rng = np.random.default_rng(self.seed)
-        self.env_steps = 0
-        self.env: Any = None
-        self._saved_environment: dict[str, Any] | None = None  # a checkpoint's batch, restored by setup
-        self.obs: np.ndarray | None = None
+        self.init_batch()
 
     # ------------------------------------------------------------------ acting
     def epsilon(self) -> float:
@@ -282,37 +268,23 @@ class TabularQLearning(Learner):
         return float(np.abs(td).mean()), float(alpha_eff.mean())
 
     # ------------------------------------------------------------------ the driver's interface
-    def setup(self, make_env: MakeEnv) -> None:
-        self.env, self.obs = start_environment(make_env, self.run.n_vessels, episode_seed(self.seed, self.env_steps),
-                                               self._saved_environment)
-        self._saved_environment = None
-
     def run_iteration(self) -> IterationResult:
-        n_vessels = len(self.obs)
-        returns: list[float] = []
-        lengths: list[float] = []
+        got = self.collect(lambda s: self.update(s.obs, s.action, s.reward, s.reached_obs, s.terminated))
+        n_steps = len(got.results)
         td_sum = alpha_sum = 0.0
-        n_steps = math.ceil(self.run.steps_per_iteration / n_vessels)
-        for _ in range(n_steps):
-            # CRUCIAL: a truncated episode bootstraps from the state reached (final_obs), not the next start
-            step = step_batch(self.env, self.obs, self.act(self.obs, explore=True))
-            td, alpha = self.update(step.obs, step.action, step.reward, step.reached_obs, step.terminated)
+        for td, alpha in got.results:
             td_sum += td
             alpha_sum += alpha
-            returns.extend(step.episode_returns)
-            lengths.extend(step.episode_lengths)
-            self.obs = step.next_obs
-            self.env_steps += n_vessels
         diagnostics = {"epsilon": self.epsilon(), "td_abs_mean": td_sum / n_steps, "alpha_mean": alpha_sum / n_steps,
                        "states_visited": float(self.table.states_visited), "table_rows": float(self.table.n_rows)}
-        return IterationResult(self.env_steps, returns, lengths, diagnostics)
+        return IterationResult(self.env_steps, got.returns, got.lengths, diagnostics)
 
     def state_dict(self) -> dict[str, Any]:
         return {"table": self.table.state_dict(), "env_steps": self.env_steps, "rng": self.rng.bit_generator.state,
-                "environment": environment_state(self.env, self.obs)}
+                "environment": self.batch_state()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.table.load_state_dict(state["table"])
         self.env_steps = int(state["env_steps"])
         self.rng.bit_generator.state = state["rng"]
-        self._saved_environment = state.get("environment")
+        self.restore_batch(state.get("environment"))
