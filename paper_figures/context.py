@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from channels.errors import NavsimError
+from paper_figures.data_io import write_npz, write_table
 from paper_figures.figure_runs import RunData
 from paper_figures.profiles import Profile
 from paper_figures.style import algo_label
@@ -68,6 +70,22 @@ class FigureContext:
     def path(self, stem: str, suffix: str) -> Path:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         return self.out_dir / f"{stem}{suffix}"
+
+    def table_figure(self, key: str, stem: str, columns: Mapping, meta: dict, draw: Callable,
+                     *draw_args) -> FigureOutput:
+        """The end of a figure function: write ``columns`` to ``<stem>.csv``, draw ``<stem>.png`` from that file with
+        ``draw(data, png, *draw_args)``; the caption is ``meta["caption"]``."""
+        return self._drawn(key, stem, write_table(self.path(stem, ".csv"), columns, meta), meta, draw, draw_args)
+
+    def npz_figure(self, key: str, stem: str, arrays: Mapping, meta: dict, draw: Callable,
+                   *draw_args) -> FigureOutput:
+        """As :meth:`table_figure`, with the arrays written to ``<stem>.npz``."""
+        return self._drawn(key, stem, write_npz(self.path(stem, ".npz"), arrays, meta), meta, draw, draw_args)
+
+    def _drawn(self, key: str, stem: str, data: Path, meta: dict, draw: Callable, draw_args: tuple) -> FigureOutput:
+        png = self.path(stem, ".png")
+        draw(data, png, *draw_args)
+        return FigureOutput(key, png, data, meta["caption"])
 
     def training_caption(self, algos: list[str]) -> str:
         """What was trained: seeds and experiences per learner, scenarios and channel, the profile."""

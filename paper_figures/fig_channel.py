@@ -16,7 +16,7 @@ from channels.model import Channel
 from navsim.fields.grid import KNOT_MPS
 from paper_figures.channel_plot import SYNTHETIC_CURRENT_LABEL, current_arrow_points, plot_channel, scenario_overlays
 from paper_figures.context import FigureContext, FigureOutput
-from paper_figures.data_io import pack_ragged, read_npz, read_table, unpack_ragged, write_npz, write_table
+from paper_figures.data_io import pack_ragged, read_npz, read_table, unpack_ragged
 from paper_figures.fig_training import _wrap
 from paper_figures.style import figure_grid, save_figure
 
@@ -100,10 +100,7 @@ def fig05_partitions(ctx: FigureContext) -> FigureOutput:
                f"way-points). Around {bend_text} of {channel.title}; labels: next_seg_diff_angle at each way-point "
                f"(deg, + = starboard)")
     meta.update({"figure": stem, "caption": caption})
-    data = write_npz(ctx.path(stem, ".npz"), arrays, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig05(data, png)
-    return FigureOutput("fig05", png, data, caption)
+    return ctx.npz_figure("fig05", stem, arrays, meta, draw_fig05)
 
 
 def draw_fig05(data_path, png_path) -> None:
@@ -147,11 +144,8 @@ def fig06_reward_rot(ctx: FigureContext) -> FigureOutput:
         columns[f"reward_K{k:g}"] = np.array([reward_term(float(s), k) for s in scaled])
     caption = (f"Reward term R_rot = 1 / (1 + K |rate_of_turn / {factor:.6f} rad/s|) (paper Eq. 9, Fig. 6), computed "
                f"with navsim.env.spec.reward_term; K = 1 less punitive, K = {REWARD_K:g} adopted")
-    data = write_table(ctx.path(stem, ".csv"), columns, {"figure": stem, "caption": caption,
-                                                         "adopted_K": REWARD_K, "dividing_factor_rad_s": factor})
-    png = ctx.path(stem, ".png")
-    draw_fig06(data, png)
-    return FigureOutput("fig06", png, data, caption)
+    meta = {"figure": stem, "caption": caption, "adopted_K": REWARD_K, "dividing_factor_rad_s": factor}
+    return ctx.table_figure("fig06", stem, columns, meta, draw_fig06)
 
 
 def draw_fig06(data_path, png_path) -> None:
@@ -191,10 +185,7 @@ def fig09_channel(ctx: FigureContext) -> FigureOutput:
                f"{channel.length_m / 1000:.1f} km, minimum width {channel.min_width_m:.0f} m, minimum depth "
                f"{channel.min_depth_m:g} m, {channel.n_segments} path segments of {channel.waypoint_spacing_m:g} m")
     meta.update({"figure": stem, "caption": caption})
-    data = write_npz(ctx.path(stem, ".npz"), arrays, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig09(data, png)
-    return FigureOutput("fig09", png, data, caption)
+    return ctx.npz_figure("fig09", stem, arrays, meta, draw_fig09)
 
 
 def draw_fig09(data_path, png_path) -> None:
@@ -229,10 +220,7 @@ def fig11_currents(ctx: FigureContext) -> FigureOutput:
                f"them: {SYNTHETIC_CURRENT_LABEL} (the paper's come from a validated hydrodynamic model). "
                + "; ".join(f"{n}: {get_scenario(n).description}" for n in panels))
     meta.update({"figure": stem, "caption": caption, "scenarios": list(panels)})
-    data = write_npz(ctx.path(stem, ".npz"), arrays, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig11(data, png)
-    return FigureOutput("fig11", png, data, caption)
+    return ctx.npz_figure("fig11", stem, arrays, meta, draw_fig11)
 
 
 def draw_fig11(data_path, png_path) -> None:

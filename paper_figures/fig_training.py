@@ -16,7 +16,7 @@ import numpy as np
 
 from algorithms.trainer import ADOPTION_FRACTION
 from paper_figures.context import FigureContext, FigureOutput, MissingInputError
-from paper_figures.data_io import Table, read_table, write_table
+from paper_figures.data_io import Table, read_table
 from paper_figures.figure_runs import RunData
 from paper_figures.style import algo_colour, algo_label, figure_grid, save_figure
 
@@ -129,10 +129,8 @@ def _band_figure(ctx: FigureContext, key: str, stem: str, algos: list[str], colu
     x_max, note = comparison_budget(ctx, algos) if key in ("fig13", "fig14", "fig15") else (math.inf, "")
     caption = f"{title}. {ctx.training_caption(algos)}" + (f".{note}" if note else "")
     meta = {"figure": stem, "caption": caption, "ylabel": ylabel, "title": title, **(extra_meta or {})}
-    data = write_table(ctx.path(stem, ".csv"), _long_table(ctx, algos, column_of, x_max), meta)
-    png = ctx.path(stem, ".png")
-    (draw or draw_band_figure)(data, png, SIZES[key])
-    return FigureOutput(key, png, data, caption)
+    table = _long_table(ctx, algos, column_of, x_max)
+    return ctx.table_figure(key, stem, table, meta, draw or draw_band_figure, SIZES[key])
 
 
 def draw_band_figure(data_path, png_path, size: tuple[float, float]) -> None:
@@ -238,10 +236,7 @@ def fig24_learning_all(ctx: FigureContext) -> FigureOutput:
             columns[key] += values
     meta = {"figure": stem, "caption": caption, "ylabel_reward": "accumulated reward per episode (-)",
             "ylabel_episode_length": EPISODE_LENGTH_LABEL}
-    data = write_table(ctx.path(stem, ".csv"), columns, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig24(data, png)
-    return FigureOutput("fig24", png, data, caption)
+    return ctx.table_figure("fig24", stem, columns, meta, draw_fig24)
 
 
 def draw_fig24(data_path, png_path) -> None:
@@ -278,10 +273,7 @@ def fig26_autopilot_search(ctx: FigureContext) -> FigureOutput:
             columns[key] += agg[key].tolist()
     meta = {"figure": stem, "caption": caption, "eval_series": runs[0].eval_column,
             "eval_scenario": runs[0].eval_scenario}
-    data = write_table(ctx.path(stem, ".csv"), columns, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig26(data, png)
-    return FigureOutput("fig26", png, data, caption)
+    return ctx.table_figure("fig26", stem, columns, meta, draw_fig26)
 
 
 def draw_fig26(data_path, png_path) -> None:
@@ -329,10 +321,7 @@ def fig27_wall_time(ctx: FigureContext) -> FigureOutput:
     machine = f"{platform.node()}, {os.cpu_count()} CPU cores, {platform.processor() or platform.machine()}"
     caption = (f"Training wall time per learner (beyond the paper), evaluations included; machine: {machine}. "
                f"{ctx.training_caption(algos)}")
-    data = write_table(ctx.path(stem, ".csv"), columns, {"figure": stem, "caption": caption})
-    png = ctx.path(stem, ".png")
-    draw_fig27(data, png)
-    return FigureOutput("fig27", png, data, caption)
+    return ctx.table_figure("fig27", stem, columns, {"figure": stem, "caption": caption}, draw_fig27)
 
 
 def draw_fig27(data_path, png_path) -> None:

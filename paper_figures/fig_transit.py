@@ -14,7 +14,7 @@ import numpy as np
 
 from paper_figures.channel_plot import SYNTHETIC_CURRENT_LABEL, plot_channel
 from paper_figures.context import FigureContext, FigureOutput
-from paper_figures.data_io import read_npz, read_table, write_npz, write_table
+from paper_figures.data_io import read_npz, read_table
 from paper_figures.fig_channel import channel_arrays, channel_from_arrays, sample_current, saved_sampler
 from paper_figures.fig_training import _wrap
 from paper_figures.style import SHIP_COLOURS, figure_grid, save_figure
@@ -91,10 +91,7 @@ def _tracks_npz(ctx: FigureContext, key: str, stem: str, scenarios: tuple[str, .
               f"{_policy_caption(ctx)}"
     meta.update({"figure": stem, "caption": caption, "scenarios": list(scenarios), "labels": labels,
                  "with_fields": with_fields})
-    data = write_npz(ctx.path(stem, ".npz"), arrays, meta)
-    png = ctx.path(stem, ".png")
-    draw_tracks(data, png, SIZES[key])
-    return FigureOutput(key, png, data, caption)
+    return ctx.npz_figure(key, stem, arrays, meta, draw_tracks, SIZES[key])
 
 
 def draw_tracks(data_path, png_path, size: tuple[float, float]) -> None:
@@ -149,10 +146,7 @@ def fig17_margin_distance(ctx: FigureContext) -> FigureOutput:
     meta = {"figure": stem, "caption": caption, "beam_m": beam, "min_m": summary["min_margin_distance_m"],
             "min_at_t_s": summary["min_margin_at_t_s"], "paper_min_m": PAPER_MIN_DISTANCE_M,
             "outcome": _summary_text(summary)}
-    data = write_table(ctx.path(stem, ".csv"), cols, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig17(data, png)
-    return FigureOutput("fig17", png, data, caption)
+    return ctx.table_figure("fig17", stem, cols, meta, draw_fig17)
 
 
 def _acceptance_band(ax, beam: float) -> None:
@@ -202,10 +196,7 @@ def fig18_heading_cog(ctx: FigureContext) -> FigureOutput:
                f"heading, paper: < {PAPER_DRIFT_LIMIT_DEG:g} deg. {_policy_caption(ctx)}")
     meta = {"figure": stem, "caption": caption, "max_drift_deg": summary["max_drift_deg"],
             "paper_drift_limit_deg": PAPER_DRIFT_LIMIT_DEG, "outcome": _summary_text(summary)}
-    data = write_table(ctx.path(stem, ".csv"), cols, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig18(data, png)
-    return FigureOutput("fig18", png, data, caption)
+    return ctx.table_figure("fig18", stem, cols, meta, draw_fig18)
 
 
 def _unwrap_deg(values: np.ndarray) -> np.ndarray:
@@ -275,10 +266,7 @@ def fig19_rudder(ctx: FigureContext) -> FigureOutput:
     meta = {"figure": stem, "caption": caption, "window_start_s": start, "window_end_s": end,
             "changes_in_window": changes_window, "changes_per_min": summary["rudder_changes_per_min"],
             "mean_abs_rudder_deg": summary["mean_abs_rudder_deg"]}
-    data = write_table(ctx.path(stem, ".csv"), cols, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig19(data, png)
-    return FigureOutput("fig19", png, data, caption)
+    return ctx.table_figure("fig19", stem, cols, meta, draw_fig19)
 
 
 def draw_fig19(data_path, png_path) -> None:
@@ -315,10 +303,7 @@ def fig20_sog(ctx: FigureContext) -> FigureOutput:
     meta = {"figure": stem, "caption": caption, "min_mps": low, "max_mps": high,
             "paper_min_mps": PAPER_SOG_RANGE_MPS[0], "paper_max_mps": PAPER_SOG_RANGE_MPS[1],
             "outcome": _summary_text(summary)}
-    data = write_table(ctx.path(stem, ".csv"), cols, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig20(data, png)
-    return FigureOutput("fig20", png, data, caption)
+    return ctx.table_figure("fig20", stem, cols, meta, draw_fig20)
 
 
 def draw_fig20(data_path, png_path) -> None:
@@ -369,10 +354,7 @@ def fig23_margin_distance_unseen(ctx: FigureContext) -> FigureOutput:
                f"{_policy_caption(ctx)}")
     meta = {"figure": stem, "caption": caption, "beam_m": beam,
             **{f"outcome_{k}": v for k, v in outcome.items()}}
-    data = write_table(ctx.path(stem, ".csv"), columns, meta)
-    png = ctx.path(stem, ".png")
-    draw_fig23(data, png)
-    return FigureOutput("fig23", png, data, caption)
+    return ctx.table_figure("fig23", stem, columns, meta, draw_fig23)
 
 
 def draw_fig23(data_path, png_path) -> None:
