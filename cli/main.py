@@ -150,12 +150,18 @@ def bench_all_cmd(seconds, campaign_runs, main_job, vessel, as_json):
                    f"{j['completes_all_8']}")
 
 
+#: the options after ``--sizes`` of ``bench physics`` and ``bench env``
+_bench_rate_options = [
+    click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True),
+    click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement"),
+    click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file"),
+    click.option("--json", "as_json", is_flag=True),
+]
+
+
 @bench.command("physics")
 @click.option("--sizes", default="1,64,1024,16384,65536", show_default=True, help="comma-separated batch sizes")
-@click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
-@click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
-@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
-@click.option("--json", "as_json", is_flag=True)
+@_with_options(_bench_rate_options)
 @reports_errors
 def bench_physics_cmd(sizes, arch, min_time, vessel, as_json):
     """Transitions/s (10 s at dt = 2 s) of the Taichi kernel against the vectorised numpy reference."""
@@ -177,10 +183,7 @@ def bench_physics_cmd(sizes, arch, min_time, vessel, as_json):
 
 @bench.command("env")
 @click.option("--sizes", default="1,256,4096,16384", show_default=True, help="comma-separated batch sizes")
-@click.option("--arch", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True)
-@click.option("--min-time", type=float, default=1.0, show_default=True, help="seconds of timing per measurement")
-@click.option("--vessel", default="suezmax", show_default=True, help="built-in vessel name or vessel TOML file")
-@click.option("--json", "as_json", is_flag=True)
+@_with_options(_bench_rate_options)
 @reports_errors
 def bench_env_cmd(sizes, arch, min_time, vessel, as_json):
     """Environment transitions/s (observations, rewards, geometry, auto-reset) and single-env steps/s."""
