@@ -27,6 +27,7 @@ from __future__ import annotations
 import copy
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium
@@ -138,7 +139,38 @@ def check_render_mode(render_mode: str | None, modes: list[str]) -> str | None:
     return render_mode
 
 
-class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
+class RenderingFace:
+    """The ``rgb_array`` rendering of the Gymnasium faces (:class:`ChannelEnv`, the vector env): one renderer, made
+    on first use, released by :meth:`_close_renderer`."""
+
+    render_mode: str | None
+    _renderer: ChannelRenderer | None
+    _render_size: tuple[int, int]
+    _render_view_m: float
+    _check_open: Callable[[], None]
+
+    def _frames(self, channel: Any, vessel: Any, poses: Callable[[], np.ndarray],
+                focuses: range) -> list[np.ndarray] | None:
+        """One (H, W, 3) uint8 frame per vessel index of ``focuses`` (``poses()``: (N, 3) x, y, heading), or None
+        without a render mode."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        self._check_open()
+        if self._renderer is None:
+            w, h = self._render_size
+            self._renderer = ChannelRenderer(channel, vessel.loa_m, vessel.beam_m, width=int(w), height=int(h),
+                                             view_m=self._render_view_m)
+        states = poses()
+        return [self._renderer.render(states, focus=i) for i in focuses]
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class ChannelEnv(RenderingFace, gymnasium.Env[np.ndarray, np.int64]):
     """One vessel sailing a channel (paper Section III) as a Gymnasium environment.
 
     Args:
@@ -222,21 +254,12 @@ class ChannelEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame of the channel and the hull (``render_mode="rgb_array"``), else None."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        self._check_open()
-        if self._renderer is None:
-            w, h = self._render_size
-            self._renderer = ChannelRenderer(self.channel, self.vessel.loa_m, self.vessel.beam_m, width=int(w),
-                                             height=int(h), view_m=self._render_view_m)
-        return self._renderer.render(self._batch.sim.state_numpy()[:, :3], focus=0)
+        frames = self._frames(self.channel, self.vessel, lambda: self._batch.sim.state_numpy()[:, :3], range(1))
+        return None if frames is None else frames[0]
 
     def close(self) -> None:
         """Release the batch and the renderer (idempotent)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close_renderer()
         self._batches.clear()
         self._running = False
         self._closed = True

@@ -46,6 +46,7 @@ from gymnasium.vector.utils import batch_space
 from channels.scenarios import Scenario
 from navsim.env.batch import EPISODE_KEYS, NO_UKC_M, BatchChannelEnv
 from navsim.env.gym_env import (
+    RenderingFace,
     check_mode,
     check_render_mode,
     clip_obs,
@@ -180,7 +181,7 @@ class BatchCore:
         return self.batch.sim.state_numpy()[:, :3]
 
 
-class ChannelVectorEnv(gymnasium.vector.VectorEnv):
+class ChannelVectorEnv(RenderingFace, gymnasium.vector.VectorEnv):
     """N vessels of one Taichi batch as a Gymnasium 1.x vector environment (see the module docstring).
 
     Args:
@@ -308,22 +309,12 @@ class ChannelVectorEnv(gymnasium.vector.VectorEnv):
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One (H, W, 3) uint8 frame per vessel (following it; the other vessels in grey), or None."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        self._check_open()
-        if self._renderer is None:
-            w, h = self._render_size
-            self._renderer = ChannelRenderer(self._core.channel, self._core.vessel.loa_m, self._core.vessel.beam_m,
-                                             width=int(w), height=int(h), view_m=self._render_view_m)
-        poses = self._core.poses()
-        return tuple(self._renderer.render(poses, focus=i) for i in range(self.num_envs))
+        frames = self._frames(self._core.channel, self._core.vessel, self._core.poses, range(self.num_envs))
+        return None if frames is None else tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
         """Release the renderer; ``close()`` itself is idempotent (gymnasium's VectorEnv.close)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close_renderer()
 
     # ------------------------------------------------------------------ extras
     @property
