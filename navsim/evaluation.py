@@ -25,10 +25,10 @@ from channels.model import Channel
 from channels.scenarios import Scenario
 from navsim.env import kernels as K  # noqa: N812 (column constants)
 from navsim.env.batch import DEFAULT_RUDDER_CHANGE_DEG, NO_UKC_M, BatchChannelEnv
-from navsim.env.spec import AMIDSHIPS, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REASON_NAMES, T_TRANSITION_S
+from navsim.env.spec import AMIDSHIPS, DEFAULT_OBSERVATION, DEFAULT_RUDDER_SET, REASON_NAMES
 from navsim.files import atomic_path
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
-from navsim.timing import EVAL_DT_S
+from navsim.timing import CONTROL_INTERVAL_S, EVAL_DT_S
 from navsim.vessels import Vessel
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -128,7 +128,7 @@ def evaluate_policy(
     start_offsets: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     env: BatchChannelEnv | None = None,
     action_mode: str = "discrete",
-    action_interval_s: float = T_TRANSITION_S,
+    action_interval_s: float = CONTROL_INTERVAL_S,
     rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
     observation: str = DEFAULT_OBSERVATION,
     rudder_set: str = DEFAULT_RUDDER_SET,
@@ -224,7 +224,7 @@ def sail_full_channel(
 
 
 def summarize_transit(scenario: str, out: np.ndarray, series: np.ndarray,
-                      action_interval_s: float = T_TRANSITION_S) -> TransitSummary:
+                      action_interval_s: float = CONTROL_INTERVAL_S) -> TransitSummary:
     """The :class:`TransitSummary` of one vessel from its final episode row and its time series
     (``action_interval_s``: simulated seconds per environment step)."""
     duration = float(out[K.O_LENGTH]) * action_interval_s
@@ -254,7 +254,7 @@ def evaluation_env(channel: Channel | str | Sequence[Channel | str], scenarios: 
                    dt: float = EVAL_DT_S,
                    vessel: str | Vessel = "suezmax", record_every_s: float = 1.0, max_steps: int | None = None,
                    record: bool = True, seed: int = 0, action_mode: str = "discrete",
-                   action_interval_s: float = T_TRANSITION_S,
+                   action_interval_s: float = CONTROL_INTERVAL_S,
                    rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
                    observation: str = DEFAULT_OBSERVATION,
                    rudder_set: str = DEFAULT_RUDDER_SET, physics: PhysicsTerms = RESTRICTED_TERMS,

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from algorithms.trainer import ADOPTION_FRACTION
 from paper_figures.context import FigureContext, MissingInputError
-from paper_figures.fig_training import ADOPTION_FRACTION
 from paper_figures.fig_transit import PAPER_DRIFT_LIMIT_DEG, PAPER_MIN_DISTANCE_M, PAPER_SOG_RANGE_MPS
 from paper_figures.seed_stats import (
     AGREES,

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from algorithms.trainer import ADOPTION_FRACTION
 from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput
-from paper_figures.fig_training import ADOPTION_FRACTION
 from paper_figures.results import MISSING, compute_claims, eval_column, final_reward
 from paper_figures.seed_stats import DIFFERS, INCONCLUSIVE, first_time, fmt_median_ci, median_ci
 from paper_figures.style import algo_label

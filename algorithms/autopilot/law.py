@@ -10,7 +10,8 @@ from algorithms.autopilot.config import _SCALE, GAIN_NAMES, LEVELS, AutopilotCon
 from algorithms.base import ConfigError
 from channels.geometry import wrap_angle
 from navsim.env.batch import LearnerEnvInfo
-from navsim.env.spec import AMIDSHIPS, OBS_DIM, T_TRANSITION_S
+from navsim.env.spec import AMIDSHIPS, OBS_DIM
+from navsim.timing import CONTROL_INTERVAL_S
 
 
 # ------------------------------------------------------------------ the control law (vectorised)
@@ -114,7 +115,7 @@ class TrackKeepingController:
 
     def discrete_action(self, observations: np.ndarray) -> np.ndarray:
         """Action indices into RUDDER_LEVELS (each held for the 10 s control interval)."""
-        delta = self.rudder_command(observations, T_TRANSITION_S)
+        delta = self.rudder_command(observations, CONTROL_INTERVAL_S)
         self.previous = nearest_level(delta / self.max_rudder_rad, self.previous, self.config.hysteresis)
         return self.previous.copy()
 

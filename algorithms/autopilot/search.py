@@ -8,7 +8,7 @@ import numpy as np
 
 from algorithms.autopilot.config import GAIN_NAMES, AutopilotConfig, Gains
 from algorithms.base import ConfigError
-from navsim.env.spec import T_TRANSITION_S
+from navsim.timing import CONTROL_INTERVAL_S
 
 
 # ------------------------------------------------------------------ the gains search
@@ -95,7 +95,7 @@ def transit_objective(config: AutopilotConfig, fraction: np.ndarray, min_margin_
                       rudder_changes: np.ndarray, length_steps: np.ndarray) -> np.ndarray:
     """Per-episode score: fraction reached - margin shortfall penalty - rudder-changes-per-minute penalty."""
     shortfall = np.clip(1.0 - np.asarray(min_margin_m) / config.margin_target_m, 0.0, 1.0)
-    per_min = np.asarray(rudder_changes) / np.maximum(np.asarray(length_steps) * T_TRANSITION_S / 60.0, 1e-9)
+    per_min = np.asarray(rudder_changes) / np.maximum(np.asarray(length_steps) * CONTROL_INTERVAL_S / 60.0, 1e-9)
     return np.asarray(fraction) - config.margin_weight * shortfall - config.rudder_change_weight * per_min
 
 

@@ -21,8 +21,9 @@ from channels.campaign import CampaignFileError, CampaignSpec, Condition
 from channels.limits import MAX_CAMPAIGN_ENVELOPE_CELLS
 from channels.model import Channel
 from channels.scenarios import Scenario
-from navsim.env.spec import APPROACH_SPEED_MPS, T_TRANSITION_S
+from navsim.env.spec import APPROACH_SPEED_MPS
 from navsim.fields.grid import KNOT_MPS
+from navsim.timing import CONTROL_INTERVAL_S
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,10 @@ class RunPlan:
 
 def reaction_delay_steps(spec: CampaignSpec) -> int:
     """The largest reaction delay in control steps; the delay must be a whole number of 10 s steps."""
-    steps = spec.randomisation.max_reaction_delay_s / T_TRANSITION_S
+    steps = spec.randomisation.max_reaction_delay_s / CONTROL_INTERVAL_S
     if abs(steps - round(steps)) > 1e-9:
         raise CampaignFileError(f"{spec.source or 'campaign'}: randomisation.max_reaction_delay_s: must be a "
-                                f"multiple of the {T_TRANSITION_S:g} s control interval, got "
+                                f"multiple of the {CONTROL_INTERVAL_S:g} s control interval, got "
                                 f"{spec.randomisation.max_reaction_delay_s!r}")
     return int(round(steps))
 

@@ -25,13 +25,13 @@ from navsim.campaign.plan import RunPlan, condition_scenario, plan_runs
 from navsim.campaign.policy import DelayedPolicy
 from navsim.campaign.statistics import _ChunkOutput, _statistics
 from navsim.env.batch import BatchChannelEnv
-from navsim.env.spec import T_TRANSITION_S
 from navsim.evaluation import Policy, sail_full_channel, summarize_transit
 from navsim.fields.grid import KNOT_MPS, FieldGrid, FieldSet
 from navsim.fields.scenario import ScenarioFields
 from navsim.fields.tidal import uniform_wind
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.physics.simulator import BatchSimulator
+from navsim.timing import CONTROL_INTERVAL_S
 from navsim.vessels import Vessel
 
 #: Records per control step: every second (the evaluation runner's rate).
@@ -97,7 +97,7 @@ def build_campaign_env(spec: CampaignSpec, channel: Channel, vessel: Vessel,
     fields = ScenarioFields(FieldSet(grids), tuple(run_scenarios.values()), ids)
     old = env.sim
     env.sim = BatchSimulator(env.n, env.vessel, depth_m=env.channel.min_depth_m, fields=fields.fields,
-                             dt=spec.dt_s, control_interval_s=T_TRANSITION_S, precision=old.precision,
+                             dt=spec.dt_s, control_interval_s=CONTROL_INTERVAL_S, precision=old.precision,
                              terms=old.terms, bathymetry=old.bathymetry if old.terms.depth_field else None)
     env.sim.set_depth_ids(env.vessel_channels)
     del old

@@ -21,8 +21,8 @@ from channels.campaign import CampaignSpec
 from navsim.campaign.frame import StationFrame, hull_corner_offsets
 from navsim.campaign.plan import RunPlan
 from navsim.campaign.policy import AMIDSHIPS
-from navsim.env.spec import T_TRANSITION_S
 from navsim.evaluation import REACHED_END_REASONS, SERIES_COLUMNS, TransitSummary
+from navsim.timing import CONTROL_INTERVAL_S
 from navsim.vessels import Vessel
 
 #: Column index of each recorded series column, by name.
@@ -133,7 +133,7 @@ def _statistics(spec: CampaignSpec, frame: StationFrame, bins: np.ndarray, vesse
             "wind_speed_kn": cond.wind_speed_kn, "wind_from_deg": cond.wind_from_deg, "run": plan.run,
             "seed": spec.seed, "lateral_offset_m": plan.lateral_offset_m,
             "heading_offset_deg": plan.heading_offset_deg, "speed_offset_kn": plan.speed_offset_kn,
-            "run_wind_from_deg": plan.wind_from_deg, "reaction_delay_s": plan.delay_steps * T_TRANSITION_S,
+            "run_wind_from_deg": plan.wind_from_deg, "reaction_delay_s": plan.delay_steps * CONTROL_INTERVAL_S,
             "reached_end": reached, "collided": s.collided, "reason": s.reason,
             "fraction_reached": s.fraction_reached, "duration_s": s.duration_s,
             "min_margin_distance_m": s.min_margin_distance_m, "min_margin_side": side,

@@ -49,7 +49,6 @@ from navsim.env.spec import (
     REWARD_K,
     SAFE_DISTANCE_BEAMS,
     SEGMENTS_PER_EPISODE,
-    T_TRANSITION_S,
     observation_names,
     rudder_set_levels,
 )
@@ -62,7 +61,7 @@ from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.physics.kernels import NO_UKC
 from navsim.physics.simulator import BatchSimulator, substeps_for
 from navsim.runtime import PreparedLaunch, serial_launch
-from navsim.timing import TRAIN_DT_S
+from navsim.timing import CONTROL_INTERVAL_S, TRAIN_DT_S
 from navsim.vessels import Vessel, load_vessel
 
 #: continuous action mode: a command moving the commanded rudder angle by at least this much (deg) counts as
@@ -78,7 +77,7 @@ class LearnerEnvInfo:
     obs_dim: int = OBS_DIM
     n_actions: int = N_ACTIONS
     obs_names: tuple[str, ...] = OBS_NAMES
-    control_interval_s: float = T_TRANSITION_S
+    control_interval_s: float = CONTROL_INTERVAL_S
     #: the vessel's maximum rudder angle, rad (the rudder levels are fractions of it; paper III-C: 35 deg)
     max_rudder_angle_rad: float = field(default_factory=lambda: load_vessel().max_angle_rad)
     #: the observation set's name (:data:`navsim.env.spec.OBSERVATION_SETS`)
@@ -170,7 +169,7 @@ class BatchChannelEnv:
         arch: str | None = None,
         seed: int = 0,
         action_mode: str = "discrete",
-        action_interval_s: float = T_TRANSITION_S,
+        action_interval_s: float = CONTROL_INTERVAL_S,
         rudder_change_deg: float = DEFAULT_RUDDER_CHANGE_DEG,
         vessel_channels: Sequence[int] | np.ndarray | None = None,
         observation: str = DEFAULT_OBSERVATION,
@@ -239,7 +238,7 @@ class BatchChannelEnv:
             cur, wind = self.scenario_fields.ids_for(names, self.vessel_channels)
         self.sim.set_field_ids(cur, wind)
         self.checks_per_action = checks_per_action
-        per_action = T_TRANSITION_S / self.action_interval_s  # default limits are in 10 s actions
+        per_action = CONTROL_INTERVAL_S / self.action_interval_s  # default limits are in 10 s actions
         n_seg = self.geometry.n_segments
         min_seg = int(self.packed_geometry.n_segments.min())
         if mode == "segment":

@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 
 from navsim.errors import SimulationInputError
-from navsim.timing import CONTROL_INTERVAL_S
 
 OBS_NAMES = (
     "dist_to_path", "cog_error", "rate_of_turn", "lat_wind_vel", "lat_curr_vel", "dist_to_waypoint",
@@ -82,8 +81,6 @@ def observation_names(observation: str) -> tuple[str, ...]:
 #: Rudder levels of paper III-C as a fraction of the maximum angle (35 deg): -50, -20, 0, +20, +50 %.
 RUDDER_LEVELS = (-0.5, -0.2, 0.0, 0.2, 0.5)
 N_ACTIONS = len(RUDDER_LEVELS)
-#: T_transition = 10 s (paper III-C): defined once, as the simulator's control interval
-T_TRANSITION_S = CONTROL_INTERVAL_S
 #: Index of the amidships (0 %) rudder level
 AMIDSHIPS = RUDDER_LEVELS.index(0.0)
 #: The hard-over rudder set (not in the paper; pilots use hard-over in tight bends): the paper's five levels, then
