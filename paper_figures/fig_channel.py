@@ -46,6 +46,12 @@ def channel_from_arrays(arrays: dict[str, np.ndarray], meta: dict) -> Channel:
                    min_depth_m=float(meta["min_depth_m"]), waypoint_spacing_m=float(meta["waypoint_spacing_m"]))
 
 
+def read_channel_npz(path) -> tuple[dict[str, np.ndarray], dict, Channel]:
+    """A channel figure's NPZ: its arrays, its metadata and the channel rebuilt from them."""
+    arrays, meta = read_npz(path)
+    return arrays, meta, channel_from_arrays(arrays, meta)
+
+
 def saved_sampler(points_x: np.ndarray, points_y: np.ndarray, east: np.ndarray, north: np.ndarray):
     """A current sampler that returns the saved vectors at the saved points (and fails for any other)."""
     table = {(round(float(x), 3), round(float(y), 3)): (float(u), float(v))
@@ -104,8 +110,7 @@ def fig05_partitions(ctx: FigureContext) -> FigureOutput:
 
 
 def draw_fig05(data_path, png_path) -> None:
-    arrays, meta = read_npz(data_path)
-    channel = channel_from_arrays(arrays, meta)
+    arrays, meta, channel = read_channel_npz(data_path)
     fig, ax = figure_grid(*SIZES["fig05"])
     plot_channel(ax, channel)
     for k, outline in enumerate(unpack_ragged(arrays["partition_points"], arrays["partition_offsets"])):
@@ -189,8 +194,7 @@ def fig09_channel(ctx: FigureContext) -> FigureOutput:
 
 
 def draw_fig09(data_path, png_path) -> None:
-    arrays, meta = read_npz(data_path)
-    channel = channel_from_arrays(arrays, meta)
+    arrays, meta, channel = read_channel_npz(data_path)
     fig, ax = figure_grid(*SIZES["fig09"])
     plot_channel(ax, channel)
     for x0, y0, x1, y1, heading, length in arrays["legs"]:
@@ -226,8 +230,7 @@ def fig11_currents(ctx: FigureContext) -> FigureOutput:
 def draw_fig11(data_path, png_path) -> None:
     from channels.scenarios import get_scenario
 
-    arrays, meta = read_npz(data_path)
-    channel = channel_from_arrays(arrays, meta)
+    arrays, meta, channel = read_channel_npz(data_path)
     fig, axes = figure_grid(*SIZES["fig11"], nrows=2)
     for k, (ax, name) in enumerate(zip(axes, meta["scenarios"], strict=True)):
         sampler = saved_sampler(arrays[f"p{k}_current_x"], arrays[f"p{k}_current_y"], arrays[f"p{k}_current_east"],

@@ -14,8 +14,8 @@ import numpy as np
 
 from paper_figures.channel_plot import SYNTHETIC_CURRENT_LABEL, plot_channel
 from paper_figures.context import FigureContext, FigureOutput
-from paper_figures.data_io import read_npz, read_table
-from paper_figures.fig_channel import channel_arrays, channel_from_arrays, sample_current, saved_sampler
+from paper_figures.data_io import read_table
+from paper_figures.fig_channel import channel_arrays, read_channel_npz, sample_current, saved_sampler
 from paper_figures.fig_training import _wrap
 from paper_figures.style import SHIP_COLOURS, figure_grid, save_figure
 from paper_figures.transits import succeeded
@@ -98,8 +98,7 @@ def draw_tracks(data_path, png_path, size: tuple[float, float]) -> None:
     """Channel, tracks and hull outlines (one colour per scenario); current vectors and wind when saved."""
     from channels.scenarios import get_scenario
 
-    arrays, meta = read_npz(data_path)
-    channel = channel_from_arrays(arrays, meta)
+    arrays, meta, channel = read_channel_npz(data_path)
     fig, ax = figure_grid(*size)
     if meta["with_fields"]:
         sampler = saved_sampler(arrays["current_x"], arrays["current_y"], arrays["current_east"],
