@@ -103,3 +103,13 @@ def test_finder_reports_a_circle_lazy_or_not_and_spares_a_package_and_its_submod
 def test_no_import_circle_between_modules() -> None:
     circles = find_circles(import_graph(ROOT))
     assert not circles, "import circles (untie each with one move):\n" + "\n".join(circles)
+
+
+#: the longest a module of the packages may be (issue 28: a module past it does more than one job)
+MAX_MODULE_LINES = 400
+
+
+def test_no_module_is_over_400_lines() -> None:
+    long = {str(p.relative_to(ROOT)): n for top in TOPS for p in sorted((ROOT / top).rglob("*.py"))
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split them along a seam): {long}"
