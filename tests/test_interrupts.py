@@ -456,8 +456,10 @@ def test_campaign_killed_at_random_moments_completes_with_the_same_outputs(tmp_p
 
 
 def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_path):
-    args = lambda name: ["figures", "--profile", "quick", "--runs", str(tmp_path / name / "runs"),  # noqa: E731
-                         "--out", str(tmp_path / name / "figures")]
+    # fig16 (the evaluated transits of Ape-X DQN seed 0) and fig26 (the autopilot's run): 2 of the quick profile's
+    # 8 runs, of two learners, then the evaluation and the drawing, so a kill can land in each stage
+    args = lambda name: ["figures", "--profile", "quick", "--only", "fig16,fig26",  # noqa: E731
+                         "--runs", str(tmp_path / name / "runs"), "--out", str(tmp_path / name / "figures")]
     t0 = time.monotonic()
     ok = _navsim(*args("reference"))
     _, err = ok.communicate(timeout=900)
@@ -474,6 +476,8 @@ def test_figures_killed_at_random_moments_completes_with_the_same_outputs(tmp_pa
     ref_files = _data_files(tmp_path / "reference" / "figures")
     got_files = _data_files(tmp_path / "killed" / "figures")
     assert set(ref_files) == set(got_files)
+    assert {Path(name).stem.split("_")[0] for name in ref_files} >= {"fig16", "fig26", "evaluation"}
+    assert sorted(p.name for p in (tmp_path / "reference" / "runs").iterdir()) == ["apex-dqn-s0", "autopilot-s0"]
     def same(path: Path, other: Path) -> bool:
         if "wall_time" in path.name:  # fig27 plots training wall time
             return True
