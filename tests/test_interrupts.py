@@ -441,8 +441,10 @@ def test_campaign_killed_at_random_moments_completes_with_the_same_outputs(tmp_p
     assert ok.returncode == 0, err
     duration = time.monotonic() - t0
     rng = random.Random(20261215)
+    # within the first half of the reference's duration: the reference may have compiled kernels the killed runs
+    # find cached, so a later kill can come after a killed run has already finished (1 hit of 3, seen under load)
     hits = _kill_at_random_moments(_campaign_args(autopilot_run, grid, killed),
-                                   [rng.uniform(0.2, 1.0) * duration for _ in range(3)])
+                                   [rng.uniform(0.1, 0.5) * duration for _ in range(3)])
     assert hits >= 2
     final = _navsim(*_campaign_args(autopilot_run, grid, killed))
     _, err = final.communicate(timeout=600)
