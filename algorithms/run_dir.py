@@ -22,7 +22,7 @@ import numpy as np
 from algorithms.periodic_eval import SELECT_COLUMN
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, RunConfig, RunDirectoryError, is_vessel_file
 from channels.files import read_bytes, read_text, read_toml
-from navsim.files import atomic_path, atomic_write_text, write_failed
+from navsim.files import atomic_path, atomic_write_text
 from navsim.output_dirs import (
     Layout,
     clear_own_files,
@@ -89,10 +89,6 @@ def prepare_run_dir(out: Path, *, force: bool) -> list[Path]:
     out = Path(out)
     state = check_run_dir(out, force=force)
     kept = clear_own_files(out, RUN_LAYOUT) if state in ("own", "legacy") else []
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise write_failed(out, exc, "cannot create the run directory") from None
     write_marker(out, RUN_LAYOUT)
     return kept
 

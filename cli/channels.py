@@ -178,7 +178,7 @@ def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_
     """Write COUNT random channel files (2-6 legs, 10-90 deg bends, 3-15 ship lengths radius, 3.5-6 beams wide,
     synthetic tide), each valid for `navsim channels check`; navigable ones only unless told otherwise."""
     from channels.generate import GeneratorSettings, check_request, generate_channels
-    from navsim.files import atomic_write_text, write_failed
+    from navsim.files import atomic_write_text
     from navsim.maneuvers import steady_turning_radius_m
     from navsim.output_dirs import write_marker
     from navsim.vessels import load_vessel
@@ -190,10 +190,6 @@ def generate_command(seed: int, count: int, out_dir: Path, vessel: str, include_
     settings = GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=radius)
     made, rejected = generate_channels(seed, count, settings, navigable_only=not include_unnavigable)
     check_generated_dir(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise write_failed(out_dir, exc, "cannot create the directory") from None
     write_marker(out_dir, _generated_layout())
     for channel in made:
         load_channel_text_check(channel.toml, channel.name)

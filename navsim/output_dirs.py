@@ -97,7 +97,12 @@ def read_marker(directory: str | os.PathLike[str]) -> dict[str, Any] | None:
 
 
 def write_marker(directory: str | os.PathLike[str], layout: Layout) -> Path:
-    """Write ``directory``'s marker naming ``layout.kind`` (kept when it already says so)."""
+    """Create ``directory`` if needed (a named error when it cannot be) and write its marker naming
+    ``layout.kind`` (kept when it already says so)."""
+    try:
+        Path(directory).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(directory, exc, f"cannot create the {layout.kind}") from None
     marker = read_marker(directory)
     path = Path(directory) / MARKER_NAME
     if marker is not None and marker["kind"] == layout.kind:

@@ -31,12 +31,7 @@ from algorithms.checkpoints import check_finite_weights, load_fitting
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
 from channels.errors import NavsimError
 from channels.files import describe, read_bytes, read_toml
-from navsim.files import (
-    atomic_write_bytes,
-    atomic_write_text,
-    check_not_input,
-    write_failed,
-)
+from navsim.files import atomic_write_bytes, atomic_write_text, check_not_input
 from navsim.output_dirs import (
     Layout,
     clear_own_files,
@@ -171,10 +166,6 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
     buffer = io.BytesIO()  # saved in memory first: a file's own name would enter its bytes (its archive name)
     torch.save({"format": WEIGHTS_FORMAT, "version": WEIGHTS_VERSION, "algo": resolved.algo, "policy": state}, buffer)
     kept = clear_own_files(out, PILOT_LAYOUT) if state_of_out in ("own", "legacy") else []
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise write_failed(out, exc, "cannot create the pilot folder") from None
     write_marker(out, PILOT_LAYOUT)
     atomic_write_bytes(out / WEIGHTS_FILE, buffer.getvalue())
     atomic_write_bytes(out / CONFIG_FILE, config)

@@ -37,7 +37,6 @@ from navsim.files import (
     MARKER_NAME,
     atomic_path,
     atomic_write_text,
-    write_failed,
 )
 from navsim.output_dirs import (
     Layout,
@@ -150,10 +149,6 @@ def _open_manifest(out: Path, key: str, spec: CampaignSpec, channel: Channel, po
                                 f"({found}); move those away or use another --out")
     if force:
         _remove_outputs(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise write_failed(out, exc, "cannot create the campaign directory") from None
     write_marker(out, CAMPAIGN_LAYOUT)
     manifest = {"version": MANIFEST_VERSION, "key": key, "campaign": spec.to_dict(), "source": spec.source,
                 "channel": channel.name, "vessel": vessel_entry(spec.vessel), "policy": policy_id, "chunks": {}}
