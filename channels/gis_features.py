@@ -41,6 +41,13 @@ class LineFeature:
         return f"feature {self.index} ({self.geometry_type}{role})"
 
 
+
+def _check_feature_count(path: Path, count: int) -> None:
+    """A named error for a file of more features than MAX_LINE_POINTS (each has at least one point)."""
+    if count > MAX_LINE_POINTS:
+        raise ChannelFileError(f"{path}: {count:,} features, above the limit of {MAX_LINE_POINTS:,} points in one file "
+                               "(MAX_LINE_POINTS)")
+
 def read_features(path: str | os.PathLike[str]) -> tuple[list[LineFeature], dict[str, Any]]:
     """The features of a GIS file (lon/lat) and its collection-level properties (GeoJSON only, else ``{}``)."""
     path = Path(path)
@@ -79,9 +86,7 @@ def _read_geojson(path: Path) -> tuple[list[LineFeature], dict[str, Any]]:
     features = document.get("features")
     if not isinstance(features, list):
         raise ChannelFileError(f"{path}: features: must be a list of GeoJSON Features, got {describe(features)}")
-    if len(features) > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: {len(features):,} features, above the limit of {MAX_LINE_POINTS:,} points "
-                               "in one file (MAX_LINE_POINTS)")
+    _check_feature_count(path, len(features))
     out = []
     total = 0
     for k, feature in enumerate(features):
@@ -189,9 +194,7 @@ def _read_ogr(path: Path) -> list[LineFeature]:
                                ) from None
     to_lonlat = transformer(layer_crs, "EPSG:4326", str(path), "the layer's CRS", str(meta["crs"]))
     names = list(meta.get("fields", []))
-    if len(wkb) > MAX_LINE_POINTS:
-        raise ChannelFileError(f"{path}: {len(wkb):,} features, above the limit of {MAX_LINE_POINTS:,} points in "
-                               "one file (MAX_LINE_POINTS)")
+    _check_feature_count(path, len(wkb))
     out = []
     total = 0
     for k, blob in enumerate(wkb):
