@@ -143,3 +143,35 @@ def test_the_depth_meta_says_which_fields_have_no_dry_node():
     sets = FieldSet([_grid(_pier_and_island).grids[0], small, _grid(lambda x: np.full_like(x, 19.0)).grids[0]])
     meta = depth_field_meta(sets)
     assert list(meta[:, DM_ALL_WET]) == [0.0, 1.0, 1.0] and meta[0, DM_INV_DX] == 0.1
+
+
+def test_one_launch_over_several_control_intervals_retakes_the_sections_as_the_reference():
+    """The bank geometry and the squat section are held over a control interval (reference.section_hold_steps):
+    an advance of 25 s in one launch (13 steps of 1.92 s) takes them at steps 0, 5 and 10, in the kernel as in the
+    float64 reference; a ship heading for the pier feels the change."""
+    from navsim.physics.reference import rk4_step, section_hold_steps, sections
+    from navsim.physics.simulator import substeps_for
+
+    bathy = _grid(_pier_and_island)
+    n_steps, h = substeps_for(25.0, 2.0, control_interval_s=float("inf"))
+    assert (n_steps, section_hold_steps(h)) == (13, 5)
+    sim = BatchSimulator(2, "suezmax", precision="float64", bathymetry=bathy, dt=2.0)
+    s0 = np.zeros((2, 7))
+    s0[:, 0], s0[:, 2], s0[:, 3] = [0.0, -60.0], [0.3, -0.3], 4.0  # heading for the pier, for the island
+    sim.set_state(s0)
+    sim.set_rudder_levels(np.zeros(2))
+    sim.advance(25.0)
+    cmd = sim.command_numpy()
+    calm = FieldSet([FieldGrid.uniform(0.0, 0.0, name="calm")])
+    ref = advance(s0, cmd[:, 0], cmd[:, 1], sim.params_f64, calm, np.zeros(2, int), np.zeros(2, int), h, n_steps,
+                  terms=RESTRICTED_TERMS, bathymetry=bathy)
+    got = sim.state_numpy()
+    assert np.abs(got[:, :2] - ref[:, :2]).max() < 5e-6 and np.abs(got[:, 2:6] - ref[:, 2:6]).max() < 1e-7
+    ids = np.zeros(2, int)
+    depth_at = depth_sampler(bathy, None, 2, T)
+    held = sections(s0, sim.params_f64, calm, ids, n_steps * h, RESTRICTED_TERMS, depth_at)  # one 25 s hold instead
+    once = s0.copy()
+    for _ in range(n_steps):
+        once = rk4_step(once, cmd[:, 0], cmd[:, 1], sim.params_f64, calm, ids, ids, h, terms=RESTRICTED_TERMS,
+                        bathymetry=bathy, held=held)
+    assert np.abs(once[:, 4:6] - ref[:, 4:6]).max() > 1e3 * np.abs(got[:, 4:6] - ref[:, 4:6]).max()

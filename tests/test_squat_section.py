@@ -187,7 +187,6 @@ def test_the_section_is_vectorised_and_land_ends_a_side():
 def test_kernel_records_the_section_type_and_blockage_as_the_reference_computes_them():
     from navsim.fields.grid import FieldGrid, FieldSet
     from navsim.physics import reference
-    from navsim.physics.confined import RESTRICTED_TERMS
     from navsim.physics.kernels import D_BLOCKAGE, D_SECTION, D_SINK_BOW, D_SINK_STERN
     from navsim.physics.simulator import BatchSimulator
 
@@ -207,12 +206,8 @@ def test_kernel_records_the_section_type_and_blockage_as_the_reference_computes_
     sim.step(1)
     diag = sim.diagnostics_numpy()
     assert list(diag[:, D_SECTION]) == [SQ.SECTION_TRENCH, SQ.SECTION_CANAL, SQ.SECTION_UNRESTRICTED]
-    cmd = sim.command_numpy()
-    fields = FieldSet([FieldGrid.uniform(0.0, 0.0, name="calm")])
-    before = reference.advance(s0, cmd[:, 0], cmd[:, 1], sim.params_f64, fields, np.zeros(3, int), np.zeros(3, int),
-                               sim.h, sim.n_substeps - 1, terms=RESTRICTED_TERMS, bathymetry=bathy)
-    depth_at = reference.depth_sampler(bathy, None, 3, SUEZMAX.draft_m)
-    sec = reference.squat_section(reference.midpoint_pose(before, sim.h), sim.params_f64, depth_at)
+    depth_at = reference.depth_sampler(bathy, None, 3, SUEZMAX.draft_m)  # held over the control interval
+    sec = reference.squat_section(reference.midpoint_pose(s0, sim.n_substeps * sim.h), sim.params_f64, depth_at)
     assert diag[:, D_BLOCKAGE] == pytest.approx(sec.blockage, rel=1e-9)
     assert diag[1, D_SINK_BOW] > diag[0, D_SINK_BOW] > diag[2, D_SINK_BOW] > 0  # canal > trench > open water
     assert np.all(diag[:, D_SINK_STERN] < diag[:, D_SINK_BOW])  # a full ship trims by the bow

@@ -39,7 +39,7 @@ TERM_NAMES = ("depth_field", "very_shallow_factors", "bank_effect", "squat", "sh
 class PhysicsTerms:
     """Which restricted-water terms the physics includes (each can be turned off: ``--set NAME=false``).
 
-    depth_field: the local depth of the channel's bathymetry at every RK4 stage (off: the channel's one nominal
+    depth_field: the local depth of the channel's bathymetry, once per RK4 step (off: the channel's one nominal
         depth, as in the paper). very_shallow_factors: the shallow-water factors continued below h/T = 1.2
         down to 1.05 (off: clamped at 1.2, the paper-era model). bank_effect: Lataire et al. (2009) bank sway
         force and yaw moment. squat: Römisch's bow and stern sinkage on the PIANC section type (off: the static

@@ -19,6 +19,7 @@ from navsim.physics.params import DC, DEPTH_COLUMNS, TABLE_OFFSET, P
 from navsim.physics.samplers import depth_probes, field_samplers
 from navsim.physics.squat_kernels import squat_funcs
 from navsim.runtime import ti
+from navsim.timing import CONTROL_INTERVAL_S
 
 STATE_WIDTH = 8  # x, y, psi, u, v, r, delta, valid
 VALID = 7
@@ -80,10 +81,11 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         return c, limited
 
     @ti.func
-    def derivatives(s, delta_cmd: real, rps: real, p: ti.template(), cur, g, wind, dgrid: ti.template(),
-                    dmeta: ti.template(), did: ti.i32, inv_d2b: real, sq_phi: real, sq_vcr: real):
-        """State derivative of one vessel (same equations as reference.derivatives), whether a restricted-water
-        input was limited (0/1), and the bow and stern sinkage (m)."""
+    def derivatives(s, delta_cmd: real, rps: real, p: ti.template(), cur, g, wind, depth: real, c, dterms,
+                    inv_d2b: real):
+        """State derivative of one vessel (same equations as reference.derivatives) at the step's depth (m), its
+        depth-table row ``c`` and squat and resistance terms ``dterms`` (squat_kernels.step_terms); whether a
+        restricted-water input was limited (0/1), and the bow and stern sinkage (m)."""
         psi = s[2]
         u = s[3]
         v = s[4]
@@ -116,18 +118,15 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         rp = r_r * L / Uc
         beta = ti.atan2(-v_r, u_r)
 
-        depth = ti.cast(0.0, real)
-        if ti.static(restricted):
-            depth = sample_depth(dgrid, dmeta, did, s[0], s[1])
-        c, limited = depth_coefficients(p, depth)
+        limited = 0
         r0 = p[P["R0"]]
         sink_bow = ti.cast(0.0, real)
         sink_stern = ti.cast(0.0, real)
         if ti.static(squat):  # Römisch (1989) on the step's section (squat.romisch_squat_m)
-            sink_bow, sink_stern, ls = sq.sinkage(p, depth, U, sq_phi, sq_vcr)
+            sink_bow, sink_stern, ls = sq.sinkage(p, U, dterms)
             limited = ti.max(limited, ls)
         if ti.static(resistance):  # Lackenby within its range, the FHR depth law below
-            r0 = r0 * sq.resistance_factor(p, depth, U)
+            r0 = r0 * sq.resistance_factor(U, dterms)
 
         q = 0.5 * rho * L * T * U * U
         vp2 = vp * vp
@@ -221,42 +220,65 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
         return vec7(x_dot, y_dot, r, u_dot, v_dot, r_dot, delta_dot), limited, sink_bow, sink_stern
 
     @ti.func
-    def stage(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, did: ti.i32, p: ti.template(),
-              grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), inv_d2b: real,
-              sq_phi: real, sq_vcr: real):
+    def stage(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, p: ti.template(), grids: ti.template(),
+              meta: ti.template(), depth: real, c, dterms, inv_d2b: real):
         cur, grad = sample_field(grids, meta, cid, s[0], s[1])
         wind, _ = sample_field(grids, meta, wid, s[0], s[1])
-        return derivatives(s, delta_cmd, rps, p, cur, grad, wind, dgrid, dmeta, did, inv_d2b, sq_phi, sq_vcr)
+        return derivatives(s, delta_cmd, rps, p, cur, grad, wind, depth, c, dterms, inv_d2b)
+
+    @ti.func
+    def midpoint_pose(s, h: real, sn: real, cs: real):
+        """x, y, psi of state s (sn, cs: the sine and cosine of its heading) moved on by h/2 seconds at its own
+        ground velocity and yaw rate (reference.midpoint_pose)."""
+        mid = s
+        mid[0] = s[0] + 0.5 * h * (s[3] * sn + s[4] * cs)
+        mid[1] = s[1] + 0.5 * h * (s[3] * cs - s[4] * sn)
+        mid[2] = s[2] + 0.5 * h * s[5]
+        return mid
+
+    @ti.func
+    def sections(s, cid: ti.i32, p: ti.template(), grids: ti.template(), meta: ti.template(), dgrid: ti.template(),
+                 dmeta: ti.template(), did: ti.i32, hold: real):
+        """The bank geometry (1/d2b) and the squat section (phi, critical canal speed, type, blockage) at the
+        predicted midpoint pose of the next ``hold`` seconds (at most a control interval), and 1 when one was
+        limited."""
+        inv = ti.cast(0.0, real)
+        lb = 0
+        mid = midpoint_pose(s, hold, ti.sin(s[2]), ti.cos(s[2]))
+        if ti.static(bank):
+            cur0, _g0 = sample_field(grids, meta, cid, mid[0], mid[1])
+            inv, lb = bank_geometry(mid, cur0, p, dgrid, dmeta, did)
+        phi, vcr, kind, blockage, ls = sq.section(mid, p, dgrid, dmeta, did)
+        return inv, phi, vcr, kind, blockage, ti.max(lb, ls)
 
     @ti.func
     def rk4(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, did: ti.i32, p: ti.template(),
-            grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), h: real):
-        """One RK4 step of h seconds; fields sampled at every stage; rudder angle clipped after the step.
-        Also returns whether any stage was limited, the sinkage (bow, stern; m) of the last stage and the squat
-        section's type and blockage (squat_section)."""
-        inv = ti.cast(0.0, real)
-        l0 = 0
-        mid = s
-        if ti.static(bank or squat):  # the geometry at the step's predicted midpoint pose (second order in h)
-            mid[0] = s[0] + 0.5 * h * (s[3] * ti.sin(s[2]) + s[4] * ti.cos(s[2]))
-            mid[1] = s[1] + 0.5 * h * (s[3] * ti.cos(s[2]) - s[4] * ti.sin(s[2]))
-            mid[2] = s[2] + 0.5 * h * s[5]
-        if ti.static(bank):
-            cur0, _g0 = sample_field(grids, meta, cid, mid[0], mid[1])
-            inv, l0 = bank_geometry(mid, cur0, p, dgrid, dmeta, did)
-        phi, vcr, kind, blockage, ls = sq.section(mid, p, dgrid, dmeta, did)  # the squat's cross-section
+            grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), h: real,
+            inv: real, phi: real, vcr: real, sn: real, cs: real):
+        """One RK4 step of h seconds; current and wind sampled at every stage, the depth (and its table row) at the
+        step's predicted midpoint pose, the bank geometry ``inv`` (1/d2b) and the squat section (``phi``, ``vcr``)
+        those of :func:`sections`; sn, cs: the sine and cosine of s's heading; the rudder angle clipped after the
+        step. Also returns whether any stage was limited and the sinkage (bow, stern; m) of the last stage."""
+        depth = ti.cast(0.0, real)
+        if ti.static(restricted):  # second order in h
+            mid = midpoint_pose(s, h, sn, cs)
+            depth = sample_depth(dgrid, dmeta, did, mid[0], mid[1])
+        c, limited = depth_coefficients(p, depth)
+        dterms = sq.vec8(0.0)
+        if ti.static(squat or resistance):
+            dterms = sq.step_terms(p, depth, phi, vcr)
         k = vec7(0.0)  # the stages as a loop, not unrolled: the force model is compiled once, not four times
         weighted = vec7(0.0)  # k1 + 2 k2 + 2 k3 + k4
-        limited, bow, stern = ti.max(l0, ls), ti.cast(0.0, real), ti.cast(0.0, real)
+        bow, stern = ti.cast(0.0, real), ti.cast(0.0, real)
         for i in range(4):
             x = s + ti.select(i == 3, h, 0.5 * h) * k  # k = 0 at i = 0: x = s
-            k, lim, bow, stern = stage(x, delta_cmd, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, inv, phi, vcr)
+            k, lim, bow, stern = stage(x, delta_cmd, rps, cid, wid, p, grids, meta, depth, c, dterms, inv)
             weighted += ti.select(i == 0 or i == 3, 1.0, 2.0) * k
             limited = ti.max(limited, lim)
         out = s + (h / 6.0) * weighted
         dmax = p[P["delta_max"]]
         out[6] = ti.min(ti.max(out[6], -dmax), dmax)
-        return out, limited, bow, stern, kind, blockage
+        return out, limited, bow, stern
 
     @ti.func
     def is_finite(x: real) -> ti.i32:
@@ -289,20 +311,25 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
                 n_limited = 0
                 bow = ti.cast(0.0, real)
                 stern = ti.cast(0.0, real)
-                depth = ti.cast(0.0, real)
-                kind = ti.cast(-1.0, real)
-                blockage = ti.cast(-1.0, real)
-                for _ in range(n_substeps):
-                    s, lim, bow, stern, kind, blockage = rk4(s, dc, rps, cid, wid, did, p, grids, meta, dgrid, dmeta,
-                                                             h)
+                inv, phi, vcr, kind, blockage, lim_sections = ti.cast(0.0, real), ti.cast(0.0, real), \
+                    ti.cast(1.0, real), ti.cast(-1.0, real), ti.cast(-1.0, real), 0
+                hold_steps = ti.max(ti.cast(CONTROL_INTERVAL_S / h + 0.5, ti.i32), 1)  # steps of one section hold
+                sn, cs = ti.sin(s[2]), ti.cos(s[2])  # of the heading at each step's start (and the last one's end)
+                for step in range(n_substeps):
+                    if ti.static(bank or squat):  # held over a control interval (reference.section_hold_steps)
+                        if step % hold_steps == 0:
+                            inv, phi, vcr, kind, blockage, lim_sections = sections(
+                                s, cid, p, grids, meta, dgrid, dmeta, did, ti.min(hold_steps, n_substeps - step) * h)
+                    s, lim, bow, stern = rk4(s, dc, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, h, inv, phi, vcr,
+                                             sn, cs)
                     if ti.static(restricted):
-                        ukc, depth = clearance(s, p, dgrid, dmeta, did, bow, stern)
-                        min_ukc = ti.min(min_ukc, ukc)
-                        n_limited += lim
+                        sn, cs = ti.sin(s[2]), ti.cos(s[2])
+                        min_ukc = ti.min(min_ukc, clearance(s, p, dgrid, dmeta, did, bow, stern, sn, cs))
+                        n_limited += ti.max(lim, lim_sections)
                 if ti.static(restricted):
                     diag[i, D_MIN_UKC] = min_ukc
                     diag[i, D_LIMITED] += ti.cast(n_limited, real)
-                    diag[i, D_DEPTH] = depth
+                    diag[i, D_DEPTH] = sample_depth(dgrid, dmeta, did, s[0], s[1])
                     diag[i, D_SINK_BOW] = bow
                     diag[i, D_SINK_STERN] = stern
                     diag[i, D_SECTION] = kind

@@ -15,22 +15,29 @@ nu_c_dot = (r v_c, -r u_c) + R^T (grad V_c . [x_dot, y_dot]) for a spatially var
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from navsim.fields.grid import FieldSet
 from navsim.physics import confined as CW  # noqa: N812
 from navsim.physics import squat as SQ  # noqa: N812
 from navsim.physics.params import DC, DEPTH_COLUMNS, TABLE_OFFSET, P
+from navsim.physics.reference_probes import (
+    DepthAt,
+    bank_geometry,
+    clearance,
+    depth_sampler,
+    midpoint_pose,
+    section_hold_steps,
+    sections,
+    squat_section,
+)
 
 STATE_COLUMNS = ("x", "y", "psi", "u", "v", "r", "delta")
 N_STATE = len(STATE_COLUMNS)
 
-
-#: depth_at(x, y, component=0): the depth (m) of the vessels' depth fields at points (N,) or (N, K); component 1
-#: is the bank column weight (confined.column_weight), as the kernel reads it
-DepthAt = Callable[..., np.ndarray]
+__all__ = ["STATE_COLUMNS", "N_STATE", "DepthAt", "advance", "bank_geometry", "clearance", "depth_coefficients",
+           "depth_sampler", "derivatives", "midpoint_pose", "model", "rk4_step", "section_hold_steps", "sections",
+           "squat_section", "wind_forces"]
 
 
 def depth_coefficients(params: np.ndarray, depth_m: np.ndarray, restricted: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -81,11 +88,13 @@ def model(
     depth_at: DepthAt | None = None,
     bank: tuple[np.ndarray, np.ndarray] | None = None,
     section: SQ.SquatSection | None = None,
+    depth: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The force terms (N; hull X_H.., propeller, rudder, wind, bank: N and N m), sinkage (m), the squat section's
     PIANC type and blockage, the limited flag and ``rate``, the state derivative (N, 7): the whole model of one
-    evaluation. ``bank``: the (1/d2b, limited) of :func:`bank_geometry` to use (the RK4 step's), ``section``: the
-    :func:`squat_section` to use; default: this state's."""
+    evaluation. ``bank``: the (1/d2b, limited) of :func:`bank_geometry` to use (the control interval's),
+    ``section``: the :func:`squat_section` to use (the interval's), ``depth``: the depth (m) to use (the RK4
+    step's); default: this state's."""
     p = params
     x_, y_, psi, u, v, r, delta = (state[:, k] for k in range(N_STATE))
     sn, cs = np.sin(psi), np.cos(psi)
@@ -118,7 +127,8 @@ def model(
     # restricted water: the local depth sets the factors, the squat and the resistance (navsim.physics.confined)
     n = len(u)
     restricted = terms.restricted
-    depth = depth_at(x_, y_) if restricted and depth_at is not None else np.full(n, np.inf)
+    if depth is None:
+        depth = depth_at(x_, y_) if restricted and depth_at is not None else np.full(n, np.inf)
     c, limited = depth_coefficients(p, depth, restricted)
     r0 = np.full(n, p[P["R0"]])
     sink_bow = sink_stern = np.zeros(n)
@@ -206,54 +216,6 @@ def model(
             "thrust": rho * rps**2 * dp**4 * KT}
 
 
-def midpoint_pose(state: np.ndarray, dt: float) -> np.ndarray:
-    """The state with x, y, psi moved on by dt/2 at its own ground velocity and yaw rate: where an RK4 step
-    samples the bank geometry (once per step; a midpoint makes the hold second order in dt)."""
-    mid = state.copy()
-    psi, u, v, r = state[:, 2], state[:, 3], state[:, 4], state[:, 5]
-    mid[:, 0] += 0.5 * dt * (u * np.sin(psi) + v * np.cos(psi))
-    mid[:, 1] += 0.5 * dt * (u * np.cos(psi) - v * np.sin(psi))
-    mid[:, 2] += 0.5 * dt * r
-    return mid
-
-
-def bank_geometry(state: np.ndarray, current: np.ndarray, params: np.ndarray,
-                  depth_at: DepthAt) -> tuple[np.ndarray, np.ndarray]:
-    """1/d2b (N,) of the section through midship perpendicular to the heading, and whether a side was limited
-    (Lataire et al. 2009, :func:`navsim.physics.confined.bank_section_from_columns`; each side ends at its first
-    dry node). The kernel evaluates it once per RK4 step, at :func:`midpoint_pose`."""
-    p = params
-    x_, y_, psi, u, v = (state[:, k] for k in range(5))
-    sn, cs = np.sin(psi), np.cos(psi)
-    u_r = u - (current[:, 0] * sn + current[:, 1] * cs)
-    v_r = v - (current[:, 0] * cs - current[:, 1] * sn)
-    depth = depth_at(x_, y_)
-    fnh = np.minimum(np.sqrt(u_r**2 + v_r**2) / np.sqrt(CW.GRAVITY * np.maximum(depth, 1e-3)),
-                     CW.SQUAT_MAX_DEPTH_FROUDE)
-    reach = p[P["beam"]] * (CW.BANK_REACH_FROUDE * fnh + CW.BANK_REACH_BASE)
-    off = CW.bank_offsets_m(reach)  # (N, K), outward
-    port_x, port_y = x_[:, None] - off * cs[:, None], y_[:, None] + off * sn[:, None]
-    stbd_x, stbd_y = x_[:, None] + off * cs[:, None], y_[:, None] - off * sn[:, None]
-    section = CW.bank_section_from_columns(depth_at(port_x, port_y, 1), depth_at(stbd_x, stbd_y, 1), reach,
-                                           p[P["beam"]], p[P["draft"]], depth_port_m=depth_at(port_x, port_y),
-                                           depth_starboard_m=depth_at(stbd_x, stbd_y))
-    return section.inv_d2b, section.limited
-
-
-def squat_section(state: np.ndarray, params: np.ndarray, depth_at: DepthAt) -> SQ.SquatSection:
-    """The section through midship perpendicular to the heading for the squat (PIANC type, blockage; confined.
-    squat_section), sampled out to half of Barrass's width of influence. The kernel evaluates it once per RK4
-    step, at :func:`midpoint_pose`."""
-    p = params
-    x_, y_, psi = state[:, 0], state[:, 1], state[:, 2]
-    sn, cs = np.sin(psi), np.cos(psi)
-    width = p[P["influence_width"]]
-    off = SQ.squat_section_offsets_m(width)[None, :]
-    stbd = depth_at(x_[:, None] + off * cs[:, None], y_[:, None] - off * sn[:, None])
-    port = depth_at(x_[:, None] - off * cs[:, None], y_[:, None] + off * sn[:, None])
-    return SQ.squat_section(depth_at(x_, y_), port, stbd, p[P["beam"]], p[P["draft"]], width)
-
-
 def wind_forces(params: np.ndarray, psi: np.ndarray, u: np.ndarray, v: np.ndarray, wind: np.ndarray):
     """Blendermann (1994) wind forces X, Y (N) and moment N (N m) on the ship, body axes.
 
@@ -296,22 +258,24 @@ def rk4_step(
     bathymetry: FieldSet | None = None,
     depth_ids: np.ndarray | None = None,
     last_stage: dict | None = None,
+    held: tuple | None = None,
 ) -> np.ndarray:
-    """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position. ``last_stage``
-    (a dict) is updated with the :func:`model` terms of the fourth stage (its sinkage is the kernel's)."""
+    """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position, the depth at
+    the step's :func:`midpoint_pose`; ``held``: the (bank, section) of the control interval (:func:`sections`;
+    default: this step's, as an interval of one step). ``last_stage`` (a dict) is updated with the :func:`model`
+    terms of the fourth stage (its sinkage is the kernel's)."""
     depth_at = depth_sampler(bathymetry, depth_ids, len(state), params[P["draft"]])
-    bank = section = None
-    mid = midpoint_pose(state, dt)
-    if terms.bank_effect and depth_at is not None:  # the step's bank geometry, at its predicted midpoint pose
-        bank = bank_geometry(mid, fields.sample_numpy(current_ids, mid[:, 0], mid[:, 1])[0], params, depth_at)
-    if terms.squat and depth_at is not None:  # and its squat section
-        section = squat_section(mid, params, depth_at)
+    bank, section = held if held is not None else sections(state, params, fields, current_ids, dt, terms, depth_at)
+    depth = None
+    if terms.restricted and depth_at is not None:
+        mid = midpoint_pose(state, dt)
+        depth = depth_at(mid[:, 0], mid[:, 1])
 
     def f(s: np.ndarray) -> np.ndarray:
         cur, grad = fields.sample_numpy(current_ids, s[:, 0], s[:, 1])
         wind, _ = fields.sample_numpy(wind_ids, s[:, 0], s[:, 1])
         terms_out = model(s, delta_cmd, rps, params, cur, grad, wind, terms=terms, depth_at=depth_at, bank=bank,
-                          section=section)
+                          section=section, depth=depth)
         if last_stage is not None:
             last_stage.update(terms_out)
         return terms_out["rate"]
@@ -342,7 +306,9 @@ def advance(
     depth_ids: np.ndarray | None = None,
     diagnostics: dict | None = None,
 ) -> np.ndarray:
-    """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s). In restricted water
+    """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s), the bank geometry and
+    the squat section held over each control interval (:func:`sections`, :func:`section_hold_steps`, as the
+    kernel). In restricted water
     ``diagnostics`` (a dict) gets the kernel's diag: ``min_ukc_m`` (the smallest of :func:`clearance` after each
     step, with the sinkage of its fourth stage), ``depth_m`` (under midship) and the last ``sinkage_bow_m`` /
     ``sinkage_stern_m`` (N,)."""
@@ -350,9 +316,12 @@ def advance(
     depth_at = depth_sampler(bathymetry, depth_ids, len(s), params[P["draft"]]) if terms.restricted else None
     last: dict = {}
     min_ukc = np.full(len(s), np.inf)
-    for _ in range(n_substeps):
+    hold_steps = section_hold_steps(dt)
+    for step in range(n_substeps):
+        if step % hold_steps == 0:
+            held = sections(s, params, fields, current_ids, min(hold_steps, n_substeps - step) * dt, terms, depth_at)
         s = rk4_step(s, delta_cmd, rps, params, fields, current_ids, wind_ids, dt, terms=terms,
-                     bathymetry=bathymetry, depth_ids=depth_ids, last_stage=last)
+                     bathymetry=bathymetry, depth_ids=depth_ids, last_stage=last, held=held)
         if depth_at is not None:
             min_ukc = np.minimum(min_ukc, clearance(s, params, depth_at, last["sinkage_bow"],
                                                     last["sinkage_stern"]).min(axis=1))
@@ -361,29 +330,3 @@ def advance(
                            sinkage_stern_m=last["sinkage_stern"])
     return s
 
-
-def clearance(state: np.ndarray, params: np.ndarray, depth_at: DepthAt, sinkage_bow_m: np.ndarray,
-              sinkage_stern_m: np.ndarray) -> np.ndarray:
-    """Under-keel clearance (m; (N, len(confined.UKC_POINTS))) at the keel and the bilge corners of both
-    perpendiculars, each with the depth under it and its end's sinkage (m, + down)."""
-    p = params
-    px, py = CW.ukc_points_m(state[:, 0], state[:, 1], state[:, 2], p[P["lpp"]], p[P["beam"]])
-    return CW.under_keel_clearance_m(depth_at(px, py), p[P["draft"]], sinkage_bow_m, sinkage_stern_m)
-
-
-def depth_sampler(bathymetry: FieldSet | None, depth_ids: np.ndarray | None, n: int, draft_m: float) -> DepthAt | None:
-    """depth_at(x, y, component=0) for points of shape (N,) or (N, K): vessel i reads its own depth field; the
-    second component is filled with the bank column weight for a ship of draft ``draft_m`` (as the simulator)."""
-    if bathymetry is None:
-        return None
-    ids = np.zeros(n, dtype=np.int64) if depth_ids is None else np.asarray(depth_ids, dtype=np.int64)
-    filled = FieldSet(bathymetry.grids)
-    filled.data[..., 1] = CW.column_weight(filled.data[..., 0], draft_m)
-
-    def depth_at(x: np.ndarray, y: np.ndarray, component: int = 0) -> np.ndarray:
-        shape = np.shape(x)
-        idx = np.broadcast_to(ids.reshape((n,) + (1,) * (len(shape) - 1)), shape)
-        value, _ = filled.sample_numpy(idx.ravel(), np.ravel(x), np.ravel(y))
-        return value[:, component].reshape(shape)
-
-    return depth_at

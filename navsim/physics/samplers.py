@@ -133,7 +133,7 @@ def depth_probes(real_name: str = "float32") -> SimpleNamespace:
     def bank_geometry(s, cur, p: ti.template(), dgrid: ti.template(), dmeta: ti.template(), did: ti.i32):
         """1/d2b of the section through midship perpendicular to the heading (confined.bank_section; each side
         ends at its first dry node, confined.wet_before_land), and 1 when a side was limited to its validity
-        floor. Evaluated once per RK4 step (kernels.rk4)."""
+        floor. Evaluated once per control interval (kernels.sections)."""
         inv_d2b = ti.cast(0.0, real)
         limited = 0
         sn = ti.sin(s[2])
@@ -184,14 +184,12 @@ def depth_probes(real_name: str = "float32") -> SimpleNamespace:
 
     @ti.func
     def clearance(s, p: ti.template(), dgrid: ti.template(), dmeta: ti.template(), did: ti.i32, bow: real,
-                  stern: real):
+                  stern: real, sn: real, cs: real):
         """The smallest under-keel clearance (m) of the hull points confined.UKC_POINTS (keel and bilge corners at
-        both perpendiculars) for the bow and stern sinkage (m), and the depth under midship (m)."""
+        both perpendiculars; sn, cs: the sine and cosine of the heading) for the bow and stern sinkage (m)."""
         L = p[P["lpp"]]
         B = p[P["beam"]]
         T = p[P["draft"]]
-        sn = ti.sin(s[2])
-        cs = ti.cos(s[2])
         ukc = ti.cast(1e30, real)
         for j in ti.static(range(len(CW.UKC_POINTS))):
             px = s[0] + CW.UKC_POINTS[j][0] * L * sn
@@ -203,6 +201,6 @@ def depth_probes(real_name: str = "float32") -> SimpleNamespace:
             if ti.static(CW.UKC_POINTS[j][0] > 0.0):
                 sink = bow
             ukc = ti.min(ukc, sample_depth(dgrid, dmeta, did, px, py) - T - sink)
-        return ukc, sample_depth(dgrid, dmeta, did, s[0], s[1])
+        return ukc
 
     return SimpleNamespace(bank_geometry=bank_geometry, clearance=clearance)
