@@ -1,0 +1,275 @@
+"""The frozen generalisation benchmark (issue 30): channel files written once, read back unchanged.
+
+:func:`write_suite` draws the channels (generated layouts of the reserved seed, each given a dredged trench of
+its own depth and bank slope, two of them a quay or a pier from a depth grid, plus copies of the built-in
+channels) and the conditions, and writes them with a manifest (``suite.toml``: seed, feasibility radius, the
+code commit, every file's SHA-256). :func:`load_suite` reads that directory and refuses any file whose digest
+differs from the manifest's, so no later change of the generator, the physics or a built-in channel moves the
+suite. The committed suite is ``channels/data/benchmark`` (docs/generalization.md, "The frozen suite").
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import channels
+from channels.errors import NavsimError
+from channels.generate import GeneratedChannel, generate_channels
+from channels.loader import channel_from_document, load_channel
+from channels.model import Channel
+from channels.scenarios import Scenario
+from navsim.env.pool import RESERVED_SEED, generator_settings
+from navsim.vessels import load_vessel
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: where the committed suite lives
+SUITE_DIR = Path(channels.__file__).resolve().parent / "data" / "benchmark"
+MANIFEST = "suite.toml"
+#: the generator seed of the suite's layouts; no training pool may draw from it (navsim.env.pool refuses it)
+SUITE_SEED = RESERVED_SEED
+#: generated trench channels, and the dredged depths they cycle through (h/T of the suite's vessel)
+TRENCH_COUNT = 20
+DEPTH_TO_DRAFT = (1.1, 1.2, 1.3, 1.4, 1.5)
+#: bank slopes 1:n drawn in this range, and the overbank this many metres shallower than the trench
+BANK_SLOPE_RANGE = (3.0, 7.0)
+OVERBANK_STEP_M = (4.0, 10.0)
+#: the quay and pier stretches: on the first leg's straight, from this far after the entrance, this long (m);
+#: the quay face and the pier this far outside the margin (m); the pier this wide (m); land 3 m above datum
+STRETCH_START_M = 300.0
+QUAY_LENGTH_M, PIER_LENGTH_M = 900.0, 600.0
+FACE_GAP_M = 25.0
+QUAY_DEPTH_M, PIER_WIDTH_M = 300.0, 40.0
+LAND_ELEVATION_M = 3.0
+GRID_STEP_M, GRID_MARGIN_M = 20.0, 300.0
+BUILT_IN_CHANNELS = ("porto-sudeste", "s-curve")
+#: paper Tables 3/4 (ebb with a north wind, flood with a west wind, 20 kn), and beyond the training pool's
+#: ranges (navsim.env.pool.PoolSettings: currents to 1.5 kn, winds to 30 kn)
+IN_RANGE = (Scenario("in-E04", "ebb", 0.4, 20.0, 0.0), Scenario("in-E10", "ebb", 1.0, 20.0, 0.0),
+            Scenario("in-F07", "flood", 0.7, 20.0, 270.0), Scenario("in-F10", "flood", 1.0, 20.0, 270.0))
+BEYOND_RANGE = (Scenario("out-E18", "ebb", 1.8, 35.0, 0.0), Scenario("out-E20", "ebb", 2.0, 35.0, 0.0),
+                Scenario("out-F18", "flood", 1.8, 35.0, 270.0), Scenario("out-F20", "flood", 2.0, 35.0, 270.0))
+
+
+class SuiteFileError(NavsimError):
+    """The frozen suite's directory does not match its manifest."""
+
+
+@dataclass(frozen=True)
+class SuiteChannel:
+    """A channel of the suite and what makes it hard."""
+
+    channel: Channel
+    kind: str  # trench | quay | pier | built-in
+    sharpest_bend_deg: float
+    min_radius_m: float
+    width_m: float
+    depth_to_draft: float
+
+
+@dataclass(frozen=True)
+class FrozenSuite:
+    channels: tuple[SuiteChannel, ...]
+    conditions: dict[str, tuple[Scenario, ...]]
+    #: the manifest's [suite] table (vessel, seed, radius, commit, ...)
+    meta: dict
+    #: SHA-256 of the manifest (hex): names the suite in every output
+    digest: str
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+# ---- writing (once) ------------------------------------------------------------------------------------------
+def _bathymetry_table(dredged_m: float, outside_m: float, slope: float, notes: str, grid: str | None = None) -> str:
+    lines = ["[bathymetry]", f"dredged_depth_m = {dredged_m:.1f}", f"outside_depth_m = {outside_m:.1f}",
+             f"bank_slope = {slope:.1f}"]
+    if grid is not None:
+        lines += [f'grid = "{grid}"', 'variable = "depth"']
+    return "\n".join(lines + [f'notes = "{notes}"', "", ""])
+
+
+def _with_bathymetry(toml: str, table: str, dredged_m: float) -> str:
+    head, sep, geometry = toml.partition("[geometry]\n")
+    if not sep or not geometry.startswith("min_depth_m = "):
+        raise NavsimError("generated channel text without '[geometry]' / 'min_depth_m' where expected")
+    rest = geometry.split("\n", 1)[1]
+    head = head.replace(", depth 19 m.\n", f", depth {dredged_m:.1f} m (the benchmark's [bathymetry]).\n", 1)
+    stamp = ("# Frozen into the generalisation benchmark by navsim.benchmark_suite (issue 30), with a [bathymetry] "
+             "table.\n")
+    return f"{stamp}{head}{table}[geometry]\nmin_depth_m = {dredged_m:.1f}\n{rest}"
+
+
+def _first_straight_m(g: GeneratedChannel) -> float:
+    """Length (m) of the first leg's straight, from the entrance to the first bend's tangent point."""
+    leg = float(np.hypot(*(g.pis[1] - g.pis[0])))
+    return leg - g.radii_m[0] * math.tan(math.radians(abs(g.deflections_deg[0])) / 2.0)
+
+
+def _grid_with_structure(channel: Channel, g: GeneratedChannel, kind: str) -> tuple[np.ndarray, ...]:
+    """The channel's parametric trench on a GRID_STEP_M grid with land added: a quay (land from FACE_GAP_M
+    outside the starboard margin, QUAY_DEPTH_M deep, then the overbank again) or a pier (PIER_WIDTH_M wide,
+    FACE_GAP_M outside the port margin, water behind), along the first leg."""
+    from navsim.fields.bathymetry import channel_depth_field
+
+    field = channel_depth_field(channel)
+    xs = field.x0 + field.dx * np.arange(field.nx)
+    ys = field.y0 + field.dy * np.arange(field.ny)
+    gx, gy = np.meshgrid(xs, ys)
+    e = (g.pis[1] - g.pis[0]) / np.hypot(*(g.pis[1] - g.pis[0]))
+    along = (gx - g.pis[0][0]) * e[0] + (gy - g.pis[0][1]) * e[1]
+    across = (gx - g.pis[0][0]) * e[1] - (gy - g.pis[0][1]) * e[0]  # + starboard
+    half = 0.5 * g.width_m
+    depth = field.values[..., 0].copy()
+    if kind == "quay":
+        stretch = (along >= STRETCH_START_M) & (along <= STRETCH_START_M + QUAY_LENGTH_M)
+        band = (across >= half + FACE_GAP_M) & (across <= half + FACE_GAP_M + QUAY_DEPTH_M)
+    else:
+        stretch = (along >= STRETCH_START_M) & (along <= STRETCH_START_M + PIER_LENGTH_M)
+        band = (across <= -(half + FACE_GAP_M)) & (across >= -(half + FACE_GAP_M + PIER_WIDTH_M))
+    depth[stretch & band] = -LAND_ELEVATION_M
+    return xs, ys, depth
+
+
+def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: float | None = None,
+                commit: str = "unknown") -> Path:
+    """Write the suite into the empty or new directory ``out_dir``; returns the manifest's path."""
+    from navsim.maneuvers import steady_turning_radius_m
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise SuiteFileError(f"{out_dir}: not empty; the suite is written once, into a new directory")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ship = load_vessel(vessel)
+    radius = steady_turning_radius_m(vessel) if turning_radius_m is None else float(turning_radius_m)
+    made, rejected = generate_channels(SUITE_SEED, TRENCH_COUNT + 12, generator_settings(vessel, radius))
+    trenches, spare = made[:TRENCH_COUNT], made[TRENCH_COUNT:]
+    structured = [g for g in spare if _first_straight_m(g) >= STRETCH_START_M + QUAY_LENGTH_M + 300.0][:2]
+    if len(structured) < 2:
+        raise SuiteFileError("fewer than two spare layouts with a first straight long enough for a quay")
+    entries = []
+    for i, g in enumerate(trenches):
+        rng = np.random.default_rng([SUITE_SEED, g.index, 30])
+        ratio = DEPTH_TO_DRAFT[i % len(DEPTH_TO_DRAFT)]
+        dredged = round(ratio * ship.draft_m, 1)
+        slope = round(float(rng.uniform(*BANK_SLOPE_RANGE)), 1)
+        outside = round(max(dredged - float(rng.uniform(*OVERBANK_STEP_M)), 2.0), 1)
+        note = f"benchmark trench: h/T {ratio:g} for {ship.name}, 1:{slope:g} banks to a {outside:g} m overbank"
+        text = _with_bathymetry(g.toml, _bathymetry_table(dredged, outside, slope, note), dredged)
+        (out_dir / f"{g.name}.toml").write_text(text, encoding="utf-8")
+        entries.append({"file": f"{g.name}.toml", "kind": "trench", "depth_to_draft": ratio,
+                        "sharpest_bend_deg": g.sharpest_bend_deg, "min_radius_m": g.min_radius_m,
+                        "width_m": g.width_m})
+    for g, kind in zip(structured, ("quay", "pier"), strict=True):
+        ratio = 1.2
+        dredged = round(ratio * ship.draft_m, 1)
+        name = f"bench-{kind}"
+        note = (f"benchmark {kind}: h/T {ratio:g}, 1:5 banks to an 8 m shallower overbank, and "
+                + ("a quay face 25 m outside the starboard margin, 900 m long, backed by 300 m of land" if kind ==
+                   "quay" else "a 40 m pier 25 m outside the port margin, 600 m long, water behind it"))
+        trench = _bathymetry_table(dredged, dredged - 8.0, 5.0, note).replace(
+            "bank_slope = 5.0\n", f"bank_slope = 5.0\ngrid_resolution_m = {GRID_STEP_M:g}\n"
+                                  f"grid_margin_m = {GRID_MARGIN_M:g}\n")
+        text = _with_bathymetry(g.toml, trench, dredged).replace(f'name = "{g.name}"', f'name = "{name}"', 1)
+        xs, ys, depth = _grid_with_structure(channel_from_document(tomllib.loads(text)), g, kind)
+        np.savez_compressed(out_dir / f"{name}.npz", x=xs, y=ys, depth=depth.astype(np.float32))
+        text = _with_bathymetry(g.toml, _bathymetry_table(dredged, dredged - 8.0, 5.0, note, f"{name}.npz"),
+                                dredged).replace(f'name = "{g.name}"', f'name = "{name}"', 1)
+        (out_dir / f"{name}.toml").write_text(text, encoding="utf-8")
+        entries.append({"file": f"{name}.toml", "grid": f"{name}.npz", "kind": kind, "depth_to_draft": ratio,
+                        "sharpest_bend_deg": g.sharpest_bend_deg, "min_radius_m": g.min_radius_m,
+                        "width_m": g.width_m, "layout": g.name})
+    for name in BUILT_IN_CHANNELS:
+        built = load_channel(name)
+        shutil.copyfile(built.path, out_dir / Path(built.path).name)
+        bends = built.bends
+        entries.append({"file": Path(built.path).name, "kind": "built-in",
+                        "depth_to_draft": round(built.depth_spec.dredged_depth_m / ship.draft_m, 3),
+                        "sharpest_bend_deg": max((abs(b.deflection_deg) for b in bends), default=0.0),
+                        "min_radius_m": min((b.radius_m for b in bends if b.radius_m > 0), default=0.0),
+                        "width_m": built.min_width_m})
+    return _write_manifest(out_dir, entries, vessel=ship.name, radius=radius, rejected=rejected, commit=commit)
+
+
+def _scenario_line(s: Scenario) -> str:
+    return (f'  {{ name = "{s.name}", tide = "{s.tide}", current_kn = {s.current_speed_kn:g}, '
+            f"wind_kn = {s.wind_speed_kn:g}, wind_from_deg = {s.wind_from_deg:g} }},")
+
+
+def _write_manifest(out_dir: Path, entries: list[dict], *, vessel: str, radius: float, rejected: int,
+                    commit: str) -> Path:
+    lines = ["# The frozen generalisation benchmark (issue 30): written once by navsim.benchmark_suite.write_suite;",
+             "# never regenerated. The files below are the suite; navsim refuses one whose SHA-256 differs.", "",
+             "[suite]", f'vessel = "{vessel}"', f"generator_seed = {SUITE_SEED}",
+             f"turning_radius_m = {radius:.1f}", f"rejected_candidates = {rejected}",
+             f'written_at_commit = "{commit}"', "", "[conditions]"]
+    for key, scenarios in (("in_range", IN_RANGE), ("beyond_range", BEYOND_RANGE)):
+        lines += [f"{key} = ["] + [_scenario_line(s) for s in scenarios] + ["]"]
+    for entry in entries:
+        lines += ["", "[[channel]]"]
+        for key, value in entry.items():
+            lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {round(float(value), 3)!r}")
+        lines.append(f'sha256 = "{sha256(out_dir / entry["file"])}"')
+        if "grid" in entry:
+            lines.append(f'grid_sha256 = "{sha256(out_dir / entry["grid"])}"')
+    path = out_dir / MANIFEST
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+# ---- reading --------------------------------------------------------------------------------------------------
+def _checked(directory: Path, name: str, expected: str) -> Path:
+    path = directory / name
+    if not path.is_file():
+        raise SuiteFileError(f"{path}: missing from the frozen suite")
+    if sha256(path) != expected:
+        raise SuiteFileError(f"{path}: changed since the suite was frozen (SHA-256 {sha256(path)[:12]}..., the "
+                             f"manifest records {expected[:12]}...); the suite is never edited")
+    return path
+
+
+def load_suite(directory: Path = SUITE_DIR) -> FrozenSuite:
+    """The suite of ``directory`` (default: the committed one), every file checked against the manifest."""
+    directory = Path(directory)
+    manifest = directory / MANIFEST
+    if not manifest.is_file():
+        raise SuiteFileError(f"{manifest}: no suite manifest")
+    doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
+    out = []
+    for entry in doc["channel"]:
+        path = _checked(directory, entry["file"], entry["sha256"])
+        if "grid" in entry:
+            _checked(directory, entry["grid"], entry["grid_sha256"])
+        out.append(SuiteChannel(load_channel(path), entry["kind"], float(entry["sharpest_bend_deg"]),
+                                float(entry["min_radius_m"]), float(entry["width_m"]),
+                                float(entry["depth_to_draft"])))
+    conditions = {key: tuple(Scenario(c["name"], c["tide"], float(c["current_kn"]), float(c["wind_kn"]),
+                                      float(c["wind_from_deg"])) for c in rows)
+                  for key, rows in doc["conditions"].items()}
+    return FrozenSuite(tuple(out), conditions, dict(doc["suite"]), sha256(manifest))
+
+
+def main() -> None:  # pragma: no cover - run once, by hand
+    import argparse
+
+    from navsim.provenance import code_commit
+
+    parser = argparse.ArgumentParser(description="write the frozen generalisation suite (once)")
+    parser.add_argument("--write", required=True, type=Path, help="a new directory")
+    args = parser.parse_args()
+    print(write_suite(args.write, commit=code_commit()))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
