@@ -60,6 +60,20 @@ IN_RANGE = (Scenario("in-E04", "ebb", 0.4, 20.0, 0.0), Scenario("in-E10", "ebb",
 BEYOND_RANGE = (Scenario("out-E18", "ebb", 1.8, 35.0, 0.0), Scenario("out-E20", "ebb", 2.0, 35.0, 0.0),
                 Scenario("out-F18", "flood", 1.8, 35.0, 270.0), Scenario("out-F20", "flood", 2.0, 35.0, 270.0))
 
+#: the general pilot's validation set (channels/data/validation): the pool's validation seed
+#: (navsim.env.pool.PoolSettings.validation_seed), 30 trenches + a quay + a pier, in-range conditions only
+VALIDATION_DIR = SUITE_DIR.parent / "validation"
+VALIDATION_SEED = 2
+VALIDATION_TRENCHES = 30
+#: written before any pilot it chooses was trained (issue 30, item 3)
+SELECTION_RULE = """
+Of the training seeds of one recipe, ship the one with the highest safe-success rate (navsim.evaluation.
+transit_success and a minimum margin of at least half a beam) over the validation set's 32 channels x 4 in-range
+conditions = 128 transits, in the restricted-water physics, dt 0.1 s, the latest checkpoint. Ties: the larger
+median minimum margin; then the fewer rudder commands per minute; then the lower seed. The frozen benchmark
+(channels/data/benchmark) is never used to choose.
+"""
+
 
 class SuiteFileError(NavsimError):
     """The frozen suite's directory does not match its manifest."""
@@ -143,8 +157,12 @@ def _grid_with_structure(channel: Channel, g: GeneratedChannel, kind: str) -> tu
 
 
 def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: float | None = None,
-                commit: str = "unknown") -> Path:
-    """Write the suite into the empty or new directory ``out_dir``; returns the manifest's path."""
+                commit: str = "unknown", seed: int = SUITE_SEED, trench_count: int = TRENCH_COUNT,
+                built_ins: bool = True, conditions: dict[str, tuple[Scenario, ...]] | None = None,
+                selection_rule: str | None = None) -> Path:
+    """Write the suite (``trench_count`` trenches, a quay and a pier of generator ``seed``; the built-in channels
+    when ``built_ins``; ``conditions``: default in and beyond range) into the empty or new directory ``out_dir``;
+    returns the manifest's path. A validation set records the ``selection_rule`` it will judge by."""
     from navsim.maneuvers import steady_turning_radius_m
 
     out_dir = Path(out_dir)
@@ -153,14 +171,14 @@ def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: flo
     out_dir.mkdir(parents=True, exist_ok=True)
     ship = load_vessel(vessel)
     radius = steady_turning_radius_m(vessel) if turning_radius_m is None else float(turning_radius_m)
-    made, rejected = generate_channels(SUITE_SEED, TRENCH_COUNT + 12, generator_settings(vessel, radius))
-    trenches, spare = made[:TRENCH_COUNT], made[TRENCH_COUNT:]
+    made, rejected = generate_channels(seed, trench_count + 12, generator_settings(vessel, radius))
+    trenches, spare = made[:trench_count], made[trench_count:]
     structured = [g for g in spare if _first_straight_m(g) >= STRETCH_START_M + QUAY_LENGTH_M + 300.0][:2]
     if len(structured) < 2:
         raise SuiteFileError("fewer than two spare layouts with a first straight long enough for a quay")
     entries = []
     for i, g in enumerate(trenches):
-        rng = np.random.default_rng([SUITE_SEED, g.index, 30])
+        rng = np.random.default_rng([seed, g.index, 30])
         ratio = DEPTH_TO_DRAFT[i % len(DEPTH_TO_DRAFT)]
         dredged = round(ratio * ship.draft_m, 1)
         slope = round(float(rng.uniform(*BANK_SLOPE_RANGE)), 1)
@@ -190,7 +208,7 @@ def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: flo
         entries.append({"file": f"{name}.toml", "grid": f"{name}.npz", "kind": kind, "depth_to_draft": ratio,
                         "sharpest_bend_deg": g.sharpest_bend_deg, "min_radius_m": g.min_radius_m,
                         "width_m": g.width_m, "layout": g.name})
-    for name in BUILT_IN_CHANNELS:
+    for name in BUILT_IN_CHANNELS if built_ins else ():
         built = load_channel(name)
         shutil.copyfile(built.path, out_dir / Path(built.path).name)
         bends = built.bends
@@ -199,7 +217,9 @@ def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: flo
                         "sharpest_bend_deg": max((abs(b.deflection_deg) for b in bends), default=0.0),
                         "min_radius_m": min((b.radius_m for b in bends if b.radius_m > 0), default=0.0),
                         "width_m": built.min_width_m})
-    return _write_manifest(out_dir, entries, vessel=ship.name, radius=radius, rejected=rejected, commit=commit)
+    conditions = conditions or {"in_range": IN_RANGE, "beyond_range": BEYOND_RANGE}
+    return _write_manifest(out_dir, entries, vessel=ship.name, radius=radius, rejected=rejected, commit=commit,
+                           seed=seed, conditions=conditions, selection_rule=selection_rule)
 
 
 def _scenario_line(s: Scenario) -> str:
@@ -208,13 +228,17 @@ def _scenario_line(s: Scenario) -> str:
 
 
 def _write_manifest(out_dir: Path, entries: list[dict], *, vessel: str, radius: float, rejected: int,
-                    commit: str) -> Path:
-    lines = ["# The frozen generalisation benchmark (issue 30): written once by navsim.benchmark_suite.write_suite;",
-             "# never regenerated. The files below are the suite; navsim refuses one whose SHA-256 differs.", "",
-             "[suite]", f'vessel = "{vessel}"', f"generator_seed = {SUITE_SEED}",
+                    commit: str, seed: int, conditions: dict[str, tuple[Scenario, ...]],
+                    selection_rule: str | None) -> Path:
+    lines = ["# A frozen channel suite (issue 30): written once by navsim.benchmark_suite.write_suite; never",
+             "# regenerated. The files below are the suite; navsim refuses one whose SHA-256 differs.", "",
+             "[suite]", f'vessel = "{vessel}"', f"generator_seed = {seed}",
              f"turning_radius_m = {radius:.1f}", f"rejected_candidates = {rejected}",
-             f'written_at_commit = "{commit}"', "", "[conditions]"]
-    for key, scenarios in (("in_range", IN_RANGE), ("beyond_range", BEYOND_RANGE)):
+             f'written_at_commit = "{commit}"']
+    if selection_rule:
+        lines.append(f'selection_rule = """\n{selection_rule.strip()}\n"""')
+    lines += ["", "[conditions]"]
+    for key, scenarios in conditions.items():
         lines += [f"{key} = ["] + [_scenario_line(s) for s in scenarios] + ["]"]
     for entry in entries:
         lines += ["", "[[channel]]"]
@@ -265,10 +289,16 @@ def main() -> None:  # pragma: no cover - run once, by hand
 
     from navsim.provenance import code_commit
 
-    parser = argparse.ArgumentParser(description="write the frozen generalisation suite (once)")
+    parser = argparse.ArgumentParser(description="write a frozen channel suite (once)")
     parser.add_argument("--write", required=True, type=Path, help="a new directory")
+    parser.add_argument("--validation", action="store_true",
+                        help="the general pilot's validation set: seed VALIDATION_SEED, no built-ins, in range")
     args = parser.parse_args()
-    print(write_suite(args.write, commit=code_commit()))
+    if args.validation:
+        print(write_suite(args.write, commit=code_commit(), seed=VALIDATION_SEED, trench_count=VALIDATION_TRENCHES,
+                          built_ins=False, conditions={"in_range": IN_RANGE}, selection_rule=SELECTION_RULE))
+    else:
+        print(write_suite(args.write, commit=code_commit()))
 
 
 if __name__ == "__main__":  # pragma: no cover
