@@ -192,7 +192,7 @@ def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: flo
     for g, kind in zip(structured, ("quay", "pier"), strict=True):
         ratio = 1.2
         dredged = round(ratio * ship.draft_m, 1)
-        name = f"bench-{kind}"
+        name = f"gen-s{seed}-{kind}"
         note = (f"benchmark {kind}: h/T {ratio:g}, 1:5 banks to an 8 m shallower overbank, and "
                 + ("a quay face 25 m outside the starboard margin, 900 m long, backed by 300 m of land" if kind ==
                    "quay" else "a 40 m pier 25 m outside the port margin, 600 m long, water behind it"))
