@@ -5,7 +5,7 @@ its own depth and bank slope, two of them a quay or a pier from a depth grid, pl
 channels) and the conditions, and writes them with a manifest (``suite.toml``: seed, feasibility radius, the
 code commit, every file's SHA-256). :func:`load_suite` reads that directory and refuses any file whose digest
 differs from the manifest's, so no later change of the generator, the physics or a built-in channel moves the
-suite. The committed suite is ``channels/data/benchmark`` (docs/generalization.md, "The frozen suite").
+suite. The committed suite is ``channels/data/benchmark`` (docs/general_pilot.md, "The frozen suite").
 """
 
 from __future__ import annotations
