@@ -241,18 +241,18 @@ def bench_apex_cmd(seconds, end_to_end_steps, vessel, as_json):
 @reports_errors
 def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_json, transits_path, plot_path, sets):
     """Pilots (training runs RUN_DIR... and shipped --pilot NAME...; their latest checkpoints) and the LOS autopilot
-    on a fixed, seeded suite of unseen channels (20 generated, Porto Sudeste, the s-curve) in and beyond the paper's
-    conditions; full channel, dt = 0.1 s. Every pilot sails the same physics: the default (every restricted-water
-    term and grounding on) unless --set says otherwise; the first line names it and warns of a pilot trained in
-    other physics; every row and transit records it (``physics``)."""
+    on the frozen suite of unseen channels (channels/data/benchmark: 20 generated trenches at h/T 1.1-1.5, a quay,
+    a pier, Porto Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s. Every
+    pilot sails the same physics: the default (every restricted-water term and grounding on) unless --set says
+    otherwise; the first line names it and warns of a pilot trained in other physics; every row and transit records
+    it (``physics``) and the suite's digest."""
     _check_plot(plot_path)
     from algorithms.autopilot import Autopilot, AutopilotConfig
     from algorithms.runner import load_policy
     from cli.pilots import physics_from_sets, policy_source
     from navsim.env.batch import LearnerEnvInfo
     from navsim.files import atomic_write_text
-    from navsim.generalization import run_suite, suite_channels, summarize, transit_rows
-    from navsim.maneuvers import steady_turning_radius_m
+    from navsim.generalization import load_suite, run_suite, summarize, transit_rows
     from navsim.vessels import load_vessel
 
     pilots = []
@@ -271,14 +271,14 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
         pilots.append((f"autopilot ({autopilot_run})", autopilot, resolved.run.observation, resolved.run.rudder_set))
         trained.append((f"autopilot ({autopilot_run})", resolved.run))
     notice = physics.notice(others=trained)
-    channels, rejected = suite_channels(steady_turning_radius_m(vessel), vessel)
+    suite = load_suite()
     transits = []
     for label, learner, observation, rudder_set in pilots:
         reset = getattr(learner, "reset_state", None)
-        transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), channels, reset=reset,
-                              vessel=vessel, observation=observation, rudder_set=rudder_set,
-                              **physics.env_kwargs())
-    rows = summarize(transits, load_vessel(vessel).beam_m)
+        transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), suite.channels,
+                              suites=suite.conditions, suite_sha256=suite.digest, reset=reset, vessel=vessel,
+                              observation=observation, rudder_set=rudder_set, **physics.env_kwargs())
+    rows = [dict(r, suite_sha256=suite.digest) for r in summarize(transits, load_vessel(vessel).beam_m)]
     if transits_path:
         atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))
     if plot_path:
@@ -291,8 +291,12 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
         click.echo(json.dumps(rows, indent=2))
         return
     click.echo(notice)
-    click.echo(f"suite: {len(channels)} channels ({len(channels) - 2} generated, {rejected} candidates rejected as "
-               f"not navigable, plus Porto Sudeste and the s-curve)")
+    kinds = [c.kind for c in suite.channels]
+    click.echo(f"suite: frozen benchmark {suite.digest[:12]} (channels/data/benchmark, written at commit "
+               f"{str(suite.meta['written_at_commit'])[:7]}): {len(kinds)} channels ({kinds.count('trench')} "
+               f"generated trenches, {kinds.count('quay')} quay, {kinds.count('pier')} pier, "
+               f"{kinds.count('built-in')} built-in); conditions " +
+               ", ".join(f"{name} {len(c)}" for name, c in suite.conditions.items()))
     click.echo(f"{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} {'safe':>6} {'med. margin m':>13} "
                f"{'cmd/min':>8}")
     for r in rows:

@@ -1,64 +1,32 @@
-"""Generalisation benchmark: a pilot on channels it has never seen (issue 16's fixed, seeded suite).
+"""Generalisation benchmark: pilots on channels they have never seen (the frozen suite of
+:mod:`navsim.benchmark_suite`: channels/data/benchmark, its channels and conditions committed before any result).
 
-The suite: :data:`SUITE_COUNT` generated channels of seed :data:`SUITE_SEED` (a seed that training pools must
-never use), navigable by the rule of :mod:`channels.generate` for the vessel, plus the built-in Porto Sudeste
-and s-curve. Conditions: the paper's Tables 3/4 ranges (``in_range``: ebb and flood at 0.4-1.0 kn with a 20 kn
-wind) and beyond them (``beyond_range``: 1.2-1.5 kn with 25-30 kn); full channel, dt = 0.1 s (paper IV-C).
-Each transit counts as a success by :func:`navsim.evaluation.transit_success` (the channel end reached without
-collision, grounding or a non-finite state, and above the bottom all the way), and as a safe success when its
-minimum hull-to-margin distance is also at least half a beam (the paper's criterion, IV-D).
+Full channel, dt = 0.1 s (paper IV-C). Each transit counts as a success by :func:`navsim.evaluation.
+transit_success` (the channel end reached without collision, grounding or a non-finite state, and above the bottom
+all the way), and as a safe success when its minimum hull-to-margin distance is also at least half a beam (the
+paper's criterion, IV-D).
 """
 
 from __future__ import annotations
 
-import math
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from channels.generate import generate_channels
-from channels.loader import channel_from_document, load_channel
-from channels.model import Channel
 from channels.scenarios import Scenario
-from navsim.env.pool import RESERVED_SEED, generator_settings
+from navsim.benchmark_suite import FrozenSuite, SuiteChannel, load_suite
 from navsim.env.spec import SAFE_DISTANCE_BEAMS
 from navsim.evaluation import evaluate_policy
 from navsim.physics.confined import RESTRICTED_TERMS, PhysicsTerms
 from navsim.timing import EVAL_DT_S
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+__all__ = ["FrozenSuite", "SuiteChannel", "Transit", "load_suite", "run_suite", "summarize", "transit_rows"]
 
-#: Generator seed of the test channels; no training pool may draw from it (navsim.env.pool refuses it).
-SUITE_SEED = RESERVED_SEED
-SUITE_COUNT = 20
-BUILT_IN_CHANNELS = ("porto-sudeste", "s-curve")
-#: Paper Tables 3/4: ebb with a north wind, flood with a west wind, 20 kn; currents at the reference station.
-IN_RANGE = (Scenario("in-E04", "ebb", 0.4, 20.0, 0.0), Scenario("in-E10", "ebb", 1.0, 20.0, 0.0),
-            Scenario("in-F07", "flood", 0.7, 20.0, 270.0), Scenario("in-F10", "flood", 1.0, 20.0, 270.0))
-BEYOND_RANGE = (Scenario("out-E12", "ebb", 1.2, 25.0, 0.0), Scenario("out-E15", "ebb", 1.5, 30.0, 0.0),
-                Scenario("out-F12", "flood", 1.2, 25.0, 270.0), Scenario("out-F15", "flood", 1.5, 30.0, 270.0))
-SUITES = {"in_range": IN_RANGE, "beyond_range": BEYOND_RANGE}
 #: The paper's safe distance to the margins, in beams (IV-D)
 SAFE_MARGIN_BEAMS = SAFE_DISTANCE_BEAMS
 
 Policy = Callable[[np.ndarray], np.ndarray]
-
-
-@dataclass(frozen=True)
-class SuiteChannel:
-    """A channel of the suite and what makes it hard."""
-
-    channel: Channel
-    sharpest_bend_deg: float
-    min_radius_m: float
-    width_m: float
-    #: the physics sailed (navsim.evaluation.physics_name)
-    physics: str = "restricted"
 
 
 @dataclass
@@ -77,33 +45,26 @@ class Transit:
     width_m: float
     #: the physics sailed (navsim.evaluation.physics_name)
     physics: str = "restricted"
+    #: the channel's kind in the suite (trench, quay, pier, built-in) and its dredged depth over the draft
+    channel_kind: str = ""
+    depth_to_draft: float = float("nan")
+    #: the suite's manifest SHA-256 (navsim.benchmark_suite.FrozenSuite.digest)
+    suite_sha256: str = ""
 
 
-def suite_channels(turning_radius_m: float, vessel: str = "suezmax") -> tuple[list[SuiteChannel], int]:
-    """The suite's channels (generated first, then the built-ins) and how many candidates were rejected."""
-    made, rejected = generate_channels(SUITE_SEED, SUITE_COUNT, generator_settings(vessel, turning_radius_m))
-    out = [SuiteChannel(channel_from_document(tomllib.loads(g.toml)), g.sharpest_bend_deg, g.min_radius_m, g.width_m)
-           for g in made]
-    for name in BUILT_IN_CHANNELS:
-        channel = load_channel(name)
-        bends = channel.bends
-        sharpest = max((abs(b.deflection_deg) for b in bends), default=0.0)
-        tightest = min((b.radius_m for b in bends if b.radius_m > 0), default=math.inf)
-        out.append(SuiteChannel(channel, sharpest, tightest, channel.min_width_m))
-    return out, rejected
-
-
-def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, reset: Callable[[], None] | None = None,
-              vessel: str = "suezmax", dt: float = EVAL_DT_S, suites: dict[str, Sequence[Scenario]] | None = None,
+def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, suites: dict[str, Sequence[Scenario]],
+              reset: Callable[[], None] | None = None, vessel: str = "suezmax", dt: float = EVAL_DT_S,
+              suite_sha256: str = "",
               action_mode: str = "discrete", action_interval_s: float | None = None,
               observation: str = "paper", rudder_set: str = "paper", physics: PhysicsTerms = RESTRICTED_TERMS,
               grounding: bool = True) -> list[Transit]:
-    """Every channel x every condition of every suite, one batch per channel and suite (``observation`` and
+    """Every channel x every condition of every suite (name -> conditions), one batch per channel and suite
+    (``suite_sha256``: the frozen suite's digest, recorded in each transit; ``observation`` and
     ``rudder_set``: the pilot's observation and rudder sets; ``physics`` and ``grounding``: the restricted-water
     terms and the grounding rule, named in each transit)."""
     transits = []
     extra = {} if action_interval_s is None else {"action_interval_s": action_interval_s}
-    for suite, scenarios in (suites or SUITES).items():
+    for suite, scenarios in suites.items():
         for item in channels:
             if reset is not None:
                 reset()
@@ -114,7 +75,7 @@ def run_suite(pilot: str, policy: Policy, channels: Sequence[SuiteChannel], *, r
                 transits.append(Transit(pilot, suite, item.channel.name, s.scenario, s.success, bool(s.collided),
                                         float(s.min_margin_distance_m), float(s.rudder_changes_per_min),
                                         item.sharpest_bend_deg, item.min_radius_m, item.width_m,
-                                        result.physics["name"]))
+                                        result.physics["name"], item.kind, item.depth_to_draft, suite_sha256))
     return transits
 
 

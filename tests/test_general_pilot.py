@@ -274,9 +274,10 @@ def test_bench_generalization_takes_runs_and_pilots(generated_run, tmp_path, mon
     suite, the default-gain autopilot always among them, every transit written."""
     import navsim.generalization as gen
 
-    full, rejected = gen.suite_channels(1068.0)
-    monkeypatch.setattr(gen, "suite_channels", lambda radius, vessel="suezmax": ([full[0], full[-1]], rejected))
-    monkeypatch.setattr(gen, "SUITES", {"in_range": gen.IN_RANGE[:1], "beyond_range": gen.BEYOND_RANGE[:1]})
+    full = gen.load_suite()
+    cut = gen.FrozenSuite((full.channels[0], full.channels[-1]),
+                          {name: c[:1] for name, c in full.conditions.items()}, full.meta, full.digest)
+    monkeypatch.setattr(gen, "load_suite", lambda: cut)
     result = invoke("bench", "generalization", generated_run, "--pilot", "general", "--json", "--transits",
                     tmp_path / "t.json")
     assert result.exit_code == 0, result.output
@@ -284,7 +285,9 @@ def test_bench_generalization_takes_runs_and_pilots(generated_run, tmp_path, mon
     assert {r["pilot"] for r in rows} == {f"{generated_run} (apex-dqn)", "pilot general (apex-dqn)",
                                           "autopilot (default gains)"}
     assert all(r["n_transits"] == 2 for r in rows) and len(rows) == 6
-    assert len(json.loads((tmp_path / "t.json").read_text())) == 12
+    transits = json.loads((tmp_path / "t.json").read_text())
+    assert len(transits) == 12 and {t["suite_sha256"] for t in transits} == {full.digest}
+    assert {r["suite_sha256"] for r in rows} == {full.digest}
 
 
 @pytest.mark.parametrize("args, fragment", [

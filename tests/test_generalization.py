@@ -1,4 +1,4 @@
-"""The generalisation benchmark's suite, runner and summary (issue 16, item 6)."""
+"""The generalisation benchmark's runner and summary (issue 16, item 6; the frozen suite: test_benchmark_suite.py)."""
 
 from __future__ import annotations
 
@@ -7,30 +7,9 @@ import pytest
 from algorithms.autopilot import Autopilot, AutopilotConfig
 from channels.loader import load_channel
 from channels.scenarios import Scenario
+from navsim.benchmark_suite import IN_RANGE
 from navsim.env.batch import LearnerEnvInfo
-from navsim.generalization import (
-    BEYOND_RANGE,
-    IN_RANGE,
-    SUITE_COUNT,
-    SuiteChannel,
-    Transit,
-    run_suite,
-    suite_channels,
-    summarize,
-)
-
-
-def test_suite_is_fixed_and_holds_the_generated_and_built_in_channels():
-    a, rejected = suite_channels(1068.0)
-    b, _ = suite_channels(1068.0)
-    assert [c.channel.name for c in a] == [c.channel.name for c in b]
-    assert len(a) == SUITE_COUNT + 2 and rejected >= 0
-    assert [c.channel.name for c in a[-2:]] == ["porto-sudeste", "s-curve"]
-    assert all(c.channel.name.startswith("gen-s900001-") for c in a[:-2])
-    assert all(0 < c.sharpest_bend_deg <= 90.5 and c.width_m > 0 for c in a)
-    # conditions: the paper's Tables 3/4 ranges and beyond them
-    assert {s.current_speed_kn for s in IN_RANGE} <= {0.4, 0.7, 1.0} and {s.wind_speed_kn for s in IN_RANGE} == {20.0}
-    assert min(s.current_speed_kn for s in BEYOND_RANGE) >= 1.2 and min(s.wind_speed_kn for s in BEYOND_RANGE) >= 25
+from navsim.generalization import SuiteChannel, Transit, run_suite, summarize
 
 
 def test_summary_rates_and_margin_rule():
@@ -49,11 +28,12 @@ def test_summary_rates_and_margin_rule():
 def test_run_suite_sails_every_channel_and_condition():
     autopilot = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
     s_curve = load_channel("s-curve")
-    channels = [SuiteChannel(s_curve, 90.0, 1600.0, s_curve.min_width_m)]
+    channels = [SuiteChannel(s_curve, "built-in", 90.0, 1600.0, s_curve.min_width_m, 1.107)]
     suites = {"in_range": (Scenario("calm-a", "none", 0.0, 0.0, 0.0),), "beyond_range": (IN_RANGE[0],)}
     transits = run_suite("autopilot", lambda o: autopilot.act(o), channels, reset=autopilot.reset_state, dt=0.5,
                          suites=suites)
     assert [(t.suite, t.scenario) for t in transits] == [("in_range", "calm-a"), ("beyond_range", "in-E04")]
+    assert {(t.channel_kind, t.depth_to_draft) for t in transits} == {("built-in", 1.107)}
     calm = transits[0]
     assert calm.reached_end and not calm.collided and calm.min_margin_m > 0
 

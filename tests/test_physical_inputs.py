@@ -256,8 +256,10 @@ def test_generalization_counts_success_by_the_rule(monkeypatch):
     fake = EvaluationResult([summary("channel_end", 2.0), summary("ukc_below_zero", -5.0),
                              summary("invalid_state", None), summary("channel_end", None)], [], 0.1)
     monkeypatch.setattr(gen, "evaluate_policy", lambda *a, **k: fake)
-    item = gen.SuiteChannel(load_channel("straight"), 0.0, math.inf, 206.0)
-    transits = gen.run_suite("p", lambda obs: obs, [item], suites={"s": gen.IN_RANGE[:1]})
+    from navsim.benchmark_suite import IN_RANGE
+
+    item = gen.SuiteChannel(load_channel("straight"), "trench", 0.0, math.inf, 206.0, 1.107)
+    transits = gen.run_suite("p", lambda obs: obs, [item], suites={"s": IN_RANGE[:1]})
     assert [t.reached_end for t in transits] == [True, False, False, True]
     assert gen.summarize(transits, 47.85)[0]["success_rate"] == 0.5
 

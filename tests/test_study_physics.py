@@ -181,9 +181,10 @@ def test_bench_generalization_names_its_physics(tmp_path, monkeypatch):
     import navsim.generalization as gen
 
     straight = load_channel("straight")  # one short channel, one calm condition: the physics is what is tested
-    suite = [gen.SuiteChannel(straight, 0.0, math.inf, straight.min_width_m)]
-    monkeypatch.setattr(gen, "suite_channels", lambda radius, vessel="suezmax": (suite, 0))
-    monkeypatch.setattr(gen, "SUITES", {"in_range": (Scenario("calm-20", "none", 0.0, 20.0, 0.0),)})
+    suite = gen.FrozenSuite((gen.SuiteChannel(straight, "trench", 0.0, math.inf, straight.min_width_m, 1.107),),
+                            {"in_range": (Scenario("calm-20", "none", 0.0, 20.0, 0.0),)},
+                            {"written_at_commit": "test"}, "0" * 64)
+    monkeypatch.setattr(gen, "load_suite", lambda: suite)
     result = invoke("bench", "generalization", "--pilot", "general", "--set", "physics=paper", "--transits",
                     tmp_path / "t.json")
     assert result.exit_code == 0, result.output

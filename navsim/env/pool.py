@@ -6,7 +6,7 @@ tide, current 0-1.5 kn at the channel's reference station, wind 0-30 kn from any
 start offset; in segment mode every vessel restarts at random way-points of its channel, so every vessel sees
 every bend of its channel. Periodic evaluations sail the full length of a separate set of validation channels.
 
-The generator seed of the generalisation benchmark (:data:`navsim.generalization.SUITE_SEED`) is refused for
+The generator seed of the generalisation benchmark (:data:`navsim.benchmark_suite.SUITE_SEED`) is refused for
 both: the test channels stay unseen.
 """
 
