@@ -1,4 +1,4 @@
-"""Depth fields: a channel's bathymetry on a regular grid, sampled bilinearly by the physics at every RK4 stage.
+"""Depth fields: a channel's bathymetry on a regular grid, sampled bilinearly by the physics once per RK4 step.
 
 A depth field is a :class:`~navsim.fields.grid.FieldGrid` whose first component is the depth in m below the
 chart datum (+ down; land <= 0; the second component is unused). It comes either from a grid file named in the
