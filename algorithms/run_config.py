@@ -77,8 +77,13 @@ class RunConfig:
     start_lateral_m: float = 20.0  # largest lateral start offset from the path, m
     validation_seed: int = 2  # generator seed of the channels of the periodic evaluation
     validation_count: int = 8
+    #: "nominal" (every pool channel the default 19 m trench) or "varied" (each its own depth, h/T 1.1-1.5, slope
+    #: and overbank, as the frozen benchmark's trenches; navsim.env.pool.PoolSettings)
+    pool_bathymetry: str = "nominal"
+    #: the pool's feasibility radius, m (0: measured from the current physics at the start, so it moves with it)
+    pool_turning_radius_m: float = 0.0
     # restricted-water physics (navsim.physics.confined.PhysicsTerms; not in the paper: all false = its model)
-    depth_field: bool = True  # the channel's bathymetry at every RK4 stage (false: one nominal depth)
+    depth_field: bool = True  # the channel's bathymetry, once per RK4 step (false: one nominal depth)
     very_shallow_factors: bool = True  # shallow-water factors continued below h/T 1.2 (false: clamped at 1.2)
     bank_effect: bool = True  # Lataire et al. (2009) bank sway force and yaw moment
     squat: bool = True  # Römisch sinkage by PIANC cross-section in the under-keel clearance
@@ -105,7 +110,8 @@ class RunConfig:
                             navigable_only=self.pool_navigable_only, current_kn=tuple(self.current_kn),
                             wind_kn=tuple(self.wind_kn), start_lateral_m=self.start_lateral_m,
                             condition_seed=self.seed, validation_seed=self.validation_seed,
-                            validation_count=self.validation_count, vessel=vessel)
+                            validation_count=self.validation_count, vessel=vessel,
+                            bathymetry=self.pool_bathymetry, turning_radius_m=float(self.pool_turning_radius_m))
 
 
 @dataclass

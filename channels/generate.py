@@ -9,6 +9,7 @@ geometry-only condition): see docs/design_notes.md, "Generated channels".
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,7 +19,8 @@ from channels.build_data import ARC_STEP_M, RouteSpec, render, route_centerline
 from channels.errors import NavsimError
 from channels.limits import MAX_GENERATED_CHANNELS, MAX_LINE_POINTS, MAX_SEED, check_count
 
-__all__ = ["GeneratedChannel", "GeneratorSettings", "generate_channels", "is_navigable"]
+__all__ = ["GeneratedChannel", "GeneratorSettings", "Trench", "generate_channels", "is_navigable", "varied_trench",
+           "with_bathymetry"]
 
 
 class GeneratorError(NavsimError):
@@ -214,3 +216,51 @@ def generate_channels(seed: int, count: int, settings: GeneratorSettings | None 
             continue
         out.append(candidate)
     return out, rejected
+
+
+# ---- varied bathymetry (issue 30): a dredged trench of its own per channel
+#: the dredged depths (h/T of the ship) channels cycle through, the bank slopes (1:n) and the overbank depth below
+#: the dredged one (m) drawn uniformly
+TRENCH_DEPTH_TO_DRAFT = (1.1, 1.2, 1.3, 1.4, 1.5)
+TRENCH_BANK_SLOPE = (3.0, 7.0)
+TRENCH_OVERBANK_STEP_M = (4.0, 10.0)
+
+
+@dataclass(frozen=True)
+class Trench:
+    """A channel's dredged trench: depth (m), overbank depth (m), bank slope (1:n) and h/T."""
+
+    dredged_m: float
+    outside_m: float
+    bank_slope: float
+    depth_to_draft: float
+
+
+def varied_trench(seed: int, index: int, position: int, draft_m: float) -> Trench:
+    """The trench of generated channel ``index`` of ``seed`` placed ``position``-th in its set: h/T cycles through
+    TRENCH_DEPTH_TO_DRAFT by position, the slope and overbank step are drawn from (seed, index)."""
+    rng = np.random.default_rng([int(seed), int(index), 30])
+    ratio = TRENCH_DEPTH_TO_DRAFT[position % len(TRENCH_DEPTH_TO_DRAFT)]
+    dredged = round(ratio * draft_m, 1)
+    slope = round(float(rng.uniform(*TRENCH_BANK_SLOPE)), 1)
+    outside = round(max(dredged - float(rng.uniform(*TRENCH_OVERBANK_STEP_M)), 2.0), 1)
+    return Trench(dredged, outside, slope, ratio)
+
+
+def bathymetry_table(trench: Trench, notes: str, extra: dict[str, float | str] | None = None) -> str:
+    """The ``[bathymetry]`` table (TOML text) of ``trench``, with ``extra`` keys after the slope."""
+    lines = ["[bathymetry]", f"dredged_depth_m = {trench.dredged_m:.1f}", f"outside_depth_m = {trench.outside_m:.1f}",
+             f"bank_slope = {trench.bank_slope:.1f}"]
+    lines += [f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v:g}" for k, v in (extra or {}).items()]
+    return "\n".join(lines + [f'notes = "{notes}"', "", ""])
+
+
+def with_bathymetry(toml: str, table: str, dredged_m: float, stamp: str, depth_note: str = "its [bathymetry]") -> str:
+    """A generated channel's text with ``table`` before ``[geometry]``, its minimum depth set to ``dredged_m`` (the
+    notes' depth too, followed by ``depth_note``) and the comment line ``stamp`` first."""
+    head, sep, geometry = toml.partition("[geometry]\n")
+    if not sep or not geometry.startswith("min_depth_m = "):
+        raise GeneratorError("generated channel text without '[geometry]' / 'min_depth_m' where expected")
+    rest = geometry.split("\n", 1)[1]
+    head = re.sub(r", depth [0-9.]+ m\.\n", f", depth {dredged_m:.1f} m ({depth_note}).\n", head, count=1)
+    return f"# {stamp}\n{head}{table}[geometry]\nmin_depth_m = {dredged_m:.1f}\n{rest}"

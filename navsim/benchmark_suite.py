@@ -21,7 +21,14 @@ import numpy as np
 
 import channels
 from channels.errors import NavsimError
-from channels.generate import GeneratedChannel, generate_channels
+from channels.generate import (
+    GeneratedChannel,
+    Trench,
+    bathymetry_table,
+    generate_channels,
+    varied_trench,
+    with_bathymetry,
+)
 from channels.loader import channel_from_document, load_channel
 from channels.model import Channel
 from channels.scenarios import Scenario
@@ -38,12 +45,10 @@ SUITE_DIR = Path(channels.__file__).resolve().parent / "data" / "benchmark"
 MANIFEST = "suite.toml"
 #: the generator seed of the suite's layouts; no training pool may draw from it (navsim.env.pool refuses it)
 SUITE_SEED = RESERVED_SEED
-#: generated trench channels, and the dredged depths they cycle through (h/T of the suite's vessel)
+#: generated trench channels (their depths and slopes: channels.generate.varied_trench), and the h/T of the quay
+#: and pier channels
 TRENCH_COUNT = 20
-DEPTH_TO_DRAFT = (1.1, 1.2, 1.3, 1.4, 1.5)
-#: bank slopes 1:n drawn in this range, and the overbank this many metres shallower than the trench
-BANK_SLOPE_RANGE = (3.0, 7.0)
-OVERBANK_STEP_M = (4.0, 10.0)
+STRUCTURE_DEPTH_TO_DRAFT = 1.2
 #: the quay and pier stretches: on the first leg's straight, from this far after the entrance, this long (m);
 #: the quay face and the pier this far outside the margin (m); the pier this wide (m); land 3 m above datum
 STRETCH_START_M = 300.0
@@ -106,23 +111,12 @@ def sha256(path: Path) -> str:
 
 
 # ---- writing (once) ------------------------------------------------------------------------------------------
-def _bathymetry_table(dredged_m: float, outside_m: float, slope: float, notes: str, grid: str | None = None) -> str:
-    lines = ["[bathymetry]", f"dredged_depth_m = {dredged_m:.1f}", f"outside_depth_m = {outside_m:.1f}",
-             f"bank_slope = {slope:.1f}"]
-    if grid is not None:
-        lines += [f'grid = "{grid}"', 'variable = "depth"']
-    return "\n".join(lines + [f'notes = "{notes}"', "", ""])
+_STAMP = "Frozen into the generalisation benchmark by navsim.benchmark_suite (issue 30), with a [bathymetry] table."
+_DEPTH_NOTE = "the benchmark's [bathymetry]"
 
 
-def _with_bathymetry(toml: str, table: str, dredged_m: float) -> str:
-    head, sep, geometry = toml.partition("[geometry]\n")
-    if not sep or not geometry.startswith("min_depth_m = "):
-        raise NavsimError("generated channel text without '[geometry]' / 'min_depth_m' where expected")
-    rest = geometry.split("\n", 1)[1]
-    head = head.replace(", depth 19 m.\n", f", depth {dredged_m:.1f} m (the benchmark's [bathymetry]).\n", 1)
-    stamp = ("# Frozen into the generalisation benchmark by navsim.benchmark_suite (issue 30), with a [bathymetry] "
-             "table.\n")
-    return f"{stamp}{head}{table}[geometry]\nmin_depth_m = {dredged_m:.1f}\n{rest}"
+def _with_trench(toml: str, trench: Trench, notes: str, extra: dict | None = None) -> str:
+    return with_bathymetry(toml, bathymetry_table(trench, notes, extra), trench.dredged_m, _STAMP, _DEPTH_NOTE)
 
 
 def _first_straight_m(g: GeneratedChannel) -> float:
@@ -178,36 +172,29 @@ def write_suite(out_dir: Path, *, vessel: str = "suezmax", turning_radius_m: flo
         raise SuiteFileError("fewer than two spare layouts with a first straight long enough for a quay")
     entries = []
     for i, g in enumerate(trenches):
-        rng = np.random.default_rng([seed, g.index, 30])
-        ratio = DEPTH_TO_DRAFT[i % len(DEPTH_TO_DRAFT)]
-        dredged = round(ratio * ship.draft_m, 1)
-        slope = round(float(rng.uniform(*BANK_SLOPE_RANGE)), 1)
-        outside = round(max(dredged - float(rng.uniform(*OVERBANK_STEP_M)), 2.0), 1)
-        note = f"benchmark trench: h/T {ratio:g} for {ship.name}, 1:{slope:g} banks to a {outside:g} m overbank"
-        text = _with_bathymetry(g.toml, _bathymetry_table(dredged, outside, slope, note), dredged)
-        (out_dir / f"{g.name}.toml").write_text(text, encoding="utf-8")
-        entries.append({"file": f"{g.name}.toml", "kind": "trench", "depth_to_draft": ratio,
+        t = varied_trench(seed, g.index, i, ship.draft_m)
+        note = (f"benchmark trench: h/T {t.depth_to_draft:g} for {ship.name}, 1:{t.bank_slope:g} banks to a "
+                f"{t.outside_m:g} m overbank")
+        (out_dir / f"{g.name}.toml").write_text(_with_trench(g.toml, t, note), encoding="utf-8")
+        entries.append({"file": f"{g.name}.toml", "kind": "trench", "depth_to_draft": t.depth_to_draft,
                         "sharpest_bend_deg": g.sharpest_bend_deg, "min_radius_m": g.min_radius_m,
                         "width_m": g.width_m})
     for g, kind in zip(structured, ("quay", "pier"), strict=True):
-        ratio = 1.2
-        dredged = round(ratio * ship.draft_m, 1)
+        dredged = round(STRUCTURE_DEPTH_TO_DRAFT * ship.draft_m, 1)
+        t = Trench(dredged, dredged - 8.0, 5.0, STRUCTURE_DEPTH_TO_DRAFT)
         name = f"gen-s{seed}-{kind}"
-        note = (f"benchmark {kind}: h/T {ratio:g}, 1:5 banks to an 8 m shallower overbank, and "
+        note = (f"benchmark {kind}: h/T {t.depth_to_draft:g}, 1:5 banks to an 8 m shallower overbank, and "
                 + ("a quay face 25 m outside the starboard margin, 900 m long, backed by 300 m of land" if kind ==
                    "quay" else "a 40 m pier 25 m outside the port margin, 600 m long, water behind it"))
-        trench = _bathymetry_table(dredged, dredged - 8.0, 5.0, note).replace(
-            "bank_slope = 5.0\n", f"bank_slope = 5.0\ngrid_resolution_m = {GRID_STEP_M:g}\n"
-                                  f"grid_margin_m = {GRID_MARGIN_M:g}\n")
-        text = _with_bathymetry(g.toml, trench, dredged).replace(f'name = "{g.name}"', f'name = "{name}"', 1)
-        xs, ys, depth = _grid_with_structure(channel_from_document(tomllib.loads(text)), g, kind)
+        renamed = g.toml.replace(f'name = "{g.name}"', f'name = "{name}"', 1)
+        trench = _with_trench(renamed, t, note, {"grid_resolution_m": GRID_STEP_M, "grid_margin_m": GRID_MARGIN_M})
+        xs, ys, depth = _grid_with_structure(channel_from_document(tomllib.loads(trench)), g, kind)
         np.savez_compressed(out_dir / f"{name}.npz", x=xs, y=ys, depth=depth.astype(np.float32))
-        text = _with_bathymetry(g.toml, _bathymetry_table(dredged, dredged - 8.0, 5.0, note, f"{name}.npz"),
-                                dredged).replace(f'name = "{g.name}"', f'name = "{name}"', 1)
+        text = _with_trench(renamed, t, note, {"grid": f"{name}.npz", "variable": "depth"})
         (out_dir / f"{name}.toml").write_text(text, encoding="utf-8")
-        entries.append({"file": f"{name}.toml", "grid": f"{name}.npz", "kind": kind, "depth_to_draft": ratio,
-                        "sharpest_bend_deg": g.sharpest_bend_deg, "min_radius_m": g.min_radius_m,
-                        "width_m": g.width_m, "layout": g.name})
+        entries.append({"file": f"{name}.toml", "grid": f"{name}.npz", "kind": kind,
+                        "depth_to_draft": t.depth_to_draft, "sharpest_bend_deg": g.sharpest_bend_deg,
+                        "min_radius_m": g.min_radius_m, "width_m": g.width_m, "layout": g.name})
     for name in BUILT_IN_CHANNELS if built_ins else ():
         built = load_channel(name)
         shutil.copyfile(built.path, out_dir / Path(built.path).name)

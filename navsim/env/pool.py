@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from channels.generate import GeneratorSettings, generate_channels
+from channels.generate import GeneratorSettings, bathymetry_table, generate_channels, varied_trench, with_bathymetry
 from channels.loader import channel_from_document
 from channels.model import Channel
 from channels.scenarios import Scenario
@@ -40,6 +40,8 @@ else:  # pragma: no cover
 GENERATED = "generated"
 #: Generator seed of the benchmark suite's channels (never a training or validation seed)
 RESERVED_SEED = 900_001
+#: PoolSettings.bathymetry values
+POOL_BATHYMETRY = ("nominal", "varied")
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,10 @@ class PoolSettings:
     the reference station, ebb or flood with equal chance; ``wind_kn`` (low, high) kn from a uniform direction;
     ``start_lateral_m``: the largest lateral start offset from the path, m (uniform, either side); all drawn
     per vessel from ``condition_seed``. Validation: ``validation_count`` channels of ``validation_seed``.
+    ``bathymetry``: "nominal" (each channel the default trench at the generator's 19 m) or "varied" (each its own
+    dredged depth, h/T 1.1-1.5, bank slope and overbank: channels.generate.varied_trench, as the frozen
+    benchmark's trenches); ``turning_radius_m``: the feasibility radius the channels are drawn for (m; 0: measured
+    from the current physics when the pool is built, so the pool moves with the physics).
     """
 
     pool_size: int = 64
@@ -63,6 +69,8 @@ class PoolSettings:
     validation_seed: int = 2
     validation_count: int = 8
     vessel: str = "suezmax"
+    bathymetry: str = "nominal"
+    turning_radius_m: float = 0.0
 
     def check(self) -> None:
         for name in ("pool_seed", "validation_seed"):
@@ -84,6 +92,12 @@ class PoolSettings:
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi <= top):
                 raise SimulationInputError(f"{name} must be (low, high) with 0 <= low <= high <= {top:g} kn, "
                                            f"got {(lo, hi)}")
+        if self.bathymetry not in POOL_BATHYMETRY:
+            raise SimulationInputError(f"pool bathymetry must be one of {', '.join(POOL_BATHYMETRY)}, got "
+                                       f"{self.bathymetry!r}")
+        if not (math.isfinite(self.turning_radius_m) and 0.0 <= self.turning_radius_m <= 20_000.0):
+            raise SimulationInputError(f"pool turning_radius_m must be in [0, 20000] m (0: measured), got "
+                                       f"{self.turning_radius_m!r}")
         if not (math.isfinite(self.start_lateral_m) and 0.0 <= self.start_lateral_m <= 200.0):
             raise SimulationInputError(f"start_lateral_m must be in [0, 200] m, got {self.start_lateral_m!r}")
 
@@ -102,21 +116,35 @@ def generator_settings(vessel: str = "suezmax", turning_radius_m: float | None =
 
 
 @cache
-def generated_channels(seed: int, count: int, vessel: str = "suezmax",
-                       navigable_only: bool = True) -> tuple[Channel, ...]:
-    """``count`` generated channels of ``seed`` (cached: a training run and its evaluations build them once)."""
-    made, _rejected = generate_channels(seed, count, generator_settings(vessel), navigable_only=navigable_only)
-    return tuple(channel_from_document(tomllib.loads(g.toml)) for g in made)
+def generated_channels(seed: int, count: int, vessel: str = "suezmax", navigable_only: bool = True,
+                       bathymetry: str = "nominal", turning_radius_m: float = 0.0) -> tuple[Channel, ...]:
+    """``count`` generated channels of ``seed`` (cached: a training run and its evaluations build them once);
+    ``bathymetry`` and ``turning_radius_m`` as in :class:`PoolSettings`."""
+    settings = generator_settings(vessel, turning_radius_m or None)
+    made, _rejected = generate_channels(seed, count, settings, navigable_only=navigable_only)
+    if bathymetry == "nominal":
+        return tuple(channel_from_document(tomllib.loads(g.toml)) for g in made)
+    draft = load_vessel(vessel).draft_m
+    out = []
+    for position, g in enumerate(made):
+        trench = varied_trench(seed, g.index, position, draft)
+        note = f"pool trench: h/T {trench.depth_to_draft:g}, 1:{trench.bank_slope:g} banks to {trench.outside_m:g} m"
+        text = with_bathymetry(g.toml, bathymetry_table(trench, note), trench.dredged_m,
+                               "A training-pool channel with a varied trench (navsim.env.pool).")
+        out.append(channel_from_document(tomllib.loads(text)))
+    return tuple(out)
 
 
 def pool_channels(settings: PoolSettings) -> tuple[Channel, ...]:
     settings.check()
-    return generated_channels(settings.pool_seed, settings.pool_size, settings.vessel, settings.navigable_only)
+    return generated_channels(settings.pool_seed, settings.pool_size, settings.vessel, settings.navigable_only,
+                              settings.bathymetry, settings.turning_radius_m)
 
 
 def validation_channels(settings: PoolSettings) -> tuple[Channel, ...]:
     settings.check()
-    return generated_channels(settings.validation_seed, settings.validation_count, settings.vessel, True)
+    return generated_channels(settings.validation_seed, settings.validation_count, settings.vessel, True,
+                              settings.bathymetry, settings.turning_radius_m)
 
 
 def _case_rng(settings: PoolSettings, case: int, stream: int) -> np.random.Generator:

@@ -1,0 +1,51 @@
+"""The training pool of pilot v2 (issue 30, item 3): varied trenches like the frozen benchmark's, and a pinned
+feasibility radius so the pool no longer moves with the physics."""
+
+from __future__ import annotations
+
+import pytest
+
+import navsim.env.pool as pool
+from channels.generate import TRENCH_DEPTH_TO_DRAFT
+from navsim.errors import SimulationInputError
+from navsim.vessels import load_vessel
+
+DRAFT = load_vessel("suezmax").draft_m
+
+
+def test_a_varied_pool_gives_each_channel_its_own_trench_on_the_same_layouts():
+    nominal = pool.pool_channels(pool.PoolSettings(pool_size=10, turning_radius_m=1796.1))
+    varied = pool.pool_channels(pool.PoolSettings(pool_size=10, turning_radius_m=1796.1, bathymetry="varied"))
+    assert [c.name for c in varied] == [c.name for c in nominal]
+    assert [c.centerline.tolist() for c in varied] == [c.centerline.tolist() for c in nominal]
+    assert {c.depth_spec.dredged_depth_m for c in nominal} == {19.0}
+    ratios = [round(c.depth_spec.dredged_depth_m / DRAFT, 1) for c in varied]
+    assert ratios == [TRENCH_DEPTH_TO_DRAFT[i % 5] for i in range(10)]
+    assert all(3.0 <= c.depth_spec.bank_slope <= 7.0 and c.min_depth_m == c.depth_spec.dredged_depth_m
+               for c in varied)
+
+
+def test_a_pinned_radius_does_not_measure_the_physics(monkeypatch):
+    def measured(*_a, **_k):
+        raise AssertionError("the pinned pool measured the turning radius")
+
+    monkeypatch.setattr(pool, "_turning_radius_m", measured)
+    pool.generated_channels.cache_clear()
+    pinned = pool.pool_channels(pool.PoolSettings(pool_size=4, turning_radius_m=1796.1))
+    tighter = pool.pool_channels(pool.PoolSettings(pool_size=4, turning_radius_m=1068.0))
+    assert [c.name for c in pinned] != [c.name for c in tighter]  # the radius is what picks the layouts
+
+
+@pytest.mark.parametrize(("field", "value", "fragment"), [("bathymetry", "deep", "pool bathymetry must be one of"),
+                                                          ("turning_radius_m", -1.0, "turning_radius_m must be")])
+def test_bad_pool_settings_are_named(field, value, fragment):
+    with pytest.raises(SimulationInputError, match=fragment):
+        pool.PoolSettings(**{field: value}).check()
+
+
+def test_the_run_settings_reach_the_pool():
+    from algorithms.run_config import RunConfig
+
+    run = RunConfig(channel="generated", pool_bathymetry="varied", pool_turning_radius_m=1796.1)
+    settings = run.pool_settings()
+    assert (settings.bathymetry, settings.turning_radius_m) == ("varied", 1796.1)
