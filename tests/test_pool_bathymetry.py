@@ -3,6 +3,7 @@ feasibility radius so the pool no longer moves with the physics."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import navsim.env.pool as pool
@@ -49,3 +50,20 @@ def test_the_run_settings_reach_the_pool():
     run = RunConfig(channel="generated", pool_bathymetry="varied", pool_turning_radius_m=1796.1)
     settings = run.pool_settings()
     assert (settings.bathymetry, settings.turning_radius_m) == ("varied", 1796.1)
+
+
+def test_a_mixed_batch_of_depths_reads_each_channels_own_depth():
+    from navsim.env.batch import BatchChannelEnv
+    from navsim.physics.confined import PhysicsTerms
+    from navsim.physics.kernels import D_DEPTH
+
+    channels = list(pool.pool_channels(pool.PoolSettings(pool_size=5, turning_radius_m=1796.1,
+                                                         bathymetry="varied")))
+    env = BatchChannelEnv(channels, ["calm"], 5, mode="full", autoreset=False, vessel_channels=range(5))
+    env.reset(seed=0)
+    env.step(np.full(5, 2))  # amidships
+    depth = env.sim.diagnostics_numpy()[:, D_DEPTH]
+    assert depth == pytest.approx([c.depth_spec.dredged_depth_m for c in channels], abs=0.01)
+    paper = PhysicsTerms(False, False, False, False, False)
+    with pytest.raises(SimulationInputError, match="without the depth field needs one water depth"):
+        BatchChannelEnv(channels, ["calm"], 5, mode="full", vessel_channels=range(5), physics=paper, grounding=False)

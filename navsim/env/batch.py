@@ -188,9 +188,9 @@ class BatchChannelEnv:
             raise SimulationInputError("at least one channel is needed")
         self.channel = self.channels[0]
         depths = {c.min_depth_m for c in self.channels}
-        if len(depths) > 1:
-            raise SimulationInputError(f"a mixed-channel batch needs one water depth, the channels have "
-                                       f"{sorted(depths)} m")
+        if len(depths) > 1 and not physics.depth_field:  # with the depth field each vessel reads its own channel's
+            raise SimulationInputError(f"a mixed-channel batch without the depth field needs one water depth, the "
+                                       f"channels have {sorted(depths)} m")
         self.vessel = vessel if isinstance(vessel, Vessel) else load_vessel(vessel)
         if not physics.depth_field:
             check_depth_above_draft(self.channels, self.vessel)
@@ -222,7 +222,7 @@ class BatchChannelEnv:
             self.scenario_fields = build_channel_scenario_fields(self.channels, self.scenarios, used)
         self.physics = physics
         bathymetry = FieldSet([channel_depth_field(c) for c in self.channels]) if physics.depth_field else None
-        self.sim = BatchSimulator(self.n, self.vessel, depth_m=self.channel.min_depth_m,
+        self.sim = BatchSimulator(self.n, self.vessel, depth_m=min(depths),
                                   fields=self.scenario_fields.fields, dt=dt, control_interval_s=self.action_interval_s,
                                   precision=precision, arch=arch, terms=physics, bathymetry=bathymetry)
         self.sim.set_depth_ids(self.vessel_channels)
