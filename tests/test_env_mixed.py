@@ -16,6 +16,7 @@ from channels.loader import load_channel
 from navsim.env.batch import BatchChannelEnv
 from navsim.errors import SimulationInputError
 from navsim.geometry import ChannelGeometry, PackedGeometry, probe_geometry
+from navsim.physics.confined import PAPER_TERMS
 
 NAMES = ("porto-sudeste", "s-curve", "straight")
 LOA, BEAM = 274.0, 48.0
@@ -100,8 +101,8 @@ def test_invalid_mixed_settings() -> None:
     with pytest.raises(SimulationInputError, match="vessel_channels"):
         BatchChannelEnv(chans, ("calm",), n_vessels=4, vessel_channels=[0, 1])
     deep = dataclasses.replace(channel("straight"), name="straight-deep", min_depth_m=30.0)
-    with pytest.raises(SimulationInputError, match="water depth"):
-        BatchChannelEnv([channel("s-curve"), deep], ("calm",), n_vessels=4)
+    with pytest.raises(SimulationInputError, match="water depth"):  # the paper's model: one nominal depth
+        BatchChannelEnv([channel("s-curve"), deep], ("calm",), n_vessels=4, physics=PAPER_TERMS, grounding=False)
     with pytest.raises(SimulationInputError, match="start_waypoint"):  # straight has 8 segments
         BatchChannelEnv(chans, ("calm",), n_vessels=4, mode="full", start_waypoint=10)
 
