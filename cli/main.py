@@ -252,7 +252,7 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
     from cli.pilots import physics_from_sets, policy_source
     from navsim.env.batch import LearnerEnvInfo
     from navsim.files import atomic_write_text
-    from navsim.generalization import load_suite, run_suite, summarize, transit_rows
+    from navsim.generalization import load_suite, paired_safe, run_suite, summarize, transit_rows
     from navsim.vessels import load_vessel
 
     pilots = []
@@ -278,17 +278,20 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
         transits += run_suite(label, lambda obs, lr=learner: lr.act(obs, explore=False), suite.channels,
                               suites=suite.conditions, suite_sha256=suite.digest, reset=reset, vessel=vessel,
                               observation=observation, rudder_set=rudder_set, **physics.env_kwargs())
-    rows = [dict(r, suite_sha256=suite.digest) for r in summarize(transits, load_vessel(vessel).beam_m)]
+    beam = load_vessel(vessel).beam_m
+    rows = [dict(r, suite_sha256=suite.digest) for r in summarize(transits, beam)]
+    paired = paired_safe(transits, beam)
     if transits_path:
         atomic_write_text(transits_path, json.dumps(transit_rows(transits), indent=1))
     if plot_path:
         from paper_figures.fig_generalization import plot_generalization
 
-        plot_generalization(transit_rows(transits), load_vessel(vessel).beam_m, plot_path)
+        plot_generalization(transit_rows(transits), beam, plot_path)
     if as_json:
         if notice.startswith("WARNING"):
             click.echo(notice, err=True)  # stdout stays one JSON document; each row names its physics
-        click.echo(json.dumps(rows, indent=2))
+        click.echo(json.dumps({"suite": {"sha256": suite.digest, **suite.meta}, "rows": rows, "paired": paired},
+                              indent=2))
         return
     click.echo(notice)
     kinds = [c.kind for c in suite.channels]
@@ -297,11 +300,19 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
                f"generated trenches, {kinds.count('quay')} quay, {kinds.count('pier')} pier, "
                f"{kinds.count('built-in')} built-in); conditions " +
                ", ".join(f"{name} {len(c)}" for name, c in suite.conditions.items()))
+    click.echo("safe: end reached, min margin >= 0.5 beam, UKC >= the acceptance's 0.5 m (where computed); "
+               "accepted: the campaign's default rudder acceptance (mean <= 15, peak <= 20 deg, <= 4 cmd/min)")
     click.echo(f"{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} {'safe':>6} {'med. margin m':>13} "
-               f"{'cmd/min':>8}")
+               f"{'cmd/min':>8} {'accepted':>8} {'>20deg':>7}")
     for r in rows:
         click.echo(f"{r['pilot'][:40]:<40} {r['suite']:<13} {r['n_transits']:>4} {r['success_rate']:>8.3f} "
-                   f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f}")
+                   f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f} "
+                   f"{r['rudder_accepted_share']:>8.3f} {r['beyond_20_deg_share']:>7.3f}")
+    click.echo("paired (the same transits; exact McNemar on the safe outcome): pilot A vs pilot B: both, A only, "
+               "B only, neither, p")
+    for p in paired:
+        click.echo(f"  {p['suite']:<13} {p['pilot_a'][:34]} vs {p['pilot_b'][:34]}: {p['both_safe']}, {p['a_only']}, "
+                   f"{p['b_only']}, {p['neither']}, p = {p['mcnemar_p']:.2g}")
 
 
 def _trained_vessel(sources) -> str:

@@ -9,7 +9,7 @@ from channels.loader import load_channel
 from channels.scenarios import Scenario
 from navsim.benchmark_suite import IN_RANGE
 from navsim.env.batch import LearnerEnvInfo
-from navsim.generalization import SuiteChannel, Transit, run_suite, summarize
+from navsim.generalization import SuiteChannel, Transit, mcnemar_exact_p, paired_safe, run_suite, summarize
 
 
 def test_summary_rates_and_margin_rule():
@@ -71,3 +71,44 @@ def test_generalization_figure_bins_the_safe_success(tmp_path):
     bends = table.where("axis", "sharpest_bend_deg")
     assert list(bends["transits"]) == [2, 0, 0, 1]
     assert bends["safe_success_rate"][0] == 0.5 and bends["safe_success_rate"][3] == 0.0
+
+
+def test_the_safe_rule_counts_the_ukc_only_where_it_is_computed():
+    def t(ukc, pilot="p"):
+        return Transit(pilot, "in_range", "c", "s", True, False, 30.0, 1.0, 30.0, 1000.0, 200.0, min_ukc_m=ukc)
+
+    rows = summarize([t(1.2), t(0.3), t(float("nan"))], beam_m=40.0)
+    assert rows[0]["safe_success_rate"] == pytest.approx(2 / 3)  # 0.3 m < the acceptance's 0.5 m
+    assert rows[0]["ukc_criterion"] == "partly assessed"
+    assert summarize([t(float("nan"))], 40.0)[0]["ukc_criterion"] == "not assessed"
+
+
+def test_exact_mcnemar_against_hand_values():
+    assert mcnemar_exact_p(0, 0) == 1.0
+    assert mcnemar_exact_p(5, 0) == pytest.approx(2 / 32)  # 2 x (1/2)^5
+    assert mcnemar_exact_p(1, 9) == pytest.approx(2 * (1 + 10) / 1024)
+    assert mcnemar_exact_p(9, 1) == mcnemar_exact_p(1, 9) and mcnemar_exact_p(3, 3) == 1.0
+
+
+def test_paired_comparison_counts_the_same_transits():
+    def t(pilot, scenario, margin):
+        return Transit(pilot, "in_range", "c", scenario, True, False, margin, 1.0, 30.0, 1000.0, 200.0)
+
+    transits = [t("a", "s1", 30.0), t("a", "s2", 30.0), t("a", "s3", 5.0), t("a", "only-a", 30.0),
+                t("b", "s1", 30.0), t("b", "s2", 5.0), t("b", "s3", 5.0)]
+    (row,) = paired_safe(transits, beam_m=40.0)
+    assert (row["n_paired"], row["both_safe"], row["a_only"], row["b_only"], row["neither"]) == (3, 1, 1, 0, 1)
+    assert row["mcnemar_p"] == 1.0
+
+
+def test_run_suite_measures_the_rudder_as_the_campaign_accepts_it():
+    autopilot = Autopilot(LearnerEnvInfo(), AutopilotConfig(), 0)
+    s_curve = load_channel("s-curve")
+    channels = [SuiteChannel(s_curve, "built-in", 90.0, 1600.0, s_curve.min_width_m, 1.107)]
+    (calm,) = run_suite("autopilot", lambda o: autopilot.act(o), channels, reset=autopilot.reset_state, dt=0.5,
+                        suites={"in_range": (Scenario("calm-a", "none", 0.0, 0.0, 0.0),)})
+    assert 0.0 < calm.mean_abs_rudder_deg <= calm.peak_abs_rudder_deg <= 35.0
+    assert 0.0 <= calm.beyond_20_deg_s <= calm.duration_s and calm.duration_s > 1000.0
+    assert calm.rudder_accepted == (calm.peak_abs_rudder_deg <= 20.0 and calm.mean_abs_rudder_deg <= 15.0
+                                    and calm.commands_per_min <= 4.0)
+    assert calm.min_ukc_m > 0.5
