@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navsim.generalization import Transit, is_safe
 from paper_figures.data_io import write_table
 from paper_figures.style import figure_grid, save_figure
 
@@ -43,7 +44,7 @@ def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Pat
     for pilot, suite in keys:
         colour = f"C{pilots.index(pilot) % 10}"
         mine = [t for t in transits if t["pilot"] == pilot and t["suite"] == suite]
-        ok = np.array([t["reached_end"] and t["min_margin_m"] >= 0.5 * beam_m for t in mine])
+        ok = np.array([is_safe(Transit(**t), beam_m) for t in mine])  # the benchmark's one rule
         for ax, axis, values, edges in (
             (left, "sharpest_bend_deg", np.array([t["sharpest_bend_deg"] for t in mine]), BEND_BINS_DEG),
             (right, "width_beams", np.array([t["width_m"] for t in mine]) / beam_m, WIDTH_BINS_BEAMS),
@@ -57,7 +58,7 @@ def plot_generalization(transits: Sequence[dict], beam_m: float, path: str | Pat
                                    ("bin_high", edges[b + 1]), ("transits", int(count[b])),
                                    ("safe_success_rate", rate[b])):
                     columns[key].append(value)
-    left.set(xlabel="sharpest bend of the channel (deg)", ylabel="safe success rate (end reached, margin >= 0.5 B)",
+    left.set(xlabel="sharpest bend of the channel (deg)", ylabel="safe success rate (end, margin >= 0.5 B, UKC)",
              ylim=(-0.05, 1.05))
     right.set(xlabel="channel width (beams)", ylim=(-0.05, 1.05))
     fig.legend(*left.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7)

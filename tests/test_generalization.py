@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import pytest
 
 from algorithms.autopilot import Autopilot, AutopilotConfig
@@ -60,9 +62,8 @@ def test_generalization_figure_bins_the_safe_success(tmp_path):
     from paper_figures.data_io import read_table
     from paper_figures.fig_generalization import plot_generalization
 
-    def row(bend, width, ok, margin):
-        return {"pilot": "p", "suite": "in_range", "reached_end": ok, "min_margin_m": margin,
-                "sharpest_bend_deg": bend, "width_m": width}
+    def row(bend, width, ok, margin):  # a row as transit_rows writes it
+        return asdict(Transit("p", "in_range", "c", "s", ok, not ok, margin, 1.0, bend, 1000.0, width))
 
     rows = [row(20.0, 200.0, True, 30.0), row(25.0, 200.0, True, 10.0), row(80.0, 250.0, False, -1.0)]
     png = plot_generalization(rows, 40.0, tmp_path / "gen.png")
