@@ -27,7 +27,8 @@ from navsim.env.spec import EXTENDED_OBS_NAMES, OBS_DIM
 from navsim.errors import SimulationInputError
 
 TINY_POOL = {"pool_size": "2", "validation_count": "1", "n_vessels": "4", "mode": "sync", "learning_starts": "500",
-             "eval_every_iterations": "100", "observation": "extended"}
+             "eval_every_iterations": "100", "observation": "extended", "pool_bathymetry": "varied",
+             "pool_turning_radius_m": "1796.1"}  # pilot v2's pool (issue 30): varied trenches, a pinned radius
 
 
 def invoke(*args):
@@ -231,6 +232,14 @@ def test_exported_pilot_acts_like_its_run(generated_run, tmp_path):
     learner, resolved, info = load_pilot("tiny", root)
     assert info.observation == "extended" and info.algo == "apex-dqn" and info.details["trained_env_steps"] >= 2000
     assert info.weights_bytes < 64 * 1024  # weights only: no replay memory
+    # what it was trained in (issue 30, item 6): the commit, the physics, the pool's channels
+    details = info.details
+    assert details["trained_at_commit"] == json.loads((generated_run / "meta.json").read_text())["code_commit"]
+    assert details["physics"] == {"depth_field": True, "very_shallow_factors": True, "bank_effect": True,
+                                  "squat": True, "shallow_resistance": True, "grounding": True}
+    assert details["pool"]["size"] == 2 and len(details["pool"]["channels"]) == 2
+    assert (details["pool"]["bathymetry"], details["pool"]["turning_radius_m"]) == ("varied", 1796.1)
+    assert len(details["pool"]["channels_sha256"]) == 64
     original, _ = load_policy(generated_run)
     obs = np.random.default_rng(1).uniform(-1, 1, (256, 14)).astype(np.float32)
     np.testing.assert_array_equal(learner.act(obs), original.act(obs))

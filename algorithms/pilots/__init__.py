@@ -175,19 +175,45 @@ def export_pilot(run_dir: str | Path, out_dir: str | Path, *, name: str, descrip
 
     driver = load_checkpoint(path)["driver"]
     digest = weights_digest(state)
+    meta_path = run_dir / "meta.json"
+    try:
+        trained_commit = json.loads(meta_path.read_text()).get("code_commit", "") if meta_path.is_file() else ""
+    except (OSError, ValueError):
+        trained_commit = ""
+    provenance = {"trained_at_commit": trained_commit or "not recorded", **_physics_and_pool(resolved.run)}
     fields = {"name": name, "description": description, "algo": resolved.algo,
               "observation": resolved.run.observation, "rudder_set": resolved.run.rudder_set,
               "vessel": load_vessel(resolved.run.vessel).name, "command": command,
               "exported_with": f"navsim pilots export {run_dir} --name {name} --out {out} --checkpoint {checkpoint}",
               "checkpoint": path.name, "trained_env_steps": int(driver["env_steps"]),
               "trained_wall_s": round(float(driver["wall_s"]), 1), "weights_sha256": digest,
-              **(extra or {})}
+              **provenance, **(extra or {})}
     atomic_write_text(out / PILOT_FILE, _to_toml(fields))
     if kept:
         import sys
 
         print(f"note: kept {len(kept)} entries navsim did not write in {out}: {describe_entries(kept, out)}",
               file=sys.stderr)
+    return out
+
+
+def _physics_and_pool(run) -> dict[str, Any]:
+    """What a pilot was trained in: the physics terms and grounding, and for a generated-channel run its pool
+    (settings, channel names and the SHA-256 of their files' texts as built)."""
+    import hashlib
+
+    out: dict[str, Any] = {"physics": {**run.physics_terms().as_dict(), "grounding": bool(run.grounding)}}
+    settings = run.pool_settings()
+    if settings is not None:
+        from navsim.env.pool import pool_channels
+
+        channels = pool_channels(settings)
+        texts = hashlib.sha256()
+        for channel in channels:
+            texts.update(repr((channel.name, channel.centerline.tolist(), channel.depth_spec)).encode())
+        out["pool"] = {"seed": settings.pool_seed, "size": settings.pool_size, "bathymetry": settings.bathymetry,
+                       "turning_radius_m": settings.turning_radius_m or "measured at training",
+                       "channels": [c.name for c in channels], "channels_sha256": texts.hexdigest()}
     return out
 
 
@@ -240,17 +266,23 @@ def weights_digest(state: dict[str, Any]) -> str:
     return digest.hexdigest()
 
 
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return json.dumps(str(value))
+
+
 def _to_toml(fields: dict[str, Any]) -> str:
-    """A flat TOML document of strings, numbers and booleans (json's string escapes are TOML's basic strings)."""
-    lines = []
-    for key, value in fields.items():
-        if isinstance(value, bool):
-            text = "true" if value else "false"
-        elif isinstance(value, (int, float)):
-            text = repr(value)
-        else:
-            text = json.dumps(str(value))
-        lines.append(f"{key} = {text}")
+    """A TOML document of strings, numbers, booleans and lists, a dict value as a table after the rest (json's
+    string escapes are TOML's basic strings)."""
+    lines = [f"{key} = {_toml_value(value)}" for key, value in fields.items() if not isinstance(value, dict)]
+    for key, table in fields.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{key}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 
