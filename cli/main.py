@@ -229,7 +229,9 @@ def bench_apex_cmd(seconds, end_to_end_steps, vessel, as_json):
               help="an autopilot run whose searched gains are a further baseline (besides the default gains)")
 @click.option("--vessel", default=None,
               help="built-in vessel name or vessel TOML file [the ship the pilots were trained on, else suezmax]")
-@click.option("--json", "as_json", is_flag=True, help="one JSON row per (pilot, suite)")
+@click.option("--suite", "suite_name", type=click.Choice(["benchmark", "validation"]), default="benchmark",
+              show_default=True, help="the frozen benchmark, or the general pilot's validation set (to choose a seed)")
+@click.option("--json", "as_json", is_flag=True, help="one JSON document: the suite, a row per (pilot, suite), pairs")
 @click.option("--transits", "transits_path", type=click.Path(dir_okay=False), default=None,
               help="also write every transit (channel, condition, result, bend sharpness, width) as JSON")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
@@ -239,7 +241,8 @@ def bench_apex_cmd(seconds, end_to_end_steps, vessel, as_json):
                    "term, e.g. bank_effect=false: depth_field, very_shallow_factors, bank_effect, squat, "
                    "shallow_resistance, grounding")
 @reports_errors
-def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_json, transits_path, plot_path, sets):
+def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, suite_name, as_json, transits_path,
+                             plot_path, sets):
     """Pilots (training runs RUN_DIR... and shipped --pilot NAME...; their latest checkpoints) and the LOS autopilot
     on the frozen suite of unseen channels (channels/data/benchmark: 20 generated trenches at h/T 1.1-1.5, a quay,
     a pier, Porto Sudeste, the s-curve) in and beyond the paper's conditions; full channel, dt = 0.1 s. Every
@@ -271,7 +274,10 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
         pilots.append((f"autopilot ({autopilot_run})", autopilot, resolved.run.observation, resolved.run.rudder_set))
         trained.append((f"autopilot ({autopilot_run})", resolved.run))
     notice = physics.notice(others=trained)
-    suite = load_suite()
+    from navsim.benchmark_suite import SUITE_DIR, VALIDATION_DIR
+
+    directory = {"benchmark": SUITE_DIR, "validation": VALIDATION_DIR}[suite_name]
+    suite = load_suite(directory)
     transits = []
     for label, learner, observation, rudder_set in pilots:
         reset = getattr(learner, "reset_state", None)
@@ -290,12 +296,13 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, as_js
     if as_json:
         if notice.startswith("WARNING"):
             click.echo(notice, err=True)  # stdout stays one JSON document; each row names its physics
-        click.echo(json.dumps({"suite": {"sha256": suite.digest, **suite.meta}, "rows": rows, "paired": paired},
+        click.echo(json.dumps({"suite": {"name": suite_name, "sha256": suite.digest, **suite.meta}, "rows": rows,
+                               "paired": paired},
                               indent=2))
         return
     click.echo(notice)
     kinds = [c.kind for c in suite.channels]
-    click.echo(f"suite: frozen benchmark {suite.digest[:12]} (channels/data/benchmark, written at commit "
+    click.echo(f"suite: frozen {suite_name} {suite.digest[:12]} (channels/data/{directory.name}, written at commit "
                f"{str(suite.meta['written_at_commit'])[:7]}): {len(kinds)} channels ({kinds.count('trench')} "
                f"generated trenches, {kinds.count('quay')} quay, {kinds.count('pier')} pier, "
                f"{kinds.count('built-in')} built-in); conditions " +

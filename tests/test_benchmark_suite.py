@@ -91,3 +91,27 @@ def test_the_writer_writes_once_into_a_new_directory(tmp_path):
     assert suite.digest == sha256(manifest)
     with pytest.raises(SuiteFileError, match="not empty"):
         write_suite(manifest.parent, turning_radius_m=1796.1)
+
+
+def test_bench_generalization_sails_the_validation_set_when_asked(monkeypatch):
+    import json
+
+    from click.testing import CliRunner
+
+    import navsim.generalization as gen
+    from cli.main import cli
+
+    asked = []
+
+    def one_channel(directory):
+        asked.append(directory)
+        full = load_suite(directory)
+        return gen.FrozenSuite(full.channels[:1], {"in_range": full.conditions["in_range"][:1]}, full.meta,
+                               full.digest)
+
+    monkeypatch.setattr(gen, "load_suite", one_channel)
+    result = CliRunner().invoke(cli, ["bench", "generalization", "--suite", "validation", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert asked == [VALIDATION_DIR] and report["suite"]["name"] == "validation"
+    assert report["suite"]["sha256"] == FROZEN[VALIDATION_DIR] and report["suite"]["generator_seed"] == 2

@@ -286,13 +286,14 @@ def test_bench_generalization_takes_runs_and_pilots(generated_run, tmp_path, mon
     full = gen.load_suite()
     cut = gen.FrozenSuite((full.channels[0], full.channels[-1]),
                           {name: c[:1] for name, c in full.conditions.items()}, full.meta, full.digest)
-    monkeypatch.setattr(gen, "load_suite", lambda: cut)
+    monkeypatch.setattr(gen, "load_suite", lambda directory: cut)
     result = invoke("bench", "generalization", generated_run, "--pilot", "general", "--json", "--transits",
                     tmp_path / "t.json")
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     rows = report["rows"]
-    assert report["suite"]["sha256"] == full.digest and len(report["paired"]) == 3 * 2  # 3 pilot pairs x 2 suites
+    assert report["suite"]["sha256"] == full.digest and report["suite"]["name"] == "benchmark"
+    assert len(report["paired"]) == 3 * 2  # 3 pilot pairs x 2 suites
     assert {r["pilot"] for r in rows} == {f"{generated_run} (apex-dqn)", "pilot general (apex-dqn)",
                                           "autopilot (default gains)"}
     assert all(r["n_transits"] == 2 for r in rows) and len(rows) == 6

@@ -184,7 +184,7 @@ def test_bench_generalization_names_its_physics(tmp_path, monkeypatch):
     suite = gen.FrozenSuite((gen.SuiteChannel(straight, "trench", 0.0, math.inf, straight.min_width_m, 1.107),),
                             {"in_range": (Scenario("calm-20", "none", 0.0, 20.0, 0.0),)},
                             {"written_at_commit": "test"}, "0" * 64)
-    monkeypatch.setattr(gen, "load_suite", lambda: suite)
+    monkeypatch.setattr(gen, "load_suite", lambda directory: suite)
     result = invoke("bench", "generalization", "--pilot", "general", "--set", "physics=paper", "--transits",
                     tmp_path / "t.json")
     assert result.exit_code == 0, result.output
