@@ -239,34 +239,32 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
     @ti.func
     def sections(s, cid: ti.i32, p: ti.template(), grids: ti.template(), meta: ti.template(), dgrid: ti.template(),
                  dmeta: ti.template(), did: ti.i32, hold: real):
-        """The bank geometry (1/d2b) and the squat section (phi, critical canal speed, type, blockage) at the
-        predicted midpoint pose of the next ``hold`` seconds (at most a control interval), and 1 when one was
-        limited."""
+        """What the next ``hold`` seconds (at most a control interval) hold, taken at their predicted midpoint pose:
+        the depth under midship (m) and its depth-table row, the bank geometry (1/d2b), the squat section (its type
+        and blockage) and the squat and resistance terms of that depth (squat_kernels.step_terms); and 1 when one
+        was limited."""
         inv = ti.cast(0.0, real)
         lb = 0
         mid = midpoint_pose(s, hold, ti.sin(s[2]), ti.cos(s[2]))
+        depth = sample_depth(dgrid, dmeta, did, mid[0], mid[1])
+        c, lc = depth_coefficients(p, depth)
         if ti.static(bank):
             cur0, _g0 = sample_field(grids, meta, cid, mid[0], mid[1])
             inv, lb = bank_geometry(mid, cur0, p, dgrid, dmeta, did)
         phi, vcr, kind, blockage, ls = sq.section(mid, p, dgrid, dmeta, did)
-        return inv, phi, vcr, kind, blockage, ti.max(lb, ls)
-
-    @ti.func
-    def rk4(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, did: ti.i32, p: ti.template(),
-            grids: ti.template(), meta: ti.template(), dgrid: ti.template(), dmeta: ti.template(), h: real,
-            inv: real, phi: real, vcr: real, sn: real, cs: real):
-        """One RK4 step of h seconds; current and wind sampled at every stage, the depth (and its table row) at the
-        step's predicted midpoint pose, the bank geometry ``inv`` (1/d2b) and the squat section (``phi``, ``vcr``)
-        those of :func:`sections`; sn, cs: the sine and cosine of s's heading; the rudder angle clipped after the
-        step. Also returns whether any stage was limited and the sinkage (bow, stern; m) of the last stage."""
-        depth = ti.cast(0.0, real)
-        if ti.static(restricted):  # second order in h
-            mid = midpoint_pose(s, h, sn, cs)
-            depth = sample_depth(dgrid, dmeta, did, mid[0], mid[1])
-        c, limited = depth_coefficients(p, depth)
         dterms = sq.vec8(0.0)
         if ti.static(squat or resistance):
             dterms = sq.step_terms(p, depth, phi, vcr)
+        return depth, c, inv, dterms, kind, blockage, ti.max(ti.max(lb, ls), lc)
+
+    @ti.func
+    def rk4(s, delta_cmd: real, rps: real, cid: ti.i32, wid: ti.i32, p: ti.template(), grids: ti.template(),
+            meta: ti.template(), h: real, depth: real, c, dterms, inv: real):
+        """One RK4 step of h seconds; current and wind sampled at every stage, the depth, its table row ``c``, the
+        squat and resistance terms and the bank geometry ``inv`` (1/d2b) those :func:`sections` holds; the rudder
+        angle clipped after the step. Also returns whether any stage was limited and the sinkage (bow, stern; m) of
+        the last stage."""
+        limited = 0
         k = vec7(0.0)  # the stages as a loop, not unrolled: the force model is compiled once, not four times
         weighted = vec7(0.0)  # k1 + 2 k2 + 2 k3 + k4
         bow, stern = ti.cast(0.0, real), ti.cast(0.0, real)
@@ -311,20 +309,20 @@ def physics_kernels(real_name: str = "float32", terms: CW.PhysicsTerms = CW.PAPE
                 n_limited = 0
                 bow = ti.cast(0.0, real)
                 stern = ti.cast(0.0, real)
-                inv, phi, vcr, kind, blockage, lim_sections = ti.cast(0.0, real), ti.cast(0.0, real), \
-                    ti.cast(1.0, real), ti.cast(-1.0, real), ti.cast(-1.0, real), 0
-                hold_steps = ti.max(ti.cast(CONTROL_INTERVAL_S / h + 0.5, ti.i32), 1)  # steps of one section hold
-                sn, cs = ti.sin(s[2]), ti.cos(s[2])  # of the heading at each step's start (and the last one's end)
+                depth, inv, kind, blockage, lim_sections = ti.cast(0.0, real), ti.cast(0.0, real), \
+                    ti.cast(-1.0, real), ti.cast(-1.0, real), 0
+                c, _ = depth_coefficients(p, depth)  # the paper's model: the vector's own, for every step
+                dterms = sq.vec8(0.0)
+                hold_steps = ti.max(ti.cast(CONTROL_INTERVAL_S / h + 0.5, ti.i32), 1)  # steps of one hold
                 for step in range(n_substeps):
-                    if ti.static(bank or squat):  # held over a control interval (reference.section_hold_steps)
+                    if ti.static(restricted):  # held over a control interval (reference.section_hold_steps)
                         if step % hold_steps == 0:
-                            inv, phi, vcr, kind, blockage, lim_sections = sections(
+                            depth, c, inv, dterms, kind, blockage, lim_sections = sections(
                                 s, cid, p, grids, meta, dgrid, dmeta, did, ti.min(hold_steps, n_substeps - step) * h)
-                    s, lim, bow, stern = rk4(s, dc, rps, cid, wid, did, p, grids, meta, dgrid, dmeta, h, inv, phi, vcr,
-                                             sn, cs)
+                    s, lim, bow, stern = rk4(s, dc, rps, cid, wid, p, grids, meta, h, depth, c, dterms, inv)
                     if ti.static(restricted):
-                        sn, cs = ti.sin(s[2]), ti.cos(s[2])
-                        min_ukc = ti.min(min_ukc, clearance(s, p, dgrid, dmeta, did, bow, stern, sn, cs))
+                        min_ukc = ti.min(min_ukc, clearance(s, p, dgrid, dmeta, did, bow, stern, ti.sin(s[2]),
+                                                            ti.cos(s[2])))
                         n_limited += ti.max(lim, lim_sections)
                 if ti.static(restricted):
                     diag[i, D_MIN_UKC] = min_ukc

@@ -93,8 +93,8 @@ def model(
     """The force terms (N; hull X_H.., propeller, rudder, wind, bank: N and N m), sinkage (m), the squat section's
     PIANC type and blockage, the limited flag and ``rate``, the state derivative (N, 7): the whole model of one
     evaluation. ``bank``: the (1/d2b, limited) of :func:`bank_geometry` to use (the control interval's),
-    ``section``: the :func:`squat_section` to use (the interval's), ``depth``: the depth (m) to use (the RK4
-    step's); default: this state's."""
+    ``section``: the :func:`squat_section` to use (the interval's), ``depth``: the depth (m) to use (the
+    interval's); default: this state's."""
     p = params
     x_, y_, psi, u, v, r, delta = (state[:, k] for k in range(N_STATE))
     sn, cs = np.sin(psi), np.cos(psi)
@@ -260,16 +260,13 @@ def rk4_step(
     last_stage: dict | None = None,
     held: tuple | None = None,
 ) -> np.ndarray:
-    """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position, the depth at
-    the step's :func:`midpoint_pose`; ``held``: the (bank, section) of the control interval (:func:`sections`;
-    default: this step's, as an interval of one step). ``last_stage`` (a dict) is updated with the :func:`model`
-    terms of the fourth stage (its sinkage is the kernel's)."""
+    """One classical RK4 step of ``dt`` seconds; current and wind sampled at every stage's position; ``held``: the
+    (bank, section, depth) of the control interval (:func:`sections`; default: this step's, as an interval of one
+    step). ``last_stage`` (a dict) is updated with the :func:`model` terms of the fourth stage (its sinkage is the
+    kernel's)."""
     depth_at = depth_sampler(bathymetry, depth_ids, len(state), params[P["draft"]])
-    bank, section = held if held is not None else sections(state, params, fields, current_ids, dt, terms, depth_at)
-    depth = None
-    if terms.restricted and depth_at is not None:
-        mid = midpoint_pose(state, dt)
-        depth = depth_at(mid[:, 0], mid[:, 1])
+    held = held if held is not None else sections(state, params, fields, current_ids, dt, terms, depth_at)
+    bank, section, depth = held
 
     def f(s: np.ndarray) -> np.ndarray:
         cur, grad = fields.sample_numpy(current_ids, s[:, 0], s[:, 1])
@@ -306,9 +303,9 @@ def advance(
     depth_ids: np.ndarray | None = None,
     diagnostics: dict | None = None,
 ) -> np.ndarray:
-    """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s), the bank geometry and
-    the squat section held over each control interval (:func:`sections`, :func:`section_hold_steps`, as the
-    kernel). In restricted water
+    """``n_substeps`` RK4 steps of ``dt`` (one control interval when n_substeps * dt = 10 s), the depth, the bank
+    geometry and the squat section held over each control interval (:func:`sections`, :func:`section_hold_steps`,
+    as the kernel). In restricted water
     ``diagnostics`` (a dict) gets the kernel's diag: ``min_ukc_m`` (the smallest of :func:`clearance` after each
     step, with the sinkage of its fourth stage), ``depth_m`` (under midship) and the last ``sinkage_bow_m`` /
     ``sinkage_stern_m`` (N,)."""

@@ -21,9 +21,9 @@ DepthAt = Callable[..., np.ndarray]
 
 
 def midpoint_pose(state: np.ndarray, dt: float) -> np.ndarray:
-    """The state with x, y, psi moved on by dt/2 at its own ground velocity and yaw rate: where an RK4 step of dt
-    samples the depth, and a control interval of dt the bank geometry and the squat section (each held over its
-    dt; a midpoint makes the hold second order in dt)."""
+    """The state with x, y, psi moved on by dt/2 at its own ground velocity and yaw rate: where a control interval
+    of dt samples the depth, the bank geometry and the squat section (held over it; a midpoint makes the hold second
+    order in dt)."""
     mid = state.copy()
     psi, u, v, r = state[:, 2], state[:, 3], state[:, 4], state[:, 5]
     mid[:, 0] += 0.5 * dt * (u * np.sin(psi) + v * np.cos(psi))
@@ -71,20 +71,23 @@ def squat_section(state: np.ndarray, params: np.ndarray, depth_at: DepthAt) -> S
 
 def sections(state: np.ndarray, params: np.ndarray, fields: FieldSet, current_ids: np.ndarray, hold_s: float,
              terms: CW.PhysicsTerms, depth_at: DepthAt | None) -> tuple:
-    """The (bank, section) an interval of ``hold_s`` seconds holds: :func:`bank_geometry` and :func:`squat_section`
-    at its :func:`midpoint_pose` (None where the term is off)."""
-    bank = section = None
+    """The (bank, section, depth) an interval of ``hold_s`` seconds holds: :func:`bank_geometry`,
+    :func:`squat_section` and the depth under midship (m) at its :func:`midpoint_pose` (None where the term is
+    off, or without a depth field)."""
+    bank = section = depth = None
     mid = midpoint_pose(state, hold_s)
+    if terms.restricted and depth_at is not None:
+        depth = depth_at(mid[:, 0], mid[:, 1])
     if terms.bank_effect and depth_at is not None:
         bank = bank_geometry(mid, fields.sample_numpy(current_ids, mid[:, 0], mid[:, 1])[0], params, depth_at)
     if terms.squat and depth_at is not None:
         section = squat_section(mid, params, depth_at)
-    return bank, section
+    return bank, section, depth
 
 
 def section_hold_steps(dt: float) -> int:
-    """How many RK4 steps of ``dt`` one bank geometry and squat section are held over: a control interval's (paper
-    III-C; the last hold of an advance may be shorter)."""
+    """How many RK4 steps of ``dt`` one depth, bank geometry and squat section are held over: a control interval's
+    (paper III-C; the last hold of an advance may be shorter)."""
     return max(int(CONTROL_INTERVAL_S / dt + 0.5), 1)
 
 
