@@ -31,7 +31,10 @@ from navsim.provenance import code_commit
 from tests.cli_helpers import assert_one_line_error
 
 ROOT = Path(__file__).resolve().parents[1]
-GENERAL = ROOT / "algorithms" / "pilots" / "general"
+GENERAL = ROOT / "algorithms" / "pilots" / "general-paper"
+#: the first line of a study sailed by the pilot trained in the paper's model, and the start of its evaluate call
+WARNED = "WARNING: pilot general-paper (apex-dqn) was trained in the paper physics"
+EVALUATE = ("evaluate", "--pilot", "general-paper", "--channel", "straight")
 EVERY_FIELD = {f.name for f in dataclasses.fields(PhysicsTerms)}
 GRID = ('[campaign]\nname = "phys"\nvessels_per_case = 2\n\n[[grid]]\ntide = ["ebb"]\ncurrent_speed_kn = [0.0]\n'
         'wind_speed_kn = [20.0]\nwind_from_deg = [0.0]\n\n[acceptance]\nmin_distance_m = 0.0\n'
@@ -76,13 +79,15 @@ def test_physics_names_and_records_name_every_term():
 
 
 def test_a_study_sails_the_default_physics_and_says_the_pilot_was_trained_in_the_papers():
-    trained = load_run_config(GENERAL).run  # the shipped pilot: trained before the restricted-water terms
+    trained = load_run_config(GENERAL).run  # the first general pilot: trained before the restricted-water terms
     assert trained.physics_terms() == PAPER_TERMS
     default = study_physics(trained)
     assert default.env_kwargs() == {"physics": RESTRICTED_TERMS, "grounding": True}
-    assert default.notice("pilot general").startswith("WARNING: pilot general was trained in the paper physics.")
+    assert default.notice("pilot general-paper").startswith(
+        "WARNING: pilot general-paper was trained in the paper physics.")
     paper = study_physics(trained, {"physics": "paper"})
-    assert paper.notice("pilot general").startswith("WARNING: the paper physics, not the default (restricted).")
+    assert paper.notice("pilot general-paper").startswith(
+        "WARNING: the paper physics, not the default (restricted).")
     assert study_physics(RunConfig()).notice().startswith("physics restricted: depth_field on")  # no warning
     with pytest.raises(ConfigError, match="only the physics can be changed here"):
         study_physics(trained, {"seed": "1"})
@@ -92,10 +97,10 @@ def test_a_study_sails_the_default_physics_and_says_the_pilot_was_trained_in_the
 def test_evaluate_names_its_physics_first_and_records_every_term(tmp_path):
     before = tree(tmp_path)
     out = tmp_path / "eval"
-    result = invoke("evaluate", "--pilot", "general", "--channel", "straight", "--scenarios", "calm", "--dt", "0.5",
+    result = invoke(*EVALUATE, "--scenarios", "calm", "--dt", "0.5",
                     "--out", out)
     assert result.exit_code == 0, result.output
-    assert first_line(result.stdout).startswith("WARNING: pilot general (apex-dqn) was trained in the paper physics")
+    assert first_line(result.stdout).startswith(WARNED)
     assert "physics restricted: depth_field on" in first_line(result.stdout)
     saved = json.loads((out / "evaluation.json").read_text())
     physics = saved["physics"]
@@ -104,7 +109,7 @@ def test_evaluate_names_its_physics_first_and_records_every_term(tmp_path):
     assert saved["code_commit"] == code_commit()
     assert saved["scenarios"]["calm"]["min_ukc_m"] > 0 and saved["scenarios"]["calm"]["physics"] == "restricted"
 
-    paper = invoke("evaluate", "--pilot", "general", "--channel", "straight", "--scenarios", "calm", "--dt", "0.5",
+    paper = invoke(*EVALUATE, "--scenarios", "calm", "--dt", "0.5",
                    "--out", out, "--set", "physics=paper")
     assert paper.exit_code == 0, paper.output
     assert first_line(paper.stdout).startswith("WARNING: the paper physics, not the default (restricted).")
@@ -114,16 +119,16 @@ def test_evaluate_names_its_physics_first_and_records_every_term(tmp_path):
     saved = json.loads((out / "evaluation.json").read_text())
     assert saved["physics"]["name"] == "paper" and saved["physics"]["ukc_computed"] is False
     assert saved["scenarios"]["calm"]["min_ukc_m"] is None
-    as_json = invoke("evaluate", "--pilot", "general", "--channel", "straight", "--scenarios", "calm", "--dt", "0.5",
+    as_json = invoke(*EVALUATE, "--scenarios", "calm", "--dt", "0.5",
                      "--out", out, "--set", "physics=paper", "--json")
     assert json.loads(as_json.stdout)["calm"]["physics"] == "paper"  # stdout stays one JSON document
     assert tree(tmp_path) - before <= {"eval", *(f"eval/evaluation.{x}" for x in ("json", "csv", "npz"))}
 
 
 def test_a_bad_physics_is_one_line():
-    assert_one_line_error(invoke("evaluate", "--pilot", "general", "--channel", "straight", "--set", "physics=deep"),
+    assert_one_line_error(invoke(*EVALUATE, "--set", "physics=deep"),
                           "physics = 'deep'", "paper", "restricted")
-    assert_one_line_error(invoke("evaluate", "--pilot", "general", "--channel", "straight", "--set", "dt=1"),
+    assert_one_line_error(invoke(*EVALUATE, "--set", "dt=1"),
                           "only the physics can be changed here")
 
 
@@ -132,7 +137,7 @@ def _campaign(tmp_path: Path, *sets: str):
     grid = tmp_path / "grid.toml"
     grid.write_text(GRID)
     out = tmp_path / "c"
-    args = ["campaign", "--pilot", "general", "--channel", "straight", "--grid", grid, "--out", out, "--force"]
+    args = ["campaign", "--pilot", "general-paper", "--channel", "straight", "--grid", grid, "--out", out, "--force"]
     for item in sets:
         args += ["--set", item]
     result = invoke(*args)
@@ -165,7 +170,7 @@ def test_a_campaign_in_the_papers_model_does_not_pass_the_ukc_criterion(tmp_path
 
 def test_a_campaign_of_a_paper_trained_pilot_sails_the_default_and_says_so(tmp_path):
     result, rows, conditions, manifest, report = _campaign(tmp_path)
-    assert first_line(result.stdout).startswith("WARNING: pilot general (apex-dqn) was trained in the paper physics")
+    assert first_line(result.stdout).startswith(WARNED)
     assert manifest["physics"]["name"] == "restricted" and manifest["physics"]["trained"]["name"] == "paper"
     assert {r["physics"] for r in rows} == {"restricted"} and {r["criteria_not_assessed"] for r in rows} == {""}
     assert {r["ukc_criterion"] for r in rows} <= {"met", "not met"}
@@ -185,7 +190,7 @@ def test_bench_generalization_names_its_physics(tmp_path, monkeypatch):
                             {"in_range": (Scenario("calm-20", "none", 0.0, 20.0, 0.0),)},
                             {"written_at_commit": "test"}, "0" * 64)
     monkeypatch.setattr(gen, "load_suite", lambda directory: suite)
-    result = invoke("bench", "generalization", "--pilot", "general", "--set", "physics=paper", "--transits",
+    result = invoke("bench", "generalization", "--pilot", "general-paper", "--set", "physics=paper", "--transits",
                     tmp_path / "t.json")
     assert result.exit_code == 0, result.output
     assert first_line(result.stdout).startswith("WARNING: the paper physics, not the default (restricted).")
