@@ -307,16 +307,14 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, suite
                f"generated trenches, {kinds.count('quay')} quay, {kinds.count('pier')} pier, "
                f"{kinds.count('built-in')} built-in); conditions " +
                ", ".join(f"{name} {len(c)}" for name, c in suite.conditions.items()))
-    click.echo("safe: end reached, min margin >= 0.5 beam, UKC >= the acceptance's 0.5 m (where computed); "
-               "accepted: the campaign's default rudder acceptance (mean <= 15, peak <= 20 deg, <= 4 cmd/min)")
-    click.echo(f"{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} {'safe':>6} {'med. margin m':>13} "
-               f"{'cmd/min':>8} {'accepted':>8} {'>20deg':>7}")
+    click.echo("safe: end reached, min margin >= 0.5 beam, UKC >= the acceptance's 0.5 m (where computed); accepted: "
+               f"the campaign's default rudder acceptance\n{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} "
+               f"{'safe':>6} {'med. margin m':>13} {'cmd/min':>8} {'accepted':>8} {'>20deg':>7}")
     for r in rows:
         click.echo(f"{r['pilot'][:40]:<40} {r['suite']:<13} {r['n_transits']:>4} {r['success_rate']:>8.3f} "
                    f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f} "
                    f"{r['rudder_accepted_share']:>8.3f} {r['beyond_20_deg_share']:>7.3f}")
-    click.echo("paired (the same transits; exact McNemar on the safe outcome): pilot A vs pilot B: both, A only, "
-               "B only, neither, p")
+    click.echo("paired (same transits; exact McNemar on the safe outcome): A vs B: both, A only, B only, neither, p")
     for p in paired:
         click.echo(f"  {p['suite']:<13} {p['pilot_a'][:34]} vs {p['pilot_b'][:34]}: {p['both_safe']}, {p['a_only']}, "
                    f"{p['b_only']}, {p['neither']}, p = {p['mcnemar_p']:.2g}")
