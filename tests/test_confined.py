@@ -291,7 +291,7 @@ def test_a_run_from_before_the_restricted_physics_stays_in_the_papers_model():
 
     from algorithms.run_config import load_run_config
 
-    shipped = Path(__file__).resolve().parents[1] / "algorithms" / "pilots" / "general"
+    shipped = Path(__file__).resolve().parents[1] / "algorithms" / "pilots" / "general-paper"
     run = load_run_config(shipped).run  # trained before the restricted-water terms existed
     assert run.physics_terms() == PAPER_TERMS and run.grounding is False
 

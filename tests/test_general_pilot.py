@@ -311,3 +311,17 @@ def test_bench_generalization_takes_runs_and_pilots(generated_run, tmp_path, mon
 ])
 def test_pilot_errors_are_one_line(args, fragment):
     assert_one_line_error(invoke(*args), fragment)
+
+
+def test_the_shipped_general_pilot_was_trained_in_the_studies_default_physics():
+    """Pilot v2 (issue 30): the shipped `general` was trained in the restricted-water physics with grounding, on the
+    varied-trench pool with a pinned radius; its pilot.toml says so and a study of it raises no warning."""
+    from algorithms.run_config import load_run_config
+    from navsim.physics.confined import RESTRICTED_TERMS
+
+    shipped = Path(__file__).resolve().parents[1] / "algorithms" / "pilots" / "general"
+    run = load_run_config(shipped).run
+    assert run.physics_terms() == RESTRICTED_TERMS and run.grounding is True
+    assert (run.pool_bathymetry, run.pool_turning_radius_m) == ("varied", 1796.1)
+    details = available()["general"].details
+    assert details["physics"]["grounding"] is True and details["pool"]["bathymetry"] == "varied"
