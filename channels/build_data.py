@@ -14,6 +14,7 @@ Frame: x east, y north, metres; headings nautical (clockwise from north).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from collections.abc import Sequence
@@ -112,10 +113,11 @@ def route_margins(vertices: np.ndarray, headings_rad: np.ndarray, width_m: float
 def _toml_string(text: str) -> str:
     if "\n" in text:
         return '"""\n' + text.replace("\\", "\\\\").replace('"""', '\\"""') + '"""'
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return json.dumps(text, ensure_ascii=False)  # a basic string: quotes, backslashes and control characters escaped
 
 
-def _toml_value(value: object) -> str:
+def toml_value(value: object) -> str:
+    """A TOML value (string, bool, number or list of them) as text."""
     if isinstance(value, str):
         return _toml_string(value)
     if isinstance(value, bool):
@@ -123,7 +125,7 @@ def _toml_value(value: object) -> str:
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
@@ -151,11 +153,11 @@ def channel_toml(metadata: dict[str, str], *, min_depth_m: float, waypoint_spaci
     written to the millimetre)."""
     lines = [header.rstrip() + "\n\n" if header else ""]
     for key, value in metadata.items():
-        lines.append(f"{key} = {_toml_value(value)}\n")
+        lines.append(f"{key} = {toml_value(value)}\n")
     for table, values in (("frame", frame), ("tidal_current", tidal_current), ("bathymetry", bathymetry)):
         if values is not None:
             lines.append(f"\n[{table}]\n")
-            lines.extend(f"{k} = {_toml_value(v)}\n" for k, v in values.items())
+            lines.extend(f"{k} = {toml_value(v)}\n" for k, v in values.items())
     lines.append("\n[geometry]\n")
     lines.append(f"min_depth_m = {min_depth_m!r}\n")
     lines.append(f"waypoint_spacing_m = {waypoint_spacing_m!r}\n")

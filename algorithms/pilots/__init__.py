@@ -29,6 +29,7 @@ from typing import Any
 from algorithms.base import Learner
 from algorithms.checkpoints import check_finite_weights, load_fitting
 from algorithms.run_config import VESSEL_FILE, ResolvedConfig, load_run_config
+from channels.build_data import toml_value
 from channels.errors import NavsimError
 from channels.files import describe, read_bytes, read_toml
 from navsim.files import atomic_write_bytes, atomic_write_text, check_not_input
@@ -266,23 +267,13 @@ def weights_digest(state: dict[str, Any]) -> str:
     return digest.hexdigest()
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    return json.dumps(str(value))
-
-
 def _to_toml(fields: dict[str, Any]) -> str:
-    """A TOML document of strings, numbers, booleans and lists, a dict value as a table after the rest (json's
-    string escapes are TOML's basic strings)."""
-    lines = [f"{key} = {_toml_value(value)}" for key, value in fields.items() if not isinstance(value, dict)]
+    """A TOML document of strings, numbers, booleans and lists (channels.build_data.toml_value), a dict value as
+    a table after the rest."""
+    lines = [f"{key} = {toml_value(value)}" for key, value in fields.items() if not isinstance(value, dict)]
     for key, table in fields.items():
         if isinstance(table, dict):
-            lines += ["", f"[{key}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+            lines += ["", f"[{key}]"] + [f"{k} = {toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 
