@@ -66,9 +66,10 @@ def test_ray_run_with_two_actors_writes_the_local_metrics_columns(local_ray, tmp
 def test_killing_an_actor_does_not_stop_training(local_ray):
     learner = _bandit_learner()
     try:
+        # killed before it has answered once (its call in flight fails): a restart that must still be counted
+        ray.kill(learner._backend.actors[0], no_restart=False)
         learner.run_iteration()
         size_before = learner.replay.size
-        ray.kill(learner._backend.actors[0], no_restart=False)
         deadline = time.monotonic() + 180.0  # a restart starts a new process (Taichi, the env): slow under load
         while learner._backend.restarts == 0 and time.monotonic() < deadline:
             result = learner.run_iteration()  # the surviving actor keeps training going meanwhile

@@ -9,11 +9,12 @@
 * Weights are broadcast through the object store (``ray.put``), every ``actor_sync_every`` experiences.
 * Fault tolerance: actors are created with ``max_restarts=-1``; Ray restarts an actor that died (its
   constructor builds a fresh environment); a call in flight at the death raises ``RayActorError`` and is
-  resubmitted. Each actor incarnation reports a fresh id with its results, so every restart is counted,
-  also one that happened between two calls. Experiences already in the replay are unaffected because the replay
-  lives in other processes. A replay shard is not restarted (its contents would be gone): losing one ends
-  the run with :class:`ReplayLostError`; the driver then writes a checkpoint (network, optimiser, counters;
-  the replay contents are lost) to resume from.
+  resubmitted. Each actor incarnation reports a fresh id and whether Ray restarted it
+  (``was_current_actor_reconstructed``), so every restart is counted, also one before the actor first answered.
+  Experiences already in the replay are unaffected because the replay lives in other processes. A replay
+  shard is not restarted (its contents would be gone): losing one ends the run with :class:`ReplayLostError`;
+  the driver then writes a checkpoint (network, optimiser, counters; the replay contents are lost) to resume
+  from.
 """
 
 from __future__ import annotations
@@ -105,6 +106,7 @@ def _remote_classes(ray):
             ensure_init("cpu", cpu_threads=1)
             set_torch_threads(1)
             self.incarnation = uuid.uuid4().hex  # a restarted actor (constructor run again) reports a new one
+            self.restarted = bool(ray.get_runtime_context().was_current_actor_reconstructed)
             self.worker = ActorWorker(make_env, config, n_vessels=n_vessels, seed=seed, gamma=gamma,
                                       weights=weights, first_actor=first_actor, n_actors_total=n_actors_total,
                                       n_local=n_local)
@@ -134,7 +136,7 @@ def _remote_classes(ray):
                 eps.append(message.epsilon_mean)
             ray.get(pushes)  # the experiences are in the replay before this call reports them
             return {"size": size, "steps": steps, "returns": returns, "lengths": lengths,
-                    "eps": float(np.mean(eps)), "incarnation": self.incarnation}
+                    "eps": float(np.mean(eps)), "incarnation": self.incarnation, "restarted": self.restarted}
 
     return (ray.remote(max_restarts=0, num_cpus=0)(ReplayShard),
             ray.remote(max_restarts=-1, max_task_retries=0, num_cpus=1)(RayActorWorker))
@@ -299,8 +301,8 @@ class RayActors:
                                           "resume from the checkpoint with `navsim train --resume RUN_DIR`") from None
                 raise
             self._unavailable_since[k] = None
-            if self._incarnations[k] is not None and result["incarnation"] != self._incarnations[k]:
-                self.restarts += 1  # a new process answered: the actor was restarted
+            if result["incarnation"] != self._incarnations[k] and result["restarted"]:
+                self.restarts += 1  # a process Ray restarted answered for the first time
             self._incarnations[k] = result["incarnation"]
             self._submit(k, global_steps + result["steps"])
             self.replay.size = min(self.replay.size + result["size"], self.capacity)
