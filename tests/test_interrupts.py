@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import json
 import os
 import random
 import signal
@@ -383,12 +384,20 @@ def test_campaign_stops_on_sigint_and_keeps_finished_chunks(tmp_path, autopilot_
     grid.write_text(TINY_GRID)
     out = tmp_path / "campaign"
     proc = _navsim(*_campaign_args(autopilot_run, grid, out), "--no-report")
-    _wait_for(lambda: (out / "chunks" / "chunk-0000.npz").is_file(), 180, proc)
+    # a chunk is finished when the manifest lists it (its .npz is written first, then its .json, then the manifest)
+    _wait_for(lambda: "0" in _manifest_chunks(out), 180, proc)
     os.kill(proc.pid, signal.SIGINT)
     _, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
-    assert (out / "chunks" / "chunk-0000.json").is_file()
+    assert "0" in _manifest_chunks(out)
+    assert (out / "chunks" / "chunk-0000.json").is_file() and (out / "chunks" / "chunk-0000.npz").is_file()
+
+
+def _manifest_chunks(out: Path) -> dict:
+    """The finished chunks a campaign's manifest lists (none before it is written; it is written atomically)."""
+    path = out / "manifest.json"
+    return json.loads(path.read_text()).get("chunks", {}) if path.is_file() else {}
 
 
 def _kill_at_random_moments(args: list[str], moments: list[float], cwd: Path | None = None) -> int:
