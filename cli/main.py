@@ -309,11 +309,12 @@ def bench_generalization_cmd(run_dirs, pilot_names, autopilot_run, vessel, suite
                ", ".join(f"{name} {len(c)}" for name, c in suite.conditions.items()))
     click.echo("safe: end reached, min margin >= 0.5 beam, UKC >= the acceptance's 0.5 m (where computed); accepted: "
                f"the campaign's default rudder acceptance\n{'pilot':<40} {'suite':<13} {'n':>4} {'success':>8} "
-               f"{'safe':>6} {'med. margin m':>13} {'cmd/min':>8} {'accepted':>8} {'>20deg':>7}")
+               f"{'safe':>6} {'med. margin m':>13} {'cmd/min':>8} {'accepted':>8} {'>20deg':>7} {'safe+acc':>8}")
     for r in rows:
         click.echo(f"{r['pilot'][:40]:<40} {r['suite']:<13} {r['n_transits']:>4} {r['success_rate']:>8.3f} "
                    f"{r['safe_success_rate']:>6.3f} {r['median_min_margin_m']:>13.1f} {r['commands_per_min']:>8.2f} "
-                   f"{r['rudder_accepted_share']:>8.3f} {r['beyond_20_deg_share']:>7.3f}")
+                   f"{r['rudder_accepted_share']:>8.3f} {r['beyond_20_deg_share']:>7.3f} "
+                   f"{r['safe_and_accepted_share']:>8.3f}")
     click.echo("paired (same transits; exact McNemar on the safe outcome): A vs B: both, A only, B only, neither, p")
     for p in paired:
         click.echo(f"  {p['suite']:<13} {p['pilot_a'][:34]} vs {p['pilot_b'][:34]}: {p['both_safe']}, {p['a_only']}, "

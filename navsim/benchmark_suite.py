@@ -78,6 +78,17 @@ conditions = 128 transits, in the restricted-water physics, dt 0.1 s, the latest
 median minimum margin; then the fewer rudder commands per minute; then the lower seed. The frozen benchmark
 (channels/data/benchmark) is never used to choose.
 """
+#: how the rudder set (or a rudder-use reward term) of the general pilot's recipe is chosen (issue 30, item 4);
+#: written before the paper-set candidate was trained
+RECIPE_RULE = """
+Of candidate recipes that differ only in the rudder set or a rudder-use reward term, each trained with the same
+seeds, choose the one with the highest median over those seeds of the share of the validation set's 128
+transits that are both safe (as in the seed rule) and within the campaign's default rudder acceptance
+(channels.campaign.Acceptance: peak |rudder| <= 20 deg, mean |rudder| <= 15 deg, <= 4 commands per minute).
+Ties: the higher median safe-success rate; then the fewer rudder levels. The chosen recipe's seed is then shipped
+by the seed rule. Candidates: the hard-over set (pilot v2) and the paper set, extended observation, the rest of
+the recipe unchanged.
+"""
 
 
 class SuiteFileError(NavsimError):

@@ -118,6 +118,7 @@ def is_safe(t: Transit, beam_m: float) -> bool:
 def summarize(transits: Sequence[Transit], beam_m: float) -> list[dict]:
     """One row per (pilot, suite): n_transits, success_rate, safe_success_rate (:func:`is_safe`),
     median_min_margin_m, commands_per_min (mean), rudder_accepted_share (the campaign's default rudder acceptance),
+    safe_and_accepted_share (both),
     beyond_20_deg_share (time beyond +-20 deg over time sailed), ukc_criterion ("assessed" / "not assessed"),
     physics (the physics' name, or the names joined by ' + ' when they differ)."""
     rows = []
@@ -134,6 +135,8 @@ def summarize(transits: Sequence[Transit], beam_m: float) -> list[dict]:
                      "median_min_margin_m": float(np.median(margin)),
                      "commands_per_min": float(np.mean([t.commands_per_min for t in mine])),
                      "rudder_accepted_share": float(np.mean([t.rudder_accepted for t in mine])),
+                     "safe_and_accepted_share": float(np.mean([is_safe(t, beam_m) and t.rudder_accepted
+                                                               for t in mine])),
                      "beyond_20_deg_share": float(sum(t.beyond_20_deg_s for t in mine) / sailed) if sailed else 0.0,
                      "ukc_criterion": "assessed" if all(assessed) else ("not assessed" if not any(assessed)
                                                                          else "partly assessed"),

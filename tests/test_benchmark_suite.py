@@ -3,12 +3,14 @@ files that no later change can move silently."""
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 
 import numpy as np
 import pytest
 
 from navsim.benchmark_suite import (
+    RECIPE_RULE,
     SUITE_DIR,
     VALIDATION_DIR,
     SuiteFileError,
@@ -68,6 +70,12 @@ def test_the_validation_set_is_disjoint_from_the_benchmark_and_states_its_rule()
     assert not {c.channel.name for c in validation.channels} & {c.channel.name for c in benchmark.channels}
     assert validation.meta["generator_seed"] == PoolSettings().validation_seed != PoolSettings().pool_seed
     assert "highest safe-success rate" in validation.meta["selection_rule"]
+
+
+def test_the_recipe_rule_is_the_one_committed_before_its_candidates_were_trained():
+    # the rule that chooses the general pilot's rudder set (issue 30, item 4): it changes only by editing this test
+    digest = hashlib.sha256(RECIPE_RULE.encode()).hexdigest()
+    assert digest == "192726c304c09db60b19894a1a439ca4f8e9d0e9e62821db80529d5e6ceb3752"
 
 
 def test_a_changed_or_missing_file_is_refused_by_name(tmp_path):
