@@ -19,8 +19,8 @@ from channels.build_data import ARC_STEP_M, RouteSpec, render, route_centerline
 from channels.errors import NavsimError
 from channels.limits import MAX_GENERATED_CHANNELS, MAX_LINE_POINTS, MAX_SEED, check_count
 
-__all__ = ["GeneratedChannel", "GeneratorSettings", "Trench", "generate_channels", "is_navigable", "varied_trench",
-           "with_bathymetry"]
+__all__ = ["GeneratedChannel", "GeneratorSettings", "Trench", "generate_channels", "is_navigable", "tight_bends",
+           "varied_trench", "with_bathymetry"]
 
 
 class GeneratorError(NavsimError):
@@ -109,12 +109,25 @@ class GeneratedChannel:
         return min(self.radii_m)
 
 
+def tight_bends(radii_m: Sequence[float], width_m: float, settings: GeneratorSettings) -> list[int]:
+    """The indices of the bends (centerline radii, m) of a channel ``width_m`` wide that fail the feasibility rule of
+    the module docstring (none when the rule is off)."""
+    if settings.turning_radius_m <= 0:
+        return []
+    spare = _spare_m(width_m, settings)
+    return [i for i, r in enumerate(radii_m) if r + spare < settings.turning_radius_m]
+
+
 def is_navigable(radii_m: Sequence[float], width_m: float, settings: GeneratorSettings) -> bool:
     """The feasibility rule of the module docstring, for every bend."""
     if settings.turning_radius_m <= 0:
         return True
-    spare = width_m / 2.0 - settings.ship_beam_m * (0.5 + settings.clearance_beams)
-    return spare >= 0 and all(r + spare >= settings.turning_radius_m for r in radii_m)
+    return _spare_m(width_m, settings) >= 0 and not tight_bends(radii_m, width_m, settings)
+
+
+def _spare_m(width_m: float, settings: GeneratorSettings) -> float:
+    """How far (m) the hull's centre may stray outside the centerline radius and keep the clearance."""
+    return width_m / 2.0 - settings.ship_beam_m * (0.5 + settings.clearance_beams)
 
 
 def _draw(rng: np.random.Generator, settings: GeneratorSettings) -> tuple[np.ndarray, list[float], list[float],

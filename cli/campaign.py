@@ -92,7 +92,7 @@ def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_d
 
         ensure_init(arch)  # Taichi once per process, before anything is built
     from channels.campaign import load_campaign
-    from cli.pilots import policy_source
+    from cli.pilots import policy_source, pool_warning
     from navsim.campaign import run_campaign, sailing_vessel
     from navsim.env.pool import GENERATED
     from navsim.vessels import load_vessel
@@ -131,9 +131,9 @@ def campaign(run_dir, pilot, grid_file, channel, vessel, vessels_per_case, out_d
     except KeyboardInterrupt:
         click.echo(f"interrupted: finished chunks are kept in {out}; rerun the same command to resume", err=True)
         sys.exit(130)
-    notice = physics.notice(source.label)
+    notice = "\n".join(line for line in (physics.notice(source.label), pool_warning(source, channel)) if line)
     if as_json:
-        if notice.startswith("WARNING"):
+        if "WARNING" in notice:
             click.echo(notice, err=True)  # stdout stays one JSON document, which records the physics
         click.echo(json.dumps({"out_dir": str(result.out_dir), "vessel": ship.name, "physics": physics.record(),
                                "runs": result.n_runs,

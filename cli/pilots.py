@@ -75,6 +75,27 @@ def policy_source(run_dir: str | None, pilot: str | None, checkpoint: str | None
     return PolicySource(learner, resolved, f"{run_dir} ({resolved.algo})", policy_id, Path(run_dir))
 
 
+def pool_warning(source: PolicySource, channel) -> str:
+    """A warning when ``channel`` (a Channel, name or file) has bends tighter than any in the generated pool the
+    policy was trained on; '' otherwise (or for a policy trained on a named channel)."""
+    from channels.loader import load_channel
+    from navsim.env.pool import bends_tighter_than_the_pool
+
+    pool = source.resolved.run.pool_settings()
+    if pool is None:
+        return ""
+    channel = load_channel(channel) if isinstance(channel, (str, Path)) else channel
+    tight = bends_tighter_than_the_pool(channel, pool)
+    if not tight:
+        return ""
+    bends = ", ".join(f"{i + 1} (radius {channel.bends[i].radius_m:.0f} m)" for i in tight)
+    hint = ("; a pilot with hard-over levels turns tighter (navsim pilots list)" if source.rudder_set == "paper"
+            else "")
+    return (f"WARNING: {source.label} was trained on channels whose bends a ship turning on {pool.turning_radius_m:.0f}"
+            f" m can follow (channels.generate.is_navigable); {channel.min_width_m:.0f} m wide, bend(s) {bends} of "
+            f"{channel.name} are tighter than any it trained on{hint}")
+
+
 @click.group("pilots")
 def pilots() -> None:
     """Shipped pretrained pilots: use one with --pilot NAME in evaluate, campaign and bench generalization."""

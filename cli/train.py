@@ -209,7 +209,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     the policy was trained in; the first line names it, and warns when it is not the default or not the training's;
     OUT/evaluation.json records every term (``physics``)."""
     from channels.loader import load_channel
-    from cli.pilots import policy_source
+    from cli.pilots import policy_source, pool_warning
     from navsim.env.pool import GENERATED
     from navsim.evaluation import evaluate_policy
     from navsim.files import atomic_write_text
@@ -255,7 +255,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
     for r in report.values():
         r["vessel"] = ship.name
         r["physics"] = physics.name
-    notice = physics.notice(source.label)
+    notice = "\n".join(line for line in (physics.notice(source.label), pool_warning(source, channel)) if line)
     atomic_write_text(target / "evaluation.json", json.dumps(
         {"policy": source.label, "vessel": ship.name, "vessel_setting": vessel, "trained_vessel": trained.name,
          "channel": getattr(channel, "name", channel), "dt": dt, "physics": physics.record(), "notice": notice,
@@ -265,7 +265,7 @@ def evaluate(run_dir, pilot, scenarios, dt, checkpoint, as_json, plot_path, out_
 
         plot_tracks(result, channel, plot_path)
     if as_json:
-        if notice.startswith("WARNING"):
+        if "WARNING" in notice:
             click.echo(notice, err=True)  # stdout stays one JSON document; each scenario names its physics
         click.echo(json.dumps(report, indent=2))
         return

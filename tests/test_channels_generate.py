@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from channels.generate import GeneratorError, GeneratorSettings, generate_channels, is_navigable
+from channels.generate import GeneratorError, GeneratorSettings, generate_channels, is_navigable, tight_bends
 from channels.loader import channel_from_document, load_channel
 from cli.main import cli
 
@@ -59,6 +59,8 @@ def test_feasibility_rule_and_rejection_count():
     assert is_navigable([950.0], 200.0, s) and not is_navigable([949.0], 200.0, s)
     assert not is_navigable([5000.0], 99.0, s)  # narrower than the hull plus its clearances
     assert is_navigable([10.0], 200.0, GeneratorSettings(turning_radius_m=0.0))
+    assert tight_bends([2000.0, 949.0, 950.0, 900.0], 200.0, s) == [1, 3]  # the same rule, bend by bend
+    assert tight_bends([10.0], 200.0, GeneratorSettings(turning_radius_m=0.0)) == []
     tight = GeneratorSettings(turning_radius_m=2500.0)
     everything, _ = generate_channels(1, 30, tight, navigable_only=False)
     expected_rejections = sum(not c.navigable for c in everything)

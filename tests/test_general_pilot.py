@@ -265,9 +265,24 @@ def test_shipped_general_pilot_is_listed_and_sails_a_channel_file(tmp_path):
         assert result.exit_code == 0, result.output
         report = json.loads(result.stdout)["calm"]
         assert 0.0 < report["fraction_reached"] <= 1.0
+        # both pools were drawn navigable for 1,796 m: the s-curve's 1,600 m bends are beyond what they trained on
+        assert "bend(s) 1 (radius 1600 m), 2 (radius 1600 m) of s-curve are tighter than any it trained on" in \
+            result.stderr
+        assert ("a pilot with hard-over levels turns tighter" in result.stderr) is (name == "general")
+        recorded = json.loads((tmp_path / f"eval-{name}" / "evaluation.json").read_text())["notice"]
+        assert "tighter than any it trained on" in recorded
     # the s-curve's 90 deg bends (radius 1,600 m) need more rudder than the paper set's 17.5 deg (a 1,796 m steady
     # turn): measured, the shipped pilot hits the bank there and the hard-over one sails through (docs/general_pilot.md)
     assert report["fraction_reached"] == pytest.approx(1.0) and not report["collided"]
+
+
+def test_no_pool_warning_on_a_channel_the_pool_rule_admits(tmp_path):
+    from navsim.benchmark_suite import VALIDATION_DIR
+
+    result = invoke("evaluate", "--pilot", "general", "--channel", VALIDATION_DIR / "gen-s2-0002.toml", "--scenarios",
+                    "calm", "--json", "--out", tmp_path / "eval")
+    assert result.exit_code == 0, result.output
+    assert "trained on" not in result.stderr
 
 
 def test_campaign_with_a_shipped_pilot(tmp_path):

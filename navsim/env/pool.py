@@ -21,7 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from channels.generate import GeneratorSettings, bathymetry_table, generate_channels, varied_trench, with_bathymetry
+from channels.generate import (
+    GeneratorSettings,
+    bathymetry_table,
+    generate_channels,
+    tight_bends,
+    varied_trench,
+    with_bathymetry,
+)
 from channels.loader import channel_from_document
 from channels.model import Channel
 from channels.scenarios import Scenario
@@ -113,6 +120,16 @@ def generator_settings(vessel: str = "suezmax", turning_radius_m: float | None =
     ship = load_vessel(vessel)
     radius = _turning_radius_m(vessel) if turning_radius_m is None else turning_radius_m
     return GeneratorSettings(ship_length_m=ship.loa_m, ship_beam_m=ship.beam_m, turning_radius_m=radius)
+
+
+def bends_tighter_than_the_pool(channel: Channel, settings: PoolSettings) -> list[int]:
+    """The indices of ``channel``'s bends tighter than any a navigable-only pool of ``settings`` holds (its channels
+    pass channels.generate.is_navigable for its pinned ``turning_radius_m``); none for a pool that keeps every
+    candidate or whose radius was measured rather than recorded (0)."""
+    if not settings.navigable_only or settings.turning_radius_m <= 0:
+        return []
+    generator = generator_settings(settings.vessel, settings.turning_radius_m)
+    return tight_bends([bend.radius_m for bend in channel.bends], channel.min_width_m, generator)
 
 
 @cache
