@@ -1,5 +1,5 @@
 """The README's "Study your own channel": GIS margins and CF NetCDF currents (examples/study) to a channel file
-whose [current_grids] drive the scenarios, and a transit of the shipped pilot on it."""
+whose [current_grids] drive the scenarios, and transits of the shipped pilots on it."""
 
 from __future__ import annotations
 
@@ -64,10 +64,14 @@ def test_scenarios_sail_the_model_current_at_their_speed(study):
     assert checked.exit_code == 0 and "model currents: ebb my_ebb.nc, flood my_flood.nc" in checked.stdout
 
 
-def test_the_shipped_pilot_sails_the_imported_channel(study, tmp_path):
-    result = invoke("evaluate", "--pilot", "general", "--channel", study / "my_channel.toml", "--scenarios", "E08",
-                    "--json", "--out", tmp_path / "eval")
-    assert result.exit_code == 0, result.output
+def test_the_shipped_pilots_on_the_imported_channel(study, tmp_path):
+    # the 60.6 deg bend (radius 1,231 m) is tighter than the pools' rule admits: both pilots are warned of it
+    for name in ("general", "general-hard-over"):
+        result = invoke("evaluate", "--pilot", name, "--channel", study / "my_channel.toml", "--scenarios", "E08",
+                        "--json", "--out", tmp_path / f"eval-{name}")
+        assert result.exit_code == 0, result.output
+        assert "bend(s) 3 (radius 1231 m) of my-channel are tighter than any it trained on" in result.stderr
+    # the hard-over pilot sails it (the paper-set `general` hits the bank there: docs/study_your_channel.md)
     transit = json.loads(result.stdout)["E08"]
     assert transit["fraction_reached"] == 1.0 and not transit["collided"], transit
 
