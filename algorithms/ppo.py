@@ -18,6 +18,7 @@ from torch import nn
 
 from algorithms.base import IterationResult, Learner, MakeEnv, environment_state, start_environment
 from algorithms.common.collect import step_batch
+from algorithms.common.flat_params import FlatParameters, flatten_adam_state
 from algorithms.common.networks import mlp, set_torch_threads
 from algorithms.run_config import RunConfig
 from algorithms.settings import ConfigError, check_sizes
@@ -178,8 +179,9 @@ class PPO(Learner):
             if cfg.orthogonal_init:
                 _orthogonal_init(self.actor, head_gain=0.01)  # near-uniform initial policy
                 _orthogonal_init(self.critic, head_gain=1.0)
-        self.optimizer = torch.optim.Adam([*self.actor.parameters(), *self.critic.parameters()],
-                                          lr=cfg.learning_rate, eps=cfg.adam_eps)
+        # One buffer for both networks' parameters: Adam and the clipping are a few tensor operations per step.
+        self.flat_params = FlatParameters([self.actor, self.critic])
+        self.optimizer = torch.optim.Adam([self.flat_params.flat], lr=cfg.learning_rate, eps=cfg.adam_eps)
         self.rng = np.random.default_rng(self.seed)  # actions and minibatch shuffles
         self.env_steps = 0
         self.iterations = 0
@@ -294,35 +296,39 @@ class PPO(Learner):
         """
         cfg = self.config
         size = batch["obs"].shape[0]
-        stats: list[dict[str, float]] = []
-        for epoch in range(cfg.update_epochs):
+        rows: list[torch.Tensor] = []
+        for _ in range(cfg.update_epochs):
             order = torch.as_tensor(self.rng.permutation(size))
+            shuffled = {key: value[order] for key, value in batch.items()}  # minibatches are slices of it
             for start in range(0, size, cfg.minibatch_size):
-                idx = order[start:start + cfg.minibatch_size]
-                logits = self.actor(batch["obs"][idx])
+                mb = {key: value[start:start + cfg.minibatch_size] for key, value in shuffled.items()}
+                logits = self.actor(mb["obs"])
                 log_probs = torch.log_softmax(logits, dim=-1)
-                new_logprob = log_probs.gather(1, batch["actions"][idx, None]).squeeze(1)
+                new_logprob = log_probs.gather(1, mb["actions"][:, None]).squeeze(1)
                 entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
-                logratio = new_logprob - batch["logprobs"][idx]
-                adv = batch["advantages"][idx]
-                if cfg.normalize_advantages and len(idx) > 1:
+                logratio = new_logprob - mb["logprobs"]
+                adv = mb["advantages"]
+                if cfg.normalize_advantages and len(adv) > 1:
                     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
                 pg_loss, approx_kl, clip_fraction = clipped_surrogate(logratio, adv, cfg.clip_coef)
-                new_values = self.critic(batch["obs"][idx]).squeeze(-1)
-                v_loss = value_loss(new_values, batch["values"][idx], batch["returns"][idx], cfg.value_clip)
+                new_values = self.critic(mb["obs"]).squeeze(-1)
+                v_loss = value_loss(new_values, mb["values"], mb["returns"], cfg.value_clip)
                 loss = pg_loss - cfg.entropy_coef * entropy + cfg.value_coef * v_loss
 
-                self.optimizer.zero_grad()
+                self.flat_params.zero_grad()
                 loss.backward()
                 # Separate norms: the networks share no parameters (see the module docstring).
-                nn.utils.clip_grad_norm_(self.actor.parameters(), cfg.max_grad_norm)
-                nn.utils.clip_grad_norm_(self.critic.parameters(), cfg.max_grad_norm)
+                self.flat_params.clip_grad_norm_(0, cfg.max_grad_norm)
+                self.flat_params.clip_grad_norm_(1, cfg.max_grad_norm)
                 self.optimizer.step()
                 self.gradient_steps += 1
-                stats.append({"epoch": float(epoch), "policy_loss": pg_loss.item(), "value_loss": v_loss.item(),
-                              "entropy": entropy.item(), "approx_kl": approx_kl.item(),
-                              "clip_fraction": clip_fraction.item(),
-                              "max_ratio_deviation": float((logratio.detach().exp() - 1.0).abs().max())})
+                with torch.no_grad():
+                    rows.append(torch.stack([pg_loss, v_loss, entropy, approx_kl, clip_fraction,
+                                             (logratio.exp() - 1.0).abs().max()]))
+        keys = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "max_ratio_deviation")
+        per_epoch = -(-size // cfg.minibatch_size)
+        stats = [{"epoch": float(k // per_epoch), **dict(zip(keys, row, strict=True))}
+                 for k, row in enumerate(torch.stack(rows).tolist())]
         self.last_update_stats = stats
         return stats
 
@@ -343,7 +349,8 @@ class PPO(Learner):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        sizes = [p.numel() for net in (self.actor, self.critic) for p in net.parameters()]
+        self.optimizer.load_state_dict(flatten_adam_state(state["optimizer"], sizes))  # older runs: per layer
         self.env_steps = int(state["env_steps"])
         self.iterations = int(state["iterations"])
         self.gradient_steps = int(state["gradient_steps"])
