@@ -110,6 +110,9 @@ class Learner(ABC):
     Config: ClassVar[type]
     #: diagnostics columns this learner always writes (so metrics.csv has a fixed header)
     diagnostic_keys: ClassVar[tuple[str, ...]] = ()
+    #: settings added after runs were written: the value that keeps an older run (whose config.toml lacks the
+    #: key) doing what it did (applied by algorithms.run_config.load_run_config)
+    settings_of_older_runs: ClassVar[dict[str, Any]] = {}
 
     def __init__(self, spec: Any, config: Any, seed: int, run: RunConfig | None = None):
         self.spec = spec

@@ -241,6 +241,10 @@ def load_run_config(run_dir: Path) -> ResolvedConfig:
         # a run from before the restricted-water physics was trained in the paper's model: keep it there
         run = dataclasses.replace(run, **dict.fromkeys(PHYSICS_SETTINGS, False))
     algo_cfg = _config_table(cls.Config(), doc, "algo_config", path, RunDirectoryError)
+    written = doc.get("algo_config") if isinstance(doc.get("algo_config"), dict) else {}
+    older = {key: value for key, value in cls.settings_of_older_runs.items() if key not in written}
+    if older:  # a setting the run predates: the value it ran with
+        algo_cfg = dataclasses.replace(algo_cfg, **older)
     try:
         check_run_bounds(run)  # an edited config.toml: a named error before evaluate or resume builds anything
     except ConfigError as exc:

@@ -6,7 +6,8 @@ replay size 4.8e5 and the linear epsilon 1.0 -> 0.1 over ``epsilon_decay_steps``
 SB3's own defaults for everything else, except where SB3's defaults assume one environment and the batch has
 ``n_vessels``: DQN trains ``replay_ratio`` samples per collected experience (SB3's one gradient step of 32 every
 4 steps of one environment would be one step per 256 experiences here) and copies its target network every
-``target_update_every`` trained samples (T_theta of the paper's Ape-X); PPO collects one rollout of
+``target_update_every`` collected experiences (T_theta of the paper's Ape-X, IV-C; ``target_update_unit``
+as Ape-X's); PPO collects one rollout of
 ``steps_per_iteration`` experiences per iteration (SB3's 2,048 steps per environment would be 131,072).
 
 Each :meth:`run_iteration` calls SB3's ``learn`` for ``steps_per_iteration`` experiences (``reset_num_timesteps``
@@ -38,7 +39,13 @@ from algorithms.common.schedules import (
 )
 from algorithms.run_config import RunConfig
 from algorithms.settings import ConfigError
-from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE
+from algorithms.shared_settings import (
+    PAPER_TARGET_UPDATE_EXPERIENCES,
+    SHARED_BATCH_SIZE,
+    SHARED_HIDDEN,
+    SHARED_LEARNING_RATE,
+    TARGET_UPDATE_UNITS,
+)
 
 #: SB3's own defaults the peers keep (stable_baselines3 2.x DQN / PPO signatures)
 SB3_DQN_LEARNING_STARTS = 100
@@ -63,7 +70,8 @@ class SB3DQNConfig:
     epsilon_end: float = PAPER_EPSILON_END
     epsilon_decay_steps: int = PAPER_EPSILON_DECAY_STEPS  # experiences
     replay_ratio: float = 1.0  # trained samples per collected experience (RLlib's training intensity default)
-    target_update_every: int = 800_000  # trained samples (T_theta, paper IV-C)
+    target_update_every: int = PAPER_TARGET_UPDATE_EXPERIENCES  # T_theta, paper IV-C, in target_update_unit
+    target_update_unit: str = "experiences"  # paper IV-C; "trained_samples" as RLlib's Ape-X
     learning_starts: int = SB3_DQN_LEARNING_STARTS  # experiences (SB3 default)
     max_grad_norm: float = SB3_DQN_MAX_GRAD_NORM  # SB3 default
     torch_threads: int = 1
@@ -242,10 +250,22 @@ class _SB3Peer(Learner):
             self.model.env.close()
 
 
+def target_update_interval(cfg: SB3DQNConfig) -> int:
+    """SB3's ``target_update_interval`` (counted in collected experiences) for the config's period."""
+    if cfg.target_update_unit not in TARGET_UPDATE_UNITS:
+        raise ConfigError(f"sb3-dqn: target_update_unit must be one of {', '.join(TARGET_UPDATE_UNITS)}, "
+                          f"got {cfg.target_update_unit!r}")
+    every = cfg.target_update_every if cfg.target_update_unit == "experiences" else \
+        cfg.target_update_every / cfg.replay_ratio
+    return max(1, round(every))
+
+
 class SB3DQN(_SB3Peer):
     name = "sb3-dqn"
     description = "Stable-Baselines3 DQN through the SB3 adapter (an outside peer)"
     Config = SB3DQNConfig
+    # runs written before target_update_unit existed counted the period in trained samples
+    settings_of_older_runs: ClassVar[dict[str, Any]] = {"target_update_unit": "trained_samples"}
 
     def _policy_kwargs(self) -> dict[str, Any]:
         from torch import nn
@@ -270,7 +290,7 @@ class SB3DQN(_SB3Peer):
         model = DQN("MlpPolicy", env, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
                     learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, tau=1.0,
                     gamma=float(self.run.gamma), train_freq=(every, "step"), gradient_steps=gradient_steps,
-                    target_update_interval=max(1, round(cfg.target_update_every / cfg.replay_ratio)),
+                    target_update_interval=target_update_interval(cfg),
                     max_grad_norm=cfg.max_grad_norm, policy_kwargs=self._policy_kwargs(), seed=self.seed,
                     device="cpu", verbose=0)
         # SB3 derives epsilon from the progress of one learn() call; here it follows the run's experiences

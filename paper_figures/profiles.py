@@ -14,8 +14,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from algorithms.common.schedules import PAPER_EPSILON_DECAY_STEPS
 from algorithms.registry import get_learner_class
-from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES, PAPER_TARGET_UPDATE_EXPERIENCES
 from navsim.timing import EVAL_DT_S
 from paper_figures.tuning import chosen_settings
 
@@ -87,17 +88,35 @@ class Profile:
         return {**self.run_settings, **plan.settings}
 
 
+def schedules_for(budget: int) -> dict[str, str]:
+    """Ape-X's (and the SB3 DQN peer's) budget-bound settings for a run of ``budget`` experiences: epsilon's decay
+    (2e6 of the paper's 6e6, Fig. 12) and the target period (8e5 collected experiences of 6e6, IV-C) shortened in
+    proportion, so a shorter run makes the paper's 7 target copies and explores over the same share."""
+    share = budget / PAPER_BUDGET_EXPERIENCES
+    return {"epsilon_decay_steps": str(round(PAPER_EPSILON_DECAY_STEPS * share)),
+            "target_update_every": str(round(PAPER_TARGET_UPDATE_EXPERIENCES * share)),
+            "target_update_unit": "experiences"}
+
+
+#: the paper's own schedules (the learners' defaults), stated in the profiles that run the paper's budget
+PAPER_SCHEDULES = schedules_for(PAPER_BUDGET_EXPERIENCES)
+#: the comparison's seeds at the paper's budget: 5, the fewest for which an exact permutation test of 5 runs
+#: against 5 can reach p < 0.05 (the smallest two-sided p is 2/252) and the seed range covers the median with
+#: 94 % (paper_figures/seed_stats.py)
+PAPER_SEEDS = (0, 1, 2, 3, 4)
+
 PAPER = Profile(
     name="paper",
     description="paper IV-D at 6e6 experiences on E04/E08/F04/F08 with 5 seeds (the paper ran 3 trials) of Ape-X "
-                "DQN, PPO and the outside peers SB3 DQN (to 2.4e7, to cover Ape-X's wall time) and SB3 PPO; "
-                "baselines beyond the paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds "
-                "each",
+                "DQN, PPO and the outside peers SB3 DQN and SB3 PPO at the same budget; baselines beyond the "
+                "paper (FQI, tabular Q-learning, autopilot) at their default budgets, 3 seeds each (a day or more "
+                "on 2 cores)",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
-        AlgoPlan("ppo", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
-        AlgoPlan("sb3-dqn", (0, 1, 2, 3, 4), 4 * PAPER_BUDGET_EXPERIENCES),
-        AlgoPlan("sb3-ppo", (0, 1, 2, 3, 4), PAPER_BUDGET_EXPERIENCES),
+        AlgoPlan("apex-dqn", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES,
+                 {**PAPER_SCHEDULES, **chosen_settings("apex-dqn", "paper")}),
+        AlgoPlan("ppo", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo", "paper")),
+        AlgoPlan("sb3-dqn", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES, PAPER_SCHEDULES),
+        AlgoPlan("sb3-ppo", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES),
         AlgoPlan("fqi", (0, 1, 2)),
         AlgoPlan("q-learning", (0, 1, 2)),
         AlgoPlan("autopilot", (0, 1, 2)),
@@ -119,15 +138,21 @@ QUICK = Profile(
     run_settings={"n_vessels": "8", "eval_every_iterations": "2", "checkpoint_every_iterations": "5"},
 )
 
-#: Called ``session`` before the ``session`` profile below existed.
+#: The outside peers' budget in paper-core: the largest that fits its 150 min beside 5 + 5 paper-budget runs
+PAPER_CORE_PEER_BUDGET = {"sb3-dqn": 2_000_000, "sb3-ppo": 1_000_000}
 PAPER_CORE = Profile(
     name="paper-core",
-    description="the paper's IV-D runs of Ape-X DQN and PPO, 3 trials x 6e6 experiences each, and one seed of "
-                "each baseline: FQI (6e4 experiences, 2 collection rounds of 3e4, 20 regressions), tabular "
-                "Q-learning (6e6) and the autopilot (1e6)",
+    description="the committed results: the paper's IV-D comparison at its budget, Ape-X DQN and PPO 5 seeds x "
+                "6e6 experiences each (epsilon over 2e6, a target copy every 8e5 experiences, as the paper), "
+                "the outside peers SB3 DQN (2e6) and SB3 PPO (1e6) 3 seeds each (the largest budgets that fit "
+                "150 min on 2 cores), one seed each of FQI (6e4 experiences, 2 collection rounds of 3e4, 20 "
+                "regressions), tabular Q-learning (6e6) and the autopilot (1e6)",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("apex-dqn")),
-        AlgoPlan("ppo", (0, 1, 2), PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo")),
+        AlgoPlan("apex-dqn", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES,
+                 {**PAPER_SCHEDULES, **chosen_settings("apex-dqn", "paper-core")}),
+        AlgoPlan("ppo", PAPER_SEEDS, PAPER_BUDGET_EXPERIENCES, chosen_settings("ppo", "paper-core")),
+        AlgoPlan("sb3-dqn", (0, 1, 2), PAPER_CORE_PEER_BUDGET["sb3-dqn"], PAPER_SCHEDULES),
+        AlgoPlan("sb3-ppo", (0, 1, 2), PAPER_CORE_PEER_BUDGET["sb3-ppo"]),
         AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
         AlgoPlan("q-learning", (0,), PAPER_BUDGET_EXPERIENCES, {"eval_every_iterations": "200"}),
         AlgoPlan("autopilot", (0,)),
@@ -136,22 +161,23 @@ PAPER_CORE = Profile(
 
 #: The session profile's budget: a sixth of the paper's 6e6 experiences per run.
 SESSION_BUDGET = 1_000_000
-#: Epsilon decays over the first third of the budget, as the paper's 2e6 of 6e6 (Fig. 12).
-SESSION_EPSILON = {"epsilon_decay_steps": str(SESSION_BUDGET // 3)}
+#: epsilon over the first third of the budget and a target copy every 8e5 / 6 experiences, as the paper's schedules
+SESSION_SCHEDULES = schedules_for(SESSION_BUDGET)
 #: The peers train longer than Ape-X so that their curves cover both Ape-X's experience budget and its wall time
 #: (SB3 DQN collects about 3x faster here than Ape-X; SB3 PPO more slowly, so its budget is the same).
 SESSION_PEER_BUDGET = {"sb3-dqn": 4 * SESSION_BUDGET, "sb3-ppo": SESSION_BUDGET}
 SESSION = Profile(
     name="session",
-    description="what one 2-core session trains: Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO, "
-                "3 seeds x 1e6 experiences (a sixth of the paper's budget; epsilon over its first third; SB3 DQN "
+    description="the quick check: Ape-X DQN, PPO and the outside peers SB3 DQN and SB3 PPO, "
+                "3 seeds x 1e6 experiences (a sixth of the paper's budget; epsilon and the target period a sixth of "
+                "the paper's; SB3 DQN "
                 "to 4e6 so its curve covers Ape-X's wall time), on E04/E08/F04/F08; one seed each of FQI (6e4 "
                 "experiences), tabular Q-learning (1e6) and the autopilot (1e6)",
     algos=(
-        AlgoPlan("apex-dqn", (0, 1, 2), SESSION_BUDGET, {**SESSION_EPSILON, **chosen_settings("apex-dqn")}),
-        AlgoPlan("ppo", (0, 1, 2), SESSION_BUDGET, chosen_settings("ppo")),
-        AlgoPlan("sb3-dqn", (0, 1, 2), SESSION_PEER_BUDGET["sb3-dqn"],
-                 {"epsilon_decay_steps": SESSION_EPSILON["epsilon_decay_steps"]}),
+        AlgoPlan("apex-dqn", (0, 1, 2), SESSION_BUDGET,
+                 {**SESSION_SCHEDULES, **chosen_settings("apex-dqn", "session")}),
+        AlgoPlan("ppo", (0, 1, 2), SESSION_BUDGET, chosen_settings("ppo", "session")),
+        AlgoPlan("sb3-dqn", (0, 1, 2), SESSION_PEER_BUDGET["sb3-dqn"], SESSION_SCHEDULES),
         AlgoPlan("sb3-ppo", (0, 1, 2), SESSION_PEER_BUDGET["sb3-ppo"]),
         AlgoPlan("fqi", (0,), 60_000, {"round_steps": "30000", "n_regression_iterations": "20"}),
         AlgoPlan("q-learning", (0,), SESSION_BUDGET, {"eval_every_iterations": "200"}),

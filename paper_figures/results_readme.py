@@ -101,24 +101,30 @@ def peer_rows(ctx: FigureContext) -> list[str]:
     return rows
 
 
-def tuning_rows() -> list[str]:
-    """The tuning record (paper_figures/tuning_record.json): candidates, scores on the training scenarios, choice."""
-    from paper_figures.tuning import RECORD_PATH, SWEEPS, read_record
+def tuning_rows(profile_name: str) -> list[str]:
+    """The profile's tuning record (:func:`paper_figures.tuning.record_path`): candidates, per-seed scores on the
+    training scenarios, choice."""
+    from paper_figures.tuning import read_record, record_path, sweep
 
-    record = read_record()
+    path = record_path(profile_name)
+    record = read_record(path)
     if record is None:
-        return [f"No tuning record ({RECORD_PATH.name}): every learner keeps its first candidate "
-                f"({', '.join(f'{a}: {c[0]}' for a, c in SWEEPS.items())})."]
-    rows = [f"From `{RECORD_PATH.name}` (written {record.get('written', '?')}, profile {record.get('profile', '?')}, "
-            f"seed {record.get('seed', '?')}, held out from the figure runs). Score: {record.get('score', '?')}. "
-            f"Rule: {record.get('rule', '?')}. E10 and the Table 4 scenarios are never read.", "",
-            "| learner | candidate | budget | score | run | chosen |", "|---|---|---|---|---|---|"]
+        return [f"No tuning record ({path.name}): every learner keeps its first candidate "
+                f"({', '.join(f'{a}: {c[0]}' for a, c in sweep(profile_name).items())})."]
+    seeds = record.get("seeds", [record.get("seed", "?")])
+    rows = [f"From `{path.name}` (written {record.get('written', '?')}, profile {record.get('profile', '?')}, "
+            f"held-out seed(s) {', '.join(str(s) for s in seeds)}, none a seed of the figure runs). Score: "
+            f"{record.get('score', '?')}. Rule: {record.get('rule', '?')}. E10 and the Table 4 scenarios are never "
+            f"read.", "",
+            "| learner | candidate | budget | score per seed | score | runs | chosen |", "|---|---|---|---|---|---|---|"]
     for algo, entry in record["learners"].items():
         for c in entry.get("candidates", []):
             chosen = "**yes**" if c.get("settings") == entry.get("chosen") else ""
             settings = ", ".join(f"{k} = {v}" for k, v in c.get("settings", {}).items())
-            rows.append(f"| {algo_label(algo)} | {settings} | {entry.get('budget', 0):,} | "
-                        f"{float(c.get('score', math.nan)):.3f} | `{c.get('run', '')}` | {chosen} |")
+            per_seed = ", ".join(f"{float(v):.3f}" for v in c.get("scores", [c.get("score", math.nan)]))
+            runs = ", ".join(f"`{r}`" for r in c.get("runs", [c.get("run", "")]))
+            rows.append(f"| {algo_label(algo)} | {settings} | {entry.get('budget', 0):,} | {per_seed} | "
+                        f"{float(c.get('score', math.nan)):.3f} | {runs} | {chosen} |")
     return rows
 
 
@@ -172,7 +178,7 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
     peers = peer_rows(ctx)
     if peers:
         lines += ["", "## Outside peers: what a user would pick instead", ""] + peers
-    lines += ["", "## Tuning record", ""] + tuning_rows()
+    lines += ["", "## Tuning record", ""] + tuning_rows(profile.name)
     lines += ["", "## Runs", ""] + _training_rows(ctx)
     if ctx.transits is not None:
         t = ctx.transits

@@ -151,3 +151,26 @@ def test_n_step_transitions_match_a_naive_loop_with_truncation_and_termination()
         exp_by_start.setdefault(t0, []).append((r, d, nx))
     for t0, items in exp_by_start.items():
         assert sorted(items, key=str) == sorted(got_by_start.get(t0, []), key=str)
+
+
+@pytest.mark.parametrize(("unit", "copies"), [("experiences", 1), ("trained_samples", 2)])
+def test_target_period_counts_the_unit_it_names(unit, copies):
+    """T_theta counts collected experiences (paper IV-C) or trained samples (RLlib's Ape-X)."""
+    learner = _learner(target_update_unit=unit, batch_size=64)
+    learner.run_iteration()  # fill the replay
+    learner.env_steps, learner.trained_samples = 10_000, 0
+    learner.last_target_at, learner.target_updates = 0, 0
+    for _ in range(2048 * 2 // 64):  # 4096 trained samples, no new experience
+        learner._train_step()
+    assert learner.target_updates == copies
+
+
+def test_an_older_run_keeps_counting_its_target_period_in_trained_samples():
+    from pathlib import Path
+
+    from algorithms.run_config import load_run_config
+
+    shipped = Path(__file__).resolve().parents[1] / "algorithms" / "pilots" / "general"
+    assert "target_update_unit" not in (shipped / "config.toml").read_text(encoding="utf-8")
+    assert load_run_config(shipped).algo_config.target_update_unit == "trained_samples"
+    assert ApexConfig().target_update_unit == "experiences"

@@ -322,7 +322,20 @@ def test_paper_scale_profiles_write_to_the_output_folder():
     assert default_out_dir(PROFILES["session"]) == Path("paper_figures/output")
     assert default_out_dir(QUICK) == Path("runs/figures-quick/figures")
     assert PROFILES["paper-core"].plan_for("apex-dqn").budget() == PAPER.plan_for("apex-dqn").budget()
-    assert all(len(p.seeds) == 1 for p in PROFILES["paper-core"].algos if p.algo not in ("apex-dqn", "ppo"))
+    core = PROFILES["paper-core"]
+    assert [len(core.plan_for(a).seeds) for a in ("apex-dqn", "ppo")] == [5, 5]
+    assert all(len(p.seeds) == 1 for p in core.algos if p.algo in ("fqi", "q-learning", "autopilot"))
+
+
+def test_budget_bound_schedules_scale_with_the_budget():
+    """Epsilon's decay and the target period are the paper's share of the budget (issue 31, item 4)."""
+    from paper_figures.profiles import schedules_for
+
+    assert schedules_for(6_000_000) == {"epsilon_decay_steps": "2000000", "target_update_every": "800000",
+                                        "target_update_unit": "experiences"}
+    session = PROFILES["session"]
+    settings = session.settings_for(session.plan_for("apex-dqn"))
+    assert (settings["epsilon_decay_steps"], settings["target_update_every"]) == ("333333", "133333")
 
 
 def test_committed_results_readme_links_resolve():

@@ -136,18 +136,32 @@ def test_tuning_choice_keeps_the_paper_default_on_a_tie_and_never_picks_nan():
 
 def test_chosen_settings_from_a_record_and_bad_records(tmp_path):
     missing = tmp_path / "none.json"
-    assert chosen_settings("apex-dqn", missing) == SWEEPS["apex-dqn"][0]
-    assert chosen_settings("fqi", missing) == {}
+    assert chosen_settings("apex-dqn", "paper-core", missing) == SWEEPS["apex-dqn"][0]
+    assert chosen_settings("fqi", "paper-core", missing) == {}
     record = tmp_path / "record.json"
     record.write_text(json.dumps({"learners": {"ppo": {"chosen": dict(SWEEPS["ppo"][1])}}}))
-    assert chosen_settings("ppo", record) == SWEEPS["ppo"][1]
-    assert chosen_settings("apex-dqn", record) == SWEEPS["apex-dqn"][0]
+    assert chosen_settings("ppo", "paper-core", record) == SWEEPS["ppo"][1]
+    assert chosen_settings("apex-dqn", "paper-core", record) == SWEEPS["apex-dqn"][0]
     record.write_text(json.dumps({"learners": {"ppo": {"chosen": {"update_epochs": "99"}}}}))
     with pytest.raises(TuningError, match="not a candidate"):
-        chosen_settings("ppo", record)
+        chosen_settings("ppo", "paper-core", record)
     record.write_text("{not json")
     with pytest.raises(TuningError, match="not a readable tuning record"):
-        chosen_settings("ppo", record)
+        chosen_settings("ppo", "paper-core", record)
+
+
+def test_the_paper_budget_sweep_tunes_each_candidate_on_two_held_out_seeds():
+    from paper_figures.profiles import PROFILES
+    from paper_figures.tuning import TUNING_SEEDS, record_path, sweep
+
+    assert len(TUNING_SEEDS) >= 2
+    core = PROFILES["paper-core"]
+    for algo, candidates in sweep("paper-core").items():
+        assert len(candidates) == len(sweep("paper-core")["apex-dqn"])  # the learners' sweeps alike
+        assert not set(TUNING_SEEDS) & set(core.plan_for(algo).seeds)
+    # the session profile's record (one seed, its own sweep) stays readable under its own name
+    assert record_path("session").name == "tuning_record.json"
+    assert record_path("paper-core").name == "tuning_record_paper-core.json"
 
 
 def test_session_profile_trains_three_seeds_of_the_comparison_and_the_peers():
@@ -188,27 +202,30 @@ def test_best_checkpoint_follows_the_training_scenarios_and_keeps_the_latest_of_
     assert [it for name, it in saved if name == "adopted"] == [1]  # adopted.pt records when E10 first reached 95 %
 
 
-def test_tuning_sweep_trains_each_candidate_on_a_held_out_seed_and_records_the_choice(tmp_path):
-    """The sweep on the quick profile's budgets: one run per candidate, seed TUNING_SEED, scored by the training
-    scenarios' fraction; a second call trains nothing and writes the same choice."""
-    from paper_figures.tuning import SCORE_KEY, TUNING_SEED, read_record, run_sweep
+def test_tuning_sweep_trains_each_candidate_on_held_out_seeds_and_records_the_choice(tmp_path):
+    """The sweep on the quick profile's budgets: one run per candidate and held-out seed, scored by the mean of
+    the training scenarios' fraction over the seeds; a second call trains nothing and writes the same choice."""
+    from paper_figures.tuning import SCORE_KEY, TUNING_SEEDS, read_record, run_sweep
 
     record_path = tmp_path / "record.json"
     lines: list[str] = []
-    record = run_sweep(QUICK, tmp_path / "runs", log=lines.append, record_path=record_path)
+    record = run_sweep(QUICK, tmp_path / "runs", log=lines.append, record_path_=record_path)
     assert read_record(record_path) == record
+    assert record["seeds"] == list(TUNING_SEEDS)
     for algo, candidates in SWEEPS.items():
         entry = record["learners"][algo]
         assert [c["settings"] for c in entry["candidates"]] == [dict(c) for c in candidates]
         assert entry["chosen"] == entry["candidates"][choose(entry["candidates"])]["settings"]
         for c in entry["candidates"]:
-            run = Path(c["run"])
-            assert f"seed = {TUNING_SEED}" in (run / "config.toml").read_text()
-            final = json.loads((run / "final_eval.json").read_text())
-            assert c["score"] == final[SCORE_KEY] and 0.0 <= c["score"] <= 1.0
+            assert len(c["runs"]) == len(TUNING_SEEDS)
+            for run, seed, score in zip(c["runs"], TUNING_SEEDS, c["scores"], strict=True):
+                assert f"seed = {seed}" in (Path(run) / "config.toml").read_text()
+                final = json.loads((Path(run) / "final_eval.json").read_text())
+                assert score == final[SCORE_KEY] and 0.0 <= score <= 1.0
+            assert c["score"] == pytest.approx(sum(c["scores"]) / len(c["scores"]))
     trained = sum("training" in line for line in lines)
-    assert trained == sum(len(c) for c in SWEEPS.values())
+    assert trained == sum(len(c) for c in SWEEPS.values()) * len(TUNING_SEEDS)
     again: list[str] = []
-    assert run_sweep(QUICK, tmp_path / "runs", log=again.append, record_path=record_path)["learners"] == \
+    assert run_sweep(QUICK, tmp_path / "runs", log=again.append, record_path_=record_path)["learners"] == \
         record["learners"]
     assert not any("training" in line for line in again)

@@ -12,7 +12,13 @@ import numpy as np
 
 from algorithms.common.replay import DEFAULT_CAPACITY, DEFAULT_IS_BETA, DEFAULT_PRIORITY_ALPHA
 from algorithms.common.schedules import PAPER_EPSILON_DECAY_STEPS, PAPER_EPSILON_END, PAPER_EPSILON_START
-from algorithms.shared_settings import SHARED_BATCH_SIZE, SHARED_HIDDEN, SHARED_LEARNING_RATE, SHARED_N_ACTORS
+from algorithms.shared_settings import (
+    PAPER_TARGET_UPDATE_EXPERIENCES,
+    SHARED_BATCH_SIZE,
+    SHARED_HIDDEN,
+    SHARED_LEARNING_RATE,
+    SHARED_N_ACTORS,
+)
 
 #: gamma^k of an n-step transition (0 if it ended terminal): the replay's column beyond (s, a, r, s')
 REPLAY_EXTRA_COLUMNS = {"discount": ((), np.float32)}
@@ -32,7 +38,8 @@ class ApexConfig:
     priority_eps: float = 1e-6  # RLlib prioritized_replay_eps
     replay_ratio: float = 4.0  # trained samples per collected experience (our choice, see the module docstring)
     learning_starts: int = 50_000  # RLlib Ape-X num_steps_sampled_before_learning_starts
-    target_update_every: int = 800_000  # T_theta, in trained samples (see module docstring)
+    target_update_every: int = PAPER_TARGET_UPDATE_EXPERIENCES  # T_theta, paper IV-C, in target_update_unit
+    target_update_unit: str = "experiences"  # paper IV-C "experience tuples collected"; or "trained_samples"
     grad_clip_norm: float = 40.0  # RLlib DQN grad_clip
     huber_delta: float = 1.0  # Eq. 12 + DQN: squared inside +-1, absolute outside
     double_q: bool = True  # RLlib APEX-DQN default (the paper's implementation); Eq. 13 as printed: False

@@ -17,7 +17,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from algorithms.common.replay import PrioritizedReplay
 from algorithms.common.schedules import linear_schedule
 from algorithms.run_config import RunConfig
 from algorithms.settings import ConfigError, check_sizes
-from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
+from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES, TARGET_UPDATE_UNITS
 from channels.errors import NavsimError
 from channels.limits import (
     MAX_BATCH_VESSELS,
@@ -52,6 +52,8 @@ class ApexDQN(Learner):
     default_steps = PAPER_BUDGET_EXPERIENCES  # paper IV-D
     diagnostic_keys = ("loss", "td_error", "learner_updates_per_s", "experiences_per_s", "replay_size",
                        "mean_priority", "target_updates", "trained_samples", "actor_restarts")
+    # runs written before target_update_unit existed counted the period in trained samples
+    settings_of_older_runs: ClassVar[dict[str, Any]] = {"target_update_unit": "trained_samples"}
 
     def __init__(self, spec: Any, config: ApexConfig, seed: int, run: RunConfig | None = None):
         super().__init__(spec, config, seed, run)
@@ -172,9 +174,10 @@ class ApexDQN(Learner):
         self.replay.update_priorities(indices, td_abs)  # learner's write-back (primary parameters)
         self.updates += 1
         self.trained_samples += c.batch_size
-        if self.trained_samples - self.last_target_at >= c.target_update_every:
+        counted = self.env_steps if c.target_update_unit == "experiences" else self.trained_samples
+        if counted - self.last_target_at >= c.target_update_every:
             hard_update(self.target, self.online)  # theta- <- theta
-            self.last_target_at = self.trained_samples
+            self.last_target_at = counted
             self.target_updates += 1
         return loss, float(td_abs.mean())
 
@@ -251,6 +254,8 @@ def _validate(c: ApexConfig) -> None:
         (c.local_buffer >= 1, "local_buffer must be >= 1"),
         (c.n_step >= 1, "n_step must be >= 1"),
         (c.target_update_every >= 1, "target_update_every must be >= 1"),
+        (c.target_update_unit in TARGET_UPDATE_UNITS,
+         f"target_update_unit must be one of {', '.join(TARGET_UPDATE_UNITS)}, got {c.target_update_unit!r}"),
         (c.exploration in ("linear", "per-actor"), "exploration must be 'linear' or 'per-actor'"),
         (c.mode in ("async", "sync"), "mode must be 'async' or 'sync'"),
         (c.backend in ("local", "ray"), "backend must be 'local' or 'ray'"),
