@@ -25,7 +25,8 @@ from cli.errors import interrupts_as_keyboard_interrupt, reports_errors
 @click.option("--plan", "plan_only", is_flag=True, help="print the runs to train and the time estimate, then exit")
 @click.option("--tune", is_flag=True,
               help="run the tuning sweep (paper_figures/tuning.py: candidates scored on the training scenarios "
-                   "only, held-out seeds) into RUNS/tuning and write the profile's record, paper_figures/tuning_record_PROFILE.json (session: tuning_record.json), then exit")
+                   "only, held-out seeds) into RUNS/tuning and write the profile's record, "
+                   "paper_figures/tuning_record_PROFILE.json (session: tuning_record.json), then exit")
 @reports_errors
 def figures(profile: str, runs_dir: str | None, out_dir: str | None, only: str | None, plan_only: bool,
             tune: bool) -> None:

@@ -116,7 +116,8 @@ def tuning_rows(profile_name: str) -> list[str]:
             f"held-out seed(s) {', '.join(str(s) for s in seeds)}, none a seed of the figure runs). Score: "
             f"{record.get('score', '?')}. Rule: {record.get('rule', '?')}. E10 and the Table 4 scenarios are never "
             f"read.", "",
-            "| learner | candidate | budget | score per seed | score | runs | chosen |", "|---|---|---|---|---|---|---|"]
+            "| learner | candidate | budget | score per seed | score | runs | chosen |",
+            "|---|---|---|---|---|---|---|"]
     for algo, entry in record["learners"].items():
         for c in entry.get("candidates", []):
             chosen = "**yes**" if c.get("settings") == entry.get("chosen") else ""
