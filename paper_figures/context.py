@@ -37,6 +37,8 @@ class FigureContext:
     out_dir: Path
     runs: dict[str, list[RunData]] = field(default_factory=dict)
     transits: TransitData | None = None
+    #: the final policy of every seed of the evaluation learner, in seed order (the first is ``transits``)
+    seed_transits: list[TransitData] = field(default_factory=list)
     channel_name: str = "porto-sudeste"
     vessel_name: str = "suezmax"
 
@@ -49,6 +51,12 @@ class FigureContext:
     def available(self, algos: tuple[str, ...]) -> list[str]:
         """Those of ``algos`` with at least one loaded run, in the given order."""
         return [a for a in algos if self.runs.get(a)]
+
+    def all_transits(self) -> list[TransitData]:
+        """Every seed's transits (the transit claims); only ``transits`` where the other seeds were not evaluated."""
+        if self.seed_transits:
+            return list(self.seed_transits)
+        return [] if self.transits is None else [self.transits]
 
     def require_transits(self) -> TransitData:
         if self.transits is None:

@@ -26,7 +26,7 @@ from paper_figures import fig_channel, fig_training, fig_transit
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.figure_runs import Log, RunPlan, estimates, load_run, plan_runs, train_missing
 from paper_figures.profiles import PROFILES, Profile, default_out_dir, default_runs_dir, estimate_lines
-from paper_figures.transits import ensure_transits
+from paper_figures.transits import SEED_STEM, ensure_transits
 
 README_KEY = "readme"
 ALL = ("apex-dqn", "ppo", "sb3-dqn", "sb3-ppo", "fqi", "q-learning", "autopilot")
@@ -110,7 +110,9 @@ def _recognise_figures(directory: Path) -> bool:
 #: What a figures directory holds: the figures and their data files, the README and the cached transits
 #: (:mod:`paper_figures.transits`). Nothing is ever cleared in it; a file of another name is never written.
 FIGURES_LAYOUT = Layout("figures directory", ("fig[0-9][0-9]_*", "README.md", "evaluation.csv", "evaluation.json",
-                                              "evaluation.npz"), recognise=_recognise_figures)
+                                              "evaluation.npz", "evaluation_seed[0-9]*.csv",
+                                              "evaluation_seed[0-9]*.json", "evaluation_seed[0-9]*.npz"),
+                        recognise=_recognise_figures)
 
 
 def check_figures_dir(out_dir: Path) -> None:
@@ -250,6 +252,11 @@ def _evaluate_and_draw(profile: Profile, report: FiguresReport, specs: list[Figu
         ctx.transits = ensure_transits(run.run_dir, run.label, profile.evaluation_scenarios, out_dir,
                                        dt=profile.eval_dt, log=log)
         ctx.channel_name = ctx.transits.channel
+        if readme:  # the transit claims judge every seed's final policy
+            ctx.seed_transits = [ctx.transits] + [
+                ensure_transits(r.run_dir, r.label, profile.evaluation_scenarios, out_dir, dt=profile.eval_dt,
+                                log=log, stem=SEED_STEM.format(seed=r.seed))
+                for r in ctx.runs[first.algo] if r.seed != first.seeds[0]]
     report.seconds["evaluate"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()

@@ -15,25 +15,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from algorithms.periodic_eval import SELECT_COLUMN
 from algorithms.shared_settings import PAPER_BUDGET_EXPERIENCES
 from algorithms.trainer import ADOPTION_FRACTION
-from paper_figures.context import FigureContext, MissingInputError
+from paper_figures.context import FigureContext
 from paper_figures.fig_transit import PAPER_DRIFT_LIMIT_DEG, PAPER_MIN_DISTANCE_M, PAPER_SOG_RANGE_MPS
 from paper_figures.seed_stats import (
     AGREES,
     DIFFERS,
+    NOT_ASSESSED,
     Rule,
     RuleResult,
     apply_rule,
     first_time,
-    fmt_median_ci,
+    fmt_median_interval,
     fmt_value,
-    median_ci,
+    median_interval,
     ranking_verdict,
+    seeds_verdict,
     sustained_time,
 )
 from paper_figures.style import algo_label
-from paper_figures.transits import succeeded
+from paper_figures.transits import TransitData, succeeded
 
 MISSING = "not available"
 #: paper IV-D: 6e6 experiences in less than 1 h 30 min on 48 cores
@@ -78,10 +81,24 @@ def adoption_rules(column: str) -> tuple[Rule, ...]:
     """Fig. 15 ("Ape-X reaches 95 % of the channel in E10 before PPO"): two readings of "reaches"."""
     level = ADOPTION_FRACTION
     return (
-        Rule("first", f"experiences until the first periodic evaluation >= {level:.0%} (the paper's wording)",
-             lambda r: first_time(*_curve(r, column), level)),
-        Rule("sustained", f"experiences from which every later evaluation stays >= {level:.0%} (adoptable for good)",
-             lambda r: sustained_time(*_curve(r, column), level)),
+        Rule("first", f"experiences until the first periodic greedy evaluation >= {level:.0%} (the paper's wording)",
+             lambda r: first_time(*_curve(r, column), level), kind="paper"),
+        Rule("sustained", f"experiences from which every later greedy evaluation stays >= {level:.0%} (adoptable "
+                          f"for good)", lambda r: sustained_time(*_curve(r, column), level), kind="paper"),
+    )
+
+
+def greedy_convergence_rules() -> tuple[Rule, ...]:
+    """The greedy reading of "converges": the periodic greedy evaluation over the *training* scenarios
+    (``select_fraction``, sailed full-channel at dt = 0.1 s beside E10) reaching 95 %."""
+    level = ADOPTION_FRACTION
+    return (
+        Rule("greedy first", f"experiences until the greedy policy first sails >= {level:.0%} of the channel on "
+                             f"average over the training scenarios", lambda r: first_time(*_curve(r, SELECT_COLUMN),
+                                                                                         level), kind="greedy"),
+        Rule("greedy sustained", f"experiences from which the greedy policy's training-scenario fraction stays >= "
+                                 f"{level:.0%}", lambda r: sustained_time(*_curve(r, SELECT_COLUMN), level),
+             kind="greedy"),
     )
 
 
@@ -111,37 +128,42 @@ def convergence_rules(runs_a, runs_b) -> tuple[Rule, ...]:
     finals = min(float(np.median([final_reward(r) for r in runs])) for runs in (runs_a, runs_b))
     common = start + share * (finals - start)
     return (
-        Rule("own rise", f"experiences until the run's reward covers {share:.0%} of its own rise (start to the mean "
-                         f"of its last 10 %)", own_rise),
-        Rule("common level", f"experiences until the run's reward reaches {common:.2f}: {share:.0%} of the way from "
-                             f"the median start ({start:.2f}) to the lower learner's median final reward "
-                             f"({finals:.2f})", lambda r: first_time(*_curve(r, "reward_mean_100"), common)),
+        Rule("own rise", f"experiences until the run's behaviour-policy reward covers {share:.0%} of its own rise "
+                         f"(start to the mean of its last 10 %)", own_rise),
+        Rule("common level", f"experiences until the run's behaviour-policy reward reaches {common:.2f}: "
+                             f"{share:.0%} of the way from the median start ({start:.2f}) to the lower learner's "
+                             f"median final reward ({finals:.2f})",
+             lambda r: first_time(*_curve(r, "reward_mean_100"), common)),
     )
 
 
-def _rule_text(result: RuleResult, label_a: str, label_b: str) -> str:
+def _rule_text(result: RuleResult, significant: bool, label_a: str, label_b: str) -> str:
     unit = result.rule.unit
     seeds_a = ", ".join(fmt_value(v, unit) for v in result.values_a)
     seeds_b = ", ".join(fmt_value(v, unit) for v in result.values_b)
-    return (f"rule '{result.rule.name}' ({result.rule.description}): {label_a} median "
-            f"{fmt_median_ci(result.a, unit)} (seeds {seeds_a}); {label_b} {fmt_median_ci(result.b, unit)} "
-            f"(seeds {seeds_b}); {'separated' if result.separated else 'CIs overlap'}")
+    first = {-1: f"{label_a} first", 1: f"{label_b} first", 0: "level"}[result.direction]
+    test = f"exact permutation p = {result.p:.3f}" + (", significant after Holm" if significant else "")
+    return (f"{result.rule.kind} reading '{result.rule.name}' ({result.rule.description}): {label_a} median "
+            f"{fmt_median_interval(result.a, unit)} (seeds {seeds_a}); {label_b} "
+            f"{fmt_median_interval(result.b, unit)} (seeds {seeds_b}); {first}, {test}")
 
 
 def _ranking_claim(title: str, paper: str, figures: tuple[str, ...], results: list[RuleResult], extra: str,
                    runs) -> Claim:
     label_a, label_b = algo_label("apex-dqn"), algo_label("ppo")
-    verdict = ranking_verdict(results)
-    firsts = ", ".join(f"'{r.rule.name}': {'Ape-X' if r.a_first else 'PPO'} first" for r in results)
+    verdict, significant = ranking_verdict(results)
+    firsts = ", ".join(f"'{r.rule.name}': {({-1: 'Ape-X first', 1: 'PPO first', 0: 'level'})[r.direction]} "
+                       f"(p = {r.p:.3f})" for r in results)
     if verdict == AGREES:
-        reason = "every rule puts Ape-X first and at least one separates the seeds"
+        reason = "every reading puts Ape-X first and at least one is significant (family level 0.05, Holm)"
     elif verdict == DIFFERS:
-        reason = "every rule puts PPO first (or level) and at least one separates the seeds"
-    elif len({r.a_first for r in results}) > 1:
-        reason = "the rules disagree"
+        reason = "every reading puts PPO first (or level) and at least one is significant (family level 0.05, Holm)"
+    elif not any(significant):
+        reason = "no reading is significant at family level 0.05 (Holm)"
     else:
-        reason = "no rule separates the learners beyond their seed spread (the CIs overlap)"
-    ours = " | ".join(_rule_text(r, label_a, label_b) for r in results) + (f" | {extra}" if extra else "")
+        reason = "the readings point different ways"
+    ours = " | ".join(_rule_text(r, s, label_a, label_b) for r, s in zip(results, significant, strict=True))
+    ours += f" | {extra}" if extra else ""
     return Claim(title, paper, ours, f"{verdict}: {reason} ({firsts})", _runs_text(runs), figures)
 
 
@@ -161,24 +183,18 @@ def claim_adoption(ctx: FigureContext) -> Claim:
 
 
 def claim_convergence(ctx: FigureContext) -> Claim:
-    title = "PPO converges more slowly than Ape-X DQN (average accumulated reward)"
+    title = "PPO converges more slowly than Ape-X DQN (average accumulated reward; and a greedy reading)"
     paper = "PPO displayed a slower convergence (Fig. 13)"
     figures = ("fig13",)
     if not (ctx.runs.get("apex-dqn") and ctx.runs.get("ppo")):
         return Claim(title, paper, "Ape-X or PPO runs missing", MISSING, "", figures)
     runs_a, runs_b = ctx.runs_of("apex-dqn"), ctx.runs_of("ppo")
-    results = [apply_rule(rule, runs_a, runs_b) for rule in convergence_rules(runs_a, runs_b)]
-    finals = "; ".join(f"final reward (mean of the last 10 %), {algo_label(a)}: median "
-                       f"{fmt_median_ci(median_ci([final_reward(r) for r in ctx.runs_of(a)]), '')}"
+    rules = (*convergence_rules(runs_a, runs_b), *greedy_convergence_rules())
+    results = [apply_rule(rule, runs_a, runs_b) for rule in rules]
+    finals = "; ".join(f"final behaviour-policy reward (mean of the last 10 %), {algo_label(a)}: median "
+                       f"{fmt_median_interval(median_interval([final_reward(r) for r in ctx.runs_of(a)]), '')}"
                        for a in ("apex-dqn", "ppo"))
     return _ranking_claim(title, paper, figures, results, finals, runs_a + runs_b)
-
-
-def _transit(ctx: FigureContext):
-    transits = ctx.transits
-    if transits is None:
-        raise MissingInputError("no transits")
-    return transits
 
 
 def _incomplete(summary: dict) -> str:
@@ -188,75 +204,85 @@ def _incomplete(summary: dict) -> str:
             f"{summary['fraction_reached']:.0%} of the channel, so only the part sailed counts)")
 
 
+#: one seed's judgement of a transit claim: (meets the threshold, or None when it cannot be judged; the numbers)
+Judgement = tuple[bool | None, str]
+
+
+def _transit_claim(ctx: FigureContext, title: str, paper: str, figures: tuple[str, ...], rule: str,
+                   judge: Callable[[TransitData], Judgement]) -> Claim:
+    """A transit claim judged on the final policy of every seed of the evaluation learner (seed_stats rule)."""
+    sets = ctx.all_transits()
+    if not sets:
+        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
+    meets, parts = [], []
+    for transits in sets:
+        ok, text = judge(transits)
+        meets.append(ok)
+        parts.append(f"{transits.run_label}: {text}{'' if ok is not None else ' (not assessed)'}")
+    verdict = seeds_verdict(meets)
+    met = sum(m is True for m in meets)
+    text = f"{verdict}: {met} of {len(meets)} seeds' final policies meet it (rule: {rule})"
+    if verdict == NOT_ASSESSED:
+        text = f"{NOT_ASSESSED}: no seed's transit could be judged (rule: {rule})"
+    return Claim(title, paper, "; ".join(parts), text, ", ".join(t.policy_label for t in sets), figures)
+
+
 def claim_min_distance(ctx: FigureContext) -> Claim:
     name = ctx.profile.transit_scenario
-    title = f"Minimum hull-to-margin distance in {name} is acceptable (0.5-1 beam)"
-    paper = f"{PAPER_MIN_DISTANCE_M:.0f} m at t = 1200 s in the first curve (Fig. 17)"
-    figures = ("fig17", "fig16")
-    try:
-        transits = _transit(ctx)
-    except MissingInputError:
-        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
-    s = transits.summary(name)
     beam = float(ctx.vessel.beam_m)
-    low, at = float(s["min_margin_distance_m"]), float(s["min_margin_at_t_s"])
-    ours = f"{low:.1f} m ({low / beam:.2f} beam) at t = {at:.0f} s{_incomplete(s)}"
-    if not succeeded(s):
-        verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}"
-    elif low >= SAFE_MARGIN_BEAMS * beam:
-        verdict = (f"{AGREES} with the acceptance criterion (>= {SAFE_MARGIN_BEAMS:g} beam = "
-                   f"{SAFE_MARGIN_BEAMS * beam:.0f} m); the value differs from the paper's by "
-                   f"{low - PAPER_MIN_DISTANCE_M:+.1f} m")
-    else:
-        verdict = f"{DIFFERS}: below {SAFE_MARGIN_BEAMS:g} beam ({SAFE_MARGIN_BEAMS * beam:.0f} m)"
-    return Claim(title, paper, ours, verdict, transits.policy_label, figures)
+    safe = SAFE_MARGIN_BEAMS * beam
+
+    def judge(transits: TransitData) -> Judgement:
+        s = transits.summary(name)
+        low, at = float(s["min_margin_distance_m"]), float(s["min_margin_at_t_s"])
+        text = f"{low:.1f} m ({low / beam:.2f} beam, {low - PAPER_MIN_DISTANCE_M:+.1f} m from the paper's) at " \
+               f"t = {at:.0f} s{_incomplete(s)}"
+        return succeeded(s) and low >= safe, text
+
+    return _transit_claim(ctx, f"Minimum hull-to-margin distance in {name} is acceptable (0.5-1 beam)",
+                          f"{PAPER_MIN_DISTANCE_M:.0f} m at t = 1200 s in the first curve (Fig. 17)",
+                          ("fig17", "fig16"),
+                          f"the transit reaches the channel end keeping >= {SAFE_MARGIN_BEAMS:g} beam = {safe:.0f} m",
+                          judge)
 
 
 def claim_drift(ctx: FigureContext) -> Claim:
     name = ctx.profile.transit_scenario
-    title = f"Drift angle below {PAPER_DRIFT_LIMIT_DEG:g} deg in {name}"
-    paper = f"< {PAPER_DRIFT_LIMIT_DEG:g} deg (Fig. 18)"
-    figures = ("fig18",)
-    try:
-        transits = _transit(ctx)
-    except MissingInputError:
-        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
-    s = transits.summary(name)
-    drift = float(s["max_drift_deg"])
-    ours = f"max |drift| {drift:.2f} deg{_incomplete(s)}"
-    verdict = AGREES if drift < PAPER_DRIFT_LIMIT_DEG and succeeded(s) else DIFFERS
-    if drift >= PAPER_DRIFT_LIMIT_DEG:
-        verdict += f": {drift:.2f} deg >= {PAPER_DRIFT_LIMIT_DEG:g} deg"
-    elif not succeeded(s):
-        verdict += ": below the limit, but over an incomplete transit"
-    return Claim(title, paper, ours, verdict, transits.policy_label, figures)
+
+    def judge(transits: TransitData) -> Judgement:
+        s = transits.summary(name)
+        drift = float(s["max_drift_deg"])
+        return succeeded(s) and drift < PAPER_DRIFT_LIMIT_DEG, f"max |drift| {drift:.2f} deg{_incomplete(s)}"
+
+    return _transit_claim(ctx, f"Drift angle below {PAPER_DRIFT_LIMIT_DEG:g} deg in {name}",
+                          f"< {PAPER_DRIFT_LIMIT_DEG:g} deg (Fig. 18)", ("fig18",),
+                          f"the transit reaches the channel end with |drift| < {PAPER_DRIFT_LIMIT_DEG:g} deg", judge)
 
 
 def claim_unseen(ctx: FigureContext) -> Claim:
     names = ctx.profile.unseen_scenarios
-    title = f"All {len(names)} unseen scenarios are sailed to the channel end with a safe distance"
-    paper = f"all {len(names)} succeed with a safe distance to the margins (Figs. 21-23)"
-    figures = ("fig21", "fig22", "fig23")
-    try:
-        transits = _transit(ctx)
-    except MissingInputError:
-        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
     safe = SAFE_MARGIN_BEAMS * float(ctx.vessel.beam_m)
-    parts, both = [], 0
-    for name in names:
-        s = transits.summary(name)
-        end = succeeded(s)
-        margin = float(s["min_margin_distance_m"])
-        ok = end and margin >= safe
-        both += ok
-        outcome = "end" if end else f"{s['reason'].replace('_', ' ')} at {s['fraction_reached']:.0%}"
-        parts.append(f"{name}: {outcome}, min margin {margin:.1f} m{'' if margin >= safe else ' (< 0.5 beam)'}")
-    ours = f"{both} of {len(names)} reach the end keeping >= {SAFE_MARGIN_BEAMS:g} beam ({safe:.0f} m): " + \
-        "; ".join(parts)
-    rule = f"(rule: each of the {len(names)} reaches the channel end and keeps >= {SAFE_MARGIN_BEAMS:g} beam)"
-    verdict = f"{AGREES} {rule}" if both == len(names) else \
-        f"{DIFFERS}: {len(names) - both} of {len(names)} do not {rule}"
-    return Claim(title, paper, ours, verdict, transits.policy_label, figures)
+
+    def judge(transits: TransitData) -> Judgement:
+        failures, lowest = [], (math.inf, "")
+        for name in names:
+            s = transits.summary(name)
+            margin = float(s["min_margin_distance_m"])
+            lowest = min(lowest, (margin, name))
+            if not succeeded(s):
+                failures.append(f"{name} {s['reason'].replace('_', ' ')} at {s['fraction_reached']:.0%}")
+            elif margin < safe:
+                failures.append(f"{name} {margin:.1f} m")
+        both = len(names) - len(failures)
+        text = f"{both} of {len(names)} (lowest margin {lowest[0]:.1f} m in {lowest[1]}" + \
+            (f"; short: {', '.join(failures)})" if failures else ")")
+        return both == len(names), text
+
+    return _transit_claim(ctx, f"All {len(names)} unseen scenarios are sailed to the channel end with a safe distance",
+                          f"all {len(names)} succeed with a safe distance to the margins (Figs. 21-23)",
+                          ("fig21", "fig22", "fig23"),
+                          f"each of the {len(names)} reaches the channel end and keeps >= {SAFE_MARGIN_BEAMS:g} beam "
+                          f"= {safe:.0f} m", judge)
 
 
 def claim_throughput(ctx: FigureContext) -> Claim:
@@ -289,49 +315,36 @@ def claim_throughput(ctx: FigureContext) -> Claim:
 def claim_sog(ctx: FigureContext) -> Claim:
     name = ctx.profile.transit_scenario
     lo_p, hi_p = PAPER_SOG_RANGE_MPS
-    title = f"Speed over ground in {name} varies between {lo_p} and {hi_p} m/s"
-    paper = f"{lo_p}-{hi_p} m/s (Fig. 20)"
-    figures = ("fig20",)
-    try:
-        transits = _transit(ctx)
-    except MissingInputError:
-        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
-    sog = transits.column(name, "sog_mps")
-    s = transits.summary(name)
-    lo, hi = float(np.nanmin(sog)), float(np.nanmax(sog))
-    ours = f"{lo:.2f}-{hi:.2f} m/s{_incomplete(s)}"
-    close = abs(lo - lo_p) <= SOG_TOLERANCE_MPS and abs(hi - hi_p) <= SOG_TOLERANCE_MPS
-    rule = f"(rule: both ends within {SOG_TOLERANCE_MPS} m/s)"
-    verdict = f"{AGREES} {rule}" if close and succeeded(s) else \
-        f"{DIFFERS}: {lo - lo_p:+.2f} / {hi - hi_p:+.2f} m/s at the ends {rule}"
-    return Claim(title, paper, ours, verdict, transits.policy_label, figures)
+
+    def judge(transits: TransitData) -> Judgement:
+        sog = transits.column(name, "sog_mps")
+        s = transits.summary(name)
+        lo, hi = float(np.nanmin(sog)), float(np.nanmax(sog))
+        close = abs(lo - lo_p) <= SOG_TOLERANCE_MPS and abs(hi - hi_p) <= SOG_TOLERANCE_MPS
+        return close and succeeded(s), f"{lo:.2f}-{hi:.2f} m/s ({lo - lo_p:+.2f} / {hi - hi_p:+.2f}){_incomplete(s)}"
+
+    return _transit_claim(ctx, f"Speed over ground in {name} varies between {lo_p} and {hi_p} m/s",
+                          f"{lo_p}-{hi_p} m/s (Fig. 20)", ("fig20",),
+                          f"a complete transit with both ends within {SOG_TOLERANCE_MPS} m/s of the paper's", judge)
 
 
 def claim_rudder(ctx: FigureContext) -> Claim:
     name = ctx.profile.transit_scenario
-    title = f"Rudder-command frequency is human-like in {name}"
-    paper = "similar to a human-controlled maneuver (Fig. 19; no number given)"
-    figures = ("fig19",)
-    try:
-        transits = _transit(ctx)
-    except MissingInputError:
-        return Claim(title, paper, "transits not evaluated", MISSING, "", figures)
-    s = transits.summary(name)
-    per_min = float(s["rudder_changes_per_min"])
-    interval = 60.0 / per_min if per_min > 0 else math.inf
-    ours = (f"{per_min:.2f} command changes/min ({s['rudder_changes']} in {s['duration_s']:.0f} s, one every "
-            f"{interval:.0f} s), mean |rudder| {float(s['mean_abs_rudder_deg']):.1f} deg{_incomplete(s)}")
     low, high = RUDDER_CHANGES_PER_MIN
-    rule = f"(typical pilot practice, our assumption: fewer than ~{low:g}-{high:g} commands per minute)"
-    if not succeeded(s):
-        verdict = f"{DIFFERS}: the transit ended in {s['reason'].replace('_', ' ')}, no full maneuver to judge {rule}"
-    elif per_min <= low:
-        verdict = f"{AGREES} {rule}"
-    elif per_min <= high:
-        verdict = f"{AGREES}, borderline: {per_min:.2f}/min is inside the {low:g}-{high:g} range {rule}"
-    else:
-        verdict = f"{DIFFERS}: {per_min:.2f}/min {rule}"
-    return Claim(title, paper, ours, verdict, transits.policy_label, figures)
+
+    def judge(transits: TransitData) -> Judgement:
+        s = transits.summary(name)
+        per_min = float(s["rudder_changes_per_min"])
+        text = (f"{per_min:.2f} changes/min ({s['rudder_changes']} in {s['duration_s']:.0f} s), mean |rudder| "
+                f"{float(s['mean_abs_rudder_deg']):.1f} deg{' (borderline)' if low < per_min <= high else ''}"
+                f"{_incomplete(s)}")
+        return succeeded(s) and per_min <= high, text
+
+    return _transit_claim(ctx, f"Rudder-command frequency is human-like in {name}",
+                          "similar to a human-controlled maneuver (Fig. 19; no number given)", ("fig19",),
+                          f"a complete transit with at most {high:g} command changes per minute (typical pilot "
+                          f"practice, our assumption: fewer than ~{low:g}-{high:g}; above {low:g} is borderline)",
+                          judge)
 
 
 CLAIMS: tuple[Callable[[FigureContext], Claim], ...] = (

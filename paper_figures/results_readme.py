@@ -16,7 +16,15 @@ from algorithms.trainer import ADOPTION_FRACTION
 from navsim.files import atomic_write_text
 from paper_figures.context import FigureContext, FigureOutput
 from paper_figures.results import MISSING, compute_claims, eval_column, final_reward
-from paper_figures.seed_stats import DIFFERS, INCONCLUSIVE, first_time, fmt_median_ci, median_ci
+from paper_figures.seed_stats import (
+    DIFFERS,
+    INCONCLUSIVE,
+    NOT_ASSESSED,
+    PARTLY,
+    first_time,
+    fmt_median_interval,
+    median_interval,
+)
 from paper_figures.style import algo_label
 
 
@@ -60,9 +68,14 @@ def _window_time(run, column: str, axis: str, limit: float) -> tuple[float, floa
     return first_time(x[inside], y[inside], ADOPTION_FRACTION), best, covered
 
 
+def _wall_to_95(run, column: str) -> float:
+    """Wall-clock seconds until the run's first periodic E10 evaluation >= 95 % (inf: never)."""
+    return first_time(run.metrics["wall_s"], run.metrics.get(column), ADOPTION_FRACTION)
+
+
 def peer_rows(ctx: FigureContext) -> list[str]:
     """Ape-X DQN, PPO and the SB3 peers on the same scenarios: time to 95 % of E10 within Ape-X's experience
-    budget and within its wall time, seed medians with bootstrap CIs, and the wall-time ratio."""
+    budget and within its wall time, seed medians with order-statistic intervals, and the wall-time ratio."""
     present = [a for a in PEERS if ctx.runs.get(a)]
     if "apex-dqn" not in present or len(present) < 2:
         return []
@@ -70,10 +83,11 @@ def peer_rows(ctx: FigureContext) -> list[str]:
     column = eval_column(apex)
     budget = float(np.median([r.env_steps for r in apex]))
     wall = float(np.median([r.wall_s for r in apex]))
-    apex_wall = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in apex])
+    apex_wall = median_interval([_wall_to_95(r, column) for r in apex])
     rows = [f"Budgets of the comparison: Ape-X DQN's {budget:,.0f} experiences and its median wall time {wall:,.0f} s "
-            f"(same machine, one run at a time). Medians over seeds with 95 % bootstrap CIs; 'never' = not within "
-            f"the window (or the run).", "",
+            f"(same machine, one run at a time). Medians over seeds with the seed range or the order-statistic "
+            f"interval of the median and its coverage (seed_stats.median_interval); 'never' = not within the window "
+            f"(or the run).", "",
             "| learner | seeds | experiences to 95 % of E10, within the experience budget | best E10 in it | "
             "wall time to 95 %, within the wall budget | best E10 in it | final reward | wall time to 95 % "
             "(whole run) | Ape-X / learner wall-time ratio |", "|---|---|---|---|---|---|---|---|---|"]
@@ -81,23 +95,23 @@ def peer_rows(ctx: FigureContext) -> list[str]:
         runs = ctx.runs_of(algo)
         by_exp = [_window_time(r, column, "env_steps", budget) for r in runs]
         by_wall = [_window_time(r, column, "wall_s", wall) for r in runs]
-        whole = median_ci([first_time(r.metrics["wall_s"], r.metrics.get(column), ADOPTION_FRACTION) for r in runs])
-        final = median_ci([final_reward(r) for r in runs])
+        whole = median_interval([_wall_to_95(r, column) for r in runs])
+        final = median_interval([final_reward(r) for r in runs])
         short = [r.label for r, w in zip(runs, by_wall, strict=True) if not w[2] and algo != "apex-dqn"]
         note = f" (runs shorter than the wall budget: {', '.join(short)})" if short else ""
         if algo == "apex-dqn":
             ratio = "1"
-        elif math.isfinite(whole[0]) and math.isfinite(apex_wall[0]):
-            ratio = f"{apex_wall[0] / whole[0]:.2f}"
-        elif not math.isfinite(whole[0]):
+        elif math.isfinite(whole.median) and math.isfinite(apex_wall.median):
+            ratio = f"{apex_wall.median / whole.median:.2f}"
+        elif not math.isfinite(whole.median):
             ratio = f"{algo_label(algo)} never reaches 95 % (best E10 {np.nanmedian([w[1] for w in by_exp]):.2f})"
         else:
             ratio = "Ape-X never reaches 95 %"
-        to_exp = fmt_median_ci(median_ci([w[0] for w in by_exp]), "experiences")
+        to_exp = fmt_median_interval(median_interval([w[0] for w in by_exp]), "experiences")
         rows.append(f"| {algo_label(algo)} | {len(runs)} | {to_exp} | {np.nanmedian([w[1] for w in by_exp]):.2f} | "
-                    f"{fmt_median_ci(median_ci([w[0] for w in by_wall]), 's')}{note} | "
-                    f"{np.nanmedian([w[1] for w in by_wall]):.2f} | {fmt_median_ci(final, '')} | "
-                    f"{fmt_median_ci(whole, 's')} | {ratio} |")
+                    f"{fmt_median_interval(median_interval([w[0] for w in by_wall]), 's')}{note} | "
+                    f"{np.nanmedian([w[1] for w in by_wall]):.2f} | {fmt_median_interval(final, '')} | "
+                    f"{fmt_median_interval(whole, 's')} | {ratio} |")
     return rows
 
 
@@ -130,14 +144,20 @@ def tuning_rows(profile_name: str) -> list[str]:
 
 
 RULES_TEXT = (
-    "Each ranking claim (Figs. 13, 15) is judged by two readings of the paper's words, fixed in "
-    "`paper_figures/results.py` and `paper_figures/seed_stats.py` before the runs were read. Each reading turns a run "
-    "into a number (experiences until ...; never = infinite); the learners are compared by their seed medians, each "
-    "with a 95 % bootstrap CI over seeds. A reading *separates* the learners when the two CIs do not overlap. "
-    "**agrees**: every reading puts Ape-X first and at least one separates them; **DIFFERS**: every reading puts "
-    "PPO first (or level) and at least one separates them; **inconclusive**: the readings disagree, or none separates "
-    "the learners beyond the seed spread. Transit claims judge the final policy (`latest.pt`) of Ape-X seed 0 "
-    "with the threshold in the row; a safe distance is >= 0.5 beam, the paper's lower acceptable value (Fig. 17).")
+    "Fixed in `paper_figures/seed_stats.py` and `paper_figures/results.py` before the paper-budget runs (issue 31; "
+    "the commit order is the evidence). Each ranking claim (Figs. 13, 15) has several readings of the paper's words: "
+    "the paper's own (the behaviour policies' training reward for Fig. 13, the periodic greedy E10 evaluation for "
+    "Fig. 15) and, for Fig. 13, a greedy one (the periodic greedy evaluation over the training scenarios). Each "
+    "reading turns a run into a number (experiences until ...; never = infinite). Per learner: every seed's value, "
+    "the seed median and an order-statistic interval of the median with its exact coverage (the seed range covers "
+    "the median with 93.8 % for 5 seeds, 75 % for 3). Between learners: an exact two-sided permutation test of the "
+    "rank-sum (every split of the pooled runs; the smallest p is 0.008 for 5 + 5 runs, 0.10 for 3 + 3). The readings "
+    "of a claim are tested together at family level 0.05 (Holm). **agrees**: every reading puts Ape-X first and at "
+    "least one is significant; **DIFFERS**: every reading puts PPO first (or level) and at least one is "
+    "significant; **inconclusive**: the readings point different ways, or none is significant. Transit claims "
+    "(Figs. 16-23) judge the final policy (`latest.pt`) of every Ape-X seed with the threshold in the row: "
+    "**agrees** when every seed meets it, **DIFFERS** when none does, **partly** otherwise (the count and every "
+    "seed's numbers are in the row); a safe distance is >= 0.5 beam, the paper's lower acceptable value (Fig. 17).")
 
 
 def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Sequence, path: Path) -> Path:
@@ -166,15 +186,16 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
         lines.append(f"| {_cell(c.claim)} | {_cell(c.paper)} | {_cell(c.ours)} | **{_cell(c.verdict)}** | "
                      f"{_cell(c.run)} | {figs} |")
     differing = [c for c in claims if c.verdict.startswith(DIFFERS)]
-    missing = [c for c in claims if c.verdict.startswith(MISSING)]
+    missing = [c for c in claims if c.verdict.startswith((MISSING, NOT_ASSESSED))]
     unsure = [c for c in claims if c.verdict.startswith(INCONCLUSIVE)]
-    agreeing = len(claims) - len(differing) - len(missing) - len(unsure)
-    lines += ["", f"{agreeing} of {len(claims)} claims agree, {len(differing)} differ, {len(unsure)} inconclusive, "
-              f"{len(missing)} could not be computed."]
-    if differing:
-        lines.append("Differing: " + "; ".join(c.claim for c in differing) + ".")
-    if unsure:
-        lines.append("Inconclusive: " + "; ".join(c.claim for c in unsure) + ".")
+    partly = [c for c in claims if c.verdict.startswith(PARTLY)]
+    agreeing = len(claims) - len(differing) - len(missing) - len(unsure) - len(partly)
+    lines += ["", f"{agreeing} of {len(claims)} claims agree, {len(partly)} partly (some seeds), {len(differing)} "
+              f"differ, {len(unsure)} inconclusive, {len(missing)} not assessed."]
+    for label, group in (("Partly", partly), ("Differing", differing), ("Inconclusive", unsure),
+                         ("Not assessed", missing)):
+        if group:
+            lines.append(f"{label}: " + "; ".join(c.claim for c in group) + ".")
     lines += ["", "### Verdict rules", "", RULES_TEXT]
     peers = peer_rows(ctx)
     if peers:

@@ -26,6 +26,8 @@ from navsim.files import atomic_write_text
 from navsim.timing import EVAL_DT_S
 
 STEM = "evaluation"
+#: the other seeds' transits (the transit claims judge every seed): ``evaluation_seed<N>.*``
+SEED_STEM = "evaluation_seed{seed}"
 _COLUMNS_KEY = "columns"
 
 
@@ -89,11 +91,11 @@ def _checkpoint_env_steps(run_dir: Path) -> int:
     return int(steps[-1]) if len(steps) else 0
 
 
-def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
+def load_cached(out_dir: Path, key: dict[str, Any], stem: str = STEM) -> TransitData | None:
     """The cached evaluation in ``out_dir`` if its key equals ``key``, else None (also when ``evaluation.json``
     is unreadable: its key is unknown). A cache whose key matches but whose files are damaged raises
     TransitError naming the file."""
-    meta_path, npz_path = Path(out_dir) / f"{STEM}.json", Path(out_dir) / f"{STEM}.npz"
+    meta_path, npz_path = Path(out_dir) / f"{stem}.json", Path(out_dir) / f"{stem}.npz"
     if not (meta_path.is_file() and npz_path.is_file()):
         return None
     try:
@@ -127,8 +129,9 @@ def load_cached(out_dir: Path, key: dict[str, Any]) -> TransitData | None:
 
 
 def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out_dir: Path, *, dt: float = EVAL_DT_S,
-                    log=print) -> TransitData:
-    """Evaluate the run's best available policy in ``scenarios`` at ``dt`` (or read the cached result)."""
+                    log=print, stem: str = STEM) -> TransitData:
+    """Evaluate the run's final policy in ``scenarios`` at ``dt`` (or read the cached result) into
+    ``out_dir/<stem>.*``."""
     from algorithms.runner import load_policy
     from navsim.evaluation import evaluate_policy
 
@@ -138,12 +141,12 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
         raise TransitError(f"{run_dir} has no checkpoint to evaluate ({checkpoint})")
     key = _cache_key(run_dir, checkpoint, scenarios, dt)
     try:
-        cached = load_cached(out_dir, key)
+        cached = load_cached(out_dir, key, stem)
     except TransitError as exc:  # a damaged cache is computed again
         log(f"transits: {exc}; evaluating again")
         cached = None
     if cached is not None:
-        log(f"transits: cached evaluation of {run_label} ({out_dir / (STEM + '.npz')})")
+        log(f"transits: cached evaluation of {run_label} ({out_dir / (stem + '.npz')})")
         return cached
     log(f"transits: evaluating {run_label} ({checkpoint.name}) in {', '.join(scenarios)} at dt = {dt} s")
     learner, resolved = load_policy(run_dir, checkpoint)
@@ -153,12 +156,12 @@ def ensure_transits(run_dir: Path, run_label: str, scenarios: Sequence[str], out
                              dt=dt, seed=resolved.run.seed, vessel=resolved.run.vessel)
     learner.close()
     out_dir = Path(out_dir)
-    result.save(out_dir, stem=STEM)
+    result.save(out_dir, stem=stem)
     meta = {"key": key, "run_label": run_label, "run_dir": str(run_dir), "checkpoint": str(checkpoint),
             "checkpoint_env_steps": _checkpoint_env_steps(run_dir), "channel": resolved.run.channel,
             "dt": float(dt), "summaries": [s.to_dict() for s in result.summaries]}
-    atomic_write_text(out_dir / f"{STEM}.json", json.dumps(meta, indent=1))
-    loaded = load_cached(out_dir, key)  # the figures always read the saved files (float32 series)
+    atomic_write_text(out_dir / f"{stem}.json", json.dumps(meta, indent=1))
+    loaded = load_cached(out_dir, key, stem)  # the figures always read the saved files (float32 series)
     if loaded is None:  # pragma: no cover - the files were just written
         raise TransitError(f"could not read back the evaluation written to {out_dir}")
     return loaded

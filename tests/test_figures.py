@@ -268,13 +268,15 @@ def test_claims_and_readme_from_synthetic_runs(tmp_path):
     claims = compute_claims(ctx)
     assert all(c.verdict.startswith((AGREES, DIFFERS, INCONCLUSIVE)) for c in claims)
     adoption = claims[0]
-    assert adoption.verdict.startswith(AGREES) and "seeds 8,000, 12,017" in adoption.ours
+    # Ape-X first in both readings, but 2 seeds against 2 can never be significant (the smallest p is 1/3)
+    assert adoption.verdict.startswith(f"{INCONCLUSIVE}: no reading is significant") and \
+        "seeds 8,000, 12,017" in adoption.ours and "'first': Ape-X first (p = 0.333)" in adoption.verdict
     # the two learners' synthetic reward curves are the same: no reading separates them
     assert claims[1].verdict.startswith(INCONCLUSIVE)
     unseen = next(c for c in claims if "unseen" in c.claim)
-    assert unseen.verdict.startswith(DIFFERS) and "E06: collision at 50%" in unseen.ours
+    assert unseen.verdict.startswith(DIFFERS) and "E06 collision at 50%" in unseen.ours
     distance = next(c for c in claims if "Minimum" in c.claim)
-    assert distance.verdict.startswith(AGREES) and "differs from the paper's" in distance.verdict
+    assert distance.verdict.startswith(f"{AGREES}: 1 of 1 seeds") and "m from the paper's" in distance.ours
     outputs = [fig_training.fig15_eval_fraction(ctx), fig_transit.fig17_margin_distance(ctx)]
     readme = write_readme(ctx, outputs, FIGURES, tmp_path / "README.md").read_text()
     assert "| claim | paper | ours | verdict | produced by | figures |" in readme

@@ -1,5 +1,7 @@
-"""The honest-reproduction rules: seed medians with bootstrap CIs, ranking verdicts that say "inconclusive" when
-two readings of a claim disagree, the tuning protocol's choice, and best.pt chosen on the training scenarios."""
+"""The honest-reproduction rules: seed medians with order-statistic intervals of stated coverage, exact permutation
+tests with Holm's correction, ranking verdicts that say "inconclusive" when readings disagree or nothing is
+significant, transit claims over every seed, the tuning protocol's choice, and best.pt chosen on the training
+scenarios."""
 
 from __future__ import annotations
 
@@ -13,28 +15,38 @@ import pytest
 from paper_figures.context import FigureContext
 from paper_figures.figure_runs import RunData
 from paper_figures.profiles import PROFILES, QUICK
-from paper_figures.results import claim_adoption, claim_convergence
+from paper_figures.results import claim_adoption, claim_convergence, claim_min_distance
 from paper_figures.results_readme import peer_rows
 from paper_figures.seed_stats import (
     AGREES,
     DIFFERS,
     INCONCLUSIVE,
+    NOT_ASSESSED,
+    PARTLY,
     Rule,
     apply_rule,
-    median_ci,
+    holm_significant,
+    median_interval,
+    permutation_p,
     ranking_verdict,
+    seeds_verdict,
     sustained_time,
 )
+from paper_figures.transits import TransitData
 from paper_figures.tuning import SWEEPS, TuningError, choose, chosen_settings
+
+SEEDS = range(5)
 
 
 def eval_run(algo: str, seed: int, evaluation: list[float], *, every: int = 1000, reward=None,
-             wall_per_step: float = 1e-3) -> RunData:
-    """A made-up run with one E10 evaluation per row (``every`` experiences apart)."""
+             wall_per_step: float = 1e-3, select=None) -> RunData:
+    """A made-up run with one E10 evaluation per row (``every`` experiences apart); the training scenarios' greedy
+    fraction is ``select`` (default: the E10 curve)."""
     x = np.arange(1, len(evaluation) + 1, dtype=np.float64) * every + seed
     reward = np.linspace(-5, 10, len(x)) if reward is None else np.asarray(reward, dtype=np.float64)
     metrics = {"env_steps": x, "wall_s": x * wall_per_step, "reward_mean_100": reward,
-               "eval_fraction_E10": np.asarray(evaluation, dtype=np.float64)}
+               "eval_fraction_E10": np.asarray(evaluation, dtype=np.float64),
+               "select_fraction": np.asarray(evaluation if select is None else select, dtype=np.float64)}
     return RunData(algo, seed, Path(f"/synthetic/{algo}-s{seed}"), metrics, int(x[-1]), ("E04",), "porto-sudeste",
                    "E10", 8)
 
@@ -46,13 +58,33 @@ def context(runs: dict[str, list[RunData]]) -> FigureContext:
 
 
 # ------------------------------------------------------------------ statistics
-def test_median_ci_contains_the_median_and_handles_never():
-    median, low, high = median_ci([10.0, 20.0, 30.0, 40.0, 50.0])
-    assert median == 30.0 and 10.0 <= low <= median <= high <= 50.0 and low < high
-    assert median_ci([5.0]) == (5.0, 5.0, 5.0)
-    median, low, high = median_ci([1.0, math.inf, math.inf])
-    assert median == math.inf and low == 1.0 and high == math.inf
-    assert median_ci([1.0, 2.0, math.inf, math.inf])[0] == math.inf
+def test_median_interval_states_its_exact_coverage():
+    five = median_interval([50.0, 10.0, 30.0, 40.0, 20.0])
+    assert (five.median, five.low, five.high) == (30.0, 10.0, 50.0)
+    assert five.coverage == pytest.approx(1 - 2 / 32)  # the range of 5 seeds: 93.75 %, short of 95 %
+    assert median_interval([1.0, 2.0, 3.0]).coverage == pytest.approx(0.75)
+    nine = median_interval([float(v) for v in range(1, 10)])
+    assert (nine.low, nine.high) == (2.0, 8.0) and nine.coverage == pytest.approx(1 - 2 * 10 / 512)
+    assert median_interval([5.0]).n == 1
+    never = median_interval([1.0, math.inf, math.inf, 2.0, math.inf])
+    assert never.median == math.inf and never.low == 1.0 and never.high == math.inf
+
+
+def test_exact_permutation_p():
+    assert permutation_p([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(2 / 252)
+    assert permutation_p([1, 2, 3], [4, 5, 6]) == pytest.approx(2 / 20)  # 3 seeds can never reach 0.05
+    assert permutation_p([1, 1, 1], [1, 1, 1]) == 1.0
+    # never (inf) ties among itself and ranks last
+    assert permutation_p([1, 2, 3, 4, 5], [math.inf] * 5) == pytest.approx(2 / 252)
+    assert permutation_p([1, 6, 3, 8, 5], [2, 7, 4, 9, 10]) > 0.05
+
+
+def test_holm_steps_down_and_stops_at_the_first_failure():
+    assert holm_significant([0.008, 0.02]) == [True, True]  # 0.008 <= 0.025, then 0.02 <= 0.05
+    assert holm_significant([0.03, 0.008]) == [True, True]  # 0.008 <= 0.025, then 0.03 <= 0.05
+    assert holm_significant([0.03, 0.03]) == [False, False]  # the smaller already exceeds 0.05 / 2
+    assert holm_significant([0.04, 0.03, 0.008, 0.5]) == [False, False, True, False]
+    assert holm_significant([math.nan, 0.01]) == [False, True]
 
 
 def test_sustained_time_is_after_the_last_dip():
@@ -63,56 +95,106 @@ def test_sustained_time_is_after_the_last_dip():
 
 
 # ------------------------------------------------------------------ verdicts
-def test_two_rules_that_disagree_give_inconclusive():
+def test_two_readings_that_disagree_give_inconclusive():
     """Ape-X touches 95 % first but only holds it late; PPO gets there later and stays: the 'first' reading
-    says Ape-X, the 'sustained' one PPO, both beyond the seed spread. The verdict must be inconclusive."""
+    says Ape-X, the 'sustained' one PPO, both significant over 5 seeds. The verdict must be inconclusive."""
     apex_curve = [0.3, 0.97, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.97, 1.0]  # first at 2k, sustained from 9k
     ppo_curve = [0.3, 0.3, 0.3, 0.3, 0.96, 0.97, 1.0, 1.0, 1.0, 1.0]  # first and sustained at 5k
-    ctx = context({"apex-dqn": [eval_run("apex-dqn", s, apex_curve) for s in range(3)],
-                   "ppo": [eval_run("ppo", s, ppo_curve) for s in range(3)]})
+    ctx = context({"apex-dqn": [eval_run("apex-dqn", s, apex_curve) for s in SEEDS],
+                   "ppo": [eval_run("ppo", s, ppo_curve) for s in SEEDS]})
     claim = claim_adoption(ctx)
-    assert claim.verdict.startswith(f"{INCONCLUSIVE}: the rules disagree"), claim.verdict
+    assert claim.verdict.startswith(f"{INCONCLUSIVE}: the readings point different ways"), claim.verdict
     assert "'first': Ape-X first" in claim.verdict and "'sustained': PPO first" in claim.verdict
-    assert "rule 'first'" in claim.ours and "rule 'sustained'" in claim.ours  # both numbers are shown
+    assert "reading 'first'" in claim.ours and "reading 'sustained'" in claim.ours  # both numbers are shown
     assert "2,000" in claim.ours and "9,000" in claim.ours and "5,000" in claim.ours
+    assert "93.8 % interval of the median" in claim.ours and "p = 0.008" in claim.ours
 
 
-def test_every_rule_agreeing_and_separated_agrees_and_the_mirror_differs():
+def test_every_reading_agreeing_and_significant_agrees_and_the_mirror_differs():
     early = [0.3, 0.96, 1.0, 1.0, 1.0, 1.0]
     never = [0.3, 0.3, 0.4, 0.4, 0.4, 0.4]
-    fast = {"apex-dqn": [eval_run("apex-dqn", s, early) for s in range(3)],
-            "ppo": [eval_run("ppo", s, never) for s in range(3)]}
+    fast = {"apex-dqn": [eval_run("apex-dqn", s, early) for s in SEEDS],
+            "ppo": [eval_run("ppo", s, never) for s in SEEDS]}
     assert claim_adoption(context(fast)).verdict.startswith(AGREES)
-    slow = {"apex-dqn": [eval_run("apex-dqn", s, never) for s in range(3)],
-            "ppo": [eval_run("ppo", s, early) for s in range(3)]}
+    slow = {"apex-dqn": [eval_run("apex-dqn", s, never) for s in SEEDS],
+            "ppo": [eval_run("ppo", s, early) for s in SEEDS]}
     assert claim_adoption(context(slow)).verdict.startswith(DIFFERS)
+
+
+def test_three_seeds_are_never_significant():
+    """Complete separation of 3 runs against 3 has p = 0.10: inconclusive, whatever the medians."""
+    early = [0.3, 0.96, 1.0, 1.0, 1.0, 1.0]
+    never = [0.3, 0.3, 0.4, 0.4, 0.4, 0.4]
+    ctx = context({"apex-dqn": [eval_run("apex-dqn", s, early) for s in range(3)],
+                   "ppo": [eval_run("ppo", s, never) for s in range(3)]})
+    claim = claim_adoption(ctx)
+    assert claim.verdict.startswith(f"{INCONCLUSIVE}: no reading is significant"), claim.verdict
+    assert "75.0 % interval of the median" in claim.ours
 
 
 def test_overlapping_seeds_are_inconclusive_even_when_the_medians_differ():
     def at(k: int) -> list[float]:
         return [0.3] * (k - 1) + [1.0] * (10 - k + 1)
 
-    ctx = context({"apex-dqn": [eval_run("apex-dqn", s, at(k)) for s, k in enumerate((2, 4, 9))],
-                   "ppo": [eval_run("ppo", s, at(k)) for s, k in enumerate((3, 5, 8))]})
+    ctx = context({"apex-dqn": [eval_run("apex-dqn", s, at(k)) for s, k in enumerate((2, 4, 9, 3, 6))],
+                   "ppo": [eval_run("ppo", s, at(k)) for s, k in enumerate((3, 5, 8, 4, 7))]})
     claim = claim_adoption(ctx)
-    assert claim.verdict.startswith(f"{INCONCLUSIVE}: no rule separates") and "CIs overlap" in claim.ours
+    assert claim.verdict.startswith(f"{INCONCLUSIVE}: no reading is significant"), claim.verdict
 
 
-def test_convergence_claim_shows_both_readings():
-    """PPO's reward rises early to a lower final level, Ape-X's later to a higher one: both readings put PPO
-    first beyond the seed spread, so "PPO converges more slowly" DIFFERS, with both readings' numbers."""
+def test_convergence_claim_shows_the_papers_and_the_greedy_readings():
+    """PPO's behaviour reward rises early to a lower final level, Ape-X's later to a higher one, but Ape-X's greedy
+    policy sails the training scenarios first: the paper's readings put PPO first, the greedy ones Ape-X, so the
+    verdict is inconclusive and every reading's numbers are shown."""
     n = 40
     t = np.arange(n, dtype=np.float64)
-    apex = [eval_run("apex-dqn", s, [0.5] * n, reward=-5 + 20 * (1 - np.exp(-t / 12))) for s in range(3)]
-    ppo = [eval_run("ppo", s, [0.5] * n, reward=-5 + 15 * (1 - np.exp(-t / 3))) for s in range(3)]
+    greedy_apex = [0.3] * 5 + [1.0] * (n - 5)
+    greedy_ppo = [0.3] * 20 + [1.0] * (n - 20)
+    apex = [eval_run("apex-dqn", s, [0.5] * n, reward=-5 + 20 * (1 - np.exp(-t / 12)), select=greedy_apex)
+            for s in SEEDS]
+    ppo = [eval_run("ppo", s, [0.5] * n, reward=-5 + 15 * (1 - np.exp(-t / 3)), select=greedy_ppo) for s in SEEDS]
     claim = claim_convergence(context({"apex-dqn": apex, "ppo": ppo}))
-    assert claim.verdict.startswith(DIFFERS) and "rule 'own rise'" in claim.ours and "rule 'common level'" in claim.ours
+    for reading in ("paper reading 'own rise'", "paper reading 'common level'", "greedy reading 'greedy first'",
+                    "greedy reading 'greedy sustained'"):
+        assert reading in claim.ours
+    assert claim.verdict.startswith(f"{INCONCLUSIVE}: the readings point different ways"), claim.verdict
+    only_paper = [eval_run("ppo", s, [0.5] * n, reward=-5 + 15 * (1 - np.exp(-t / 3)), select=greedy_apex)
+                  for s in SEEDS]
+    apex_late = [eval_run("apex-dqn", s, [0.5] * n, reward=-5 + 20 * (1 - np.exp(-t / 12)), select=greedy_ppo)
+                 for s in SEEDS]
+    assert claim_convergence(context({"apex-dqn": apex_late, "ppo": only_paper})).verdict.startswith(DIFFERS)
 
 
 def test_ranking_verdict_of_no_rule_is_inconclusive():
-    assert ranking_verdict([]) == INCONCLUSIVE
+    assert ranking_verdict([]) == (INCONCLUSIVE, [])
     rule = Rule("x", "the value", lambda r: float(r))
-    assert ranking_verdict([apply_rule(rule, [1.0, 1.0, 1.0], [2.0, 2.0, 2.0])]) == AGREES
+    assert ranking_verdict([apply_rule(rule, [1.0] * 5, [2.0] * 5)])[0] == AGREES
+    assert ranking_verdict([apply_rule(rule, [2.0] * 5, [2.0] * 5)])[0] == INCONCLUSIVE
+
+
+def test_seed_verdicts_of_transit_claims():
+    assert seeds_verdict([True] * 5) == AGREES
+    assert seeds_verdict([False] * 5) == DIFFERS
+    assert seeds_verdict([True, False, True, True, True]) == PARTLY
+    assert seeds_verdict([True, None, True]) == PARTLY  # a seed not judged never counts as meeting it
+    assert seeds_verdict([None, None]) == NOT_ASSESSED and seeds_verdict([]) == NOT_ASSESSED
+
+
+def _transit(seed: int, margin_m: float) -> TransitData:
+    summary = {"reason": "channel_end", "collided": False, "min_ukc_m": None, "fraction_reached": 1.0,
+               "min_margin_distance_m": margin_m, "min_margin_at_t_s": 1500.0}
+    return TransitData(f"apex-dqn-s{seed}", f"/synthetic/apex-dqn-s{seed}", "latest.pt", 6_000_000, "porto-sudeste",
+                       0.1, ["E08"], [summary], [np.zeros((1, 1))], ("t_s",))
+
+
+def test_a_transit_claim_counts_the_seeds_that_meet_it():
+    ctx = context({})
+    ctx.seed_transits = [_transit(s, m) for s, m in enumerate((40.0, 30.0, 10.0, 50.0, 25.0))]
+    claim = claim_min_distance(ctx)
+    assert claim.verdict.startswith(f"{PARTLY}: 4 of 5 seeds"), claim.verdict
+    assert "apex-dqn-s2: 10.0 m" in claim.ours
+    ctx.seed_transits = []
+    assert claim_min_distance(ctx).verdict == "not available"
 
 
 def test_peer_rows_report_the_wall_time_ratio_and_a_peer_that_never_gets_there():
