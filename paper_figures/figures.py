@@ -213,7 +213,7 @@ def make_figures(profile: Profile | str = "quick", *, runs_dir: str | Path | Non
     log(f"profile {profile.name}: {profile.description}")
     log(f"runs in {runs_dir}: {len(report.plans) - len(todo)} finished, {len(todo)} to train; figures to {out_dir}")
     if todo:
-        search = [runs_dir, Path("runs")]
+        search = [runs_dir, runs_dir / "tuning", Path("runs")]  # the tuning runs share the chosen settings
         for line in estimate_lines(profile, estimates(profile, report.plans, search)):
             log(line)
     if plan_only:

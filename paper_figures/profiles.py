@@ -242,9 +242,10 @@ THROUGHPUT: dict[tuple[str, str], Throughput] = {
 #: Extra time per E10 evaluation (dt = 0.1 s, one vessel) for runs whose throughput was measured without
 #: the paper's every-10-iterations evaluation (Q-learning above); about 0.6 s for a full transit here.
 EVAL_S = 0.6
-#: Evaluating the 9 transits of Figs. 16-23 and drawing every figure, s (quick profile: about 8 s here;
-#: full-channel transits take longer to evaluate and draw).
+#: Drawing every figure, s (quick profile: about 8 s here; full-channel transits take longer to draw).
 DRAW_S = 30.0
+#: Evaluating one seed's 9 transits of Figs. 16-23 at dt = 0.1 s, s (the transit claims judge every seed)
+TRANSITS_S_PER_SEED = 20.0
 
 
 @dataclass(frozen=True)
@@ -307,8 +308,10 @@ def estimate_lines(profile: Profile, estimates: Iterable[RunEstimate]) -> list[s
         steps = sum(e.remaining_steps for e in items)
         lines.append(f"  {algo:<11} {len(items)} run(s), {steps:,} experiences to train: {format_duration(seconds)}"
                      f"  [{items[0].source}]")
-    lines.append(f"  evaluation of the transits and drawing: about {format_duration(DRAW_S)}")
-    total += DRAW_S
+    seeds = len(profile.plan_for(profile.evaluation_algo).seeds)
+    rest = DRAW_S + seeds * TRANSITS_S_PER_SEED
+    lines.append(f"  the transits of {seeds} seed(s) and drawing: about {format_duration(rest)}")
+    total += rest
     note = "" if cores == MEASURED_CORES else (f" (throughputs measured on a {MEASURED_CORES}-core machine; this one "
                                                f"has {cores} cores)")
     lines.append(f"estimated total on this machine: {format_duration(total)}{note}")

@@ -41,6 +41,26 @@ def _num(value: float, spec: str) -> str:
     return format(value, spec) if math.isfinite(value) else "n/a"
 
 
+def _schedule_lines(ctx: FigureContext) -> list[str]:
+    """The budget-bound schedules of the DQN learners as the runs resolved them (epsilon, the target period)."""
+    from paper_figures.figure_runs import resolve
+
+    lines = []
+    for plan in ctx.profile.algos:
+        if plan.algo not in ("apex-dqn", "sb3-dqn") or not ctx.runs.get(plan.algo):
+            continue
+        cfg = resolve(ctx.profile, plan, plan.seeds[0]).algo_config
+        budget = plan.budget()
+        copies = budget / cfg.target_update_every
+        if cfg.target_update_unit == "trained_samples":
+            copies *= cfg.replay_ratio if hasattr(cfg, "replay_ratio") else 1.0
+        lines.append(f"{algo_label(plan.algo)}: {budget:,} experiences per run; epsilon {cfg.epsilon_start:g} -> "
+                     f"{cfg.epsilon_end:g} over {cfg.epsilon_decay_steps:,} experiences; target copy every "
+                     f"{cfg.target_update_every:,} {cfg.target_update_unit.replace('_', ' ')} (about {copies:.1f} "
+                     f"copies per run; paper IV-C: every 8e5 of its 6e6 experiences).")
+    return lines + ([""] if lines else [])
+
+
 def _training_rows(ctx: FigureContext) -> list[str]:
     rows = ["| learner | run | experiences | wall time (s) | final reward (100-ep. mean) | last E10 evaluation | "
             "settings differing from the profile today |", "|---|---|---|---|---|---|---|"]
@@ -201,7 +221,7 @@ def write_readme(ctx: FigureContext, outputs: Sequence[FigureOutput], specs: Seq
     if peers:
         lines += ["", "## Outside peers: what a user would pick instead", ""] + peers
     lines += ["", "## Tuning record", ""] + tuning_rows(profile.name)
-    lines += ["", "## Runs", ""] + _training_rows(ctx)
+    lines += ["", "## Runs", ""] + _schedule_lines(ctx) + _training_rows(ctx)
     if ctx.transits is not None:
         t = ctx.transits
         lines += ["", "## Transits (Figs. 16-23)", "",
