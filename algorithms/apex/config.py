@@ -36,7 +36,7 @@ class ApexConfig:
     priority_alpha: float = DEFAULT_PRIORITY_ALPHA  # Ape-X paper / RLlib prioritized_replay_alpha
     priority_beta: float = DEFAULT_IS_BETA  # Ape-X paper / RLlib prioritized_replay_beta (fixed, no annealing)
     priority_eps: float = 1e-6  # RLlib prioritized_replay_eps
-    replay_ratio: float = 4.0  # trained samples per collected experience (our choice, see the module docstring)
+    replay_ratio: float = 8.0  # trained samples per experience: DQN's (Mnih et al. 2015), tuned (module docstring)
     learning_starts: int = 50_000  # RLlib Ape-X num_steps_sampled_before_learning_starts
     target_update_every: int = PAPER_TARGET_UPDATE_EXPERIENCES  # T_theta, paper IV-C, in target_update_unit
     target_update_unit: str = "experiences"  # paper IV-C "experience tuples collected"; or "trained_samples"
