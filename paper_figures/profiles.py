@@ -212,9 +212,14 @@ SB3_DQN_SPEED = Throughput(3 * 4_000_768 / 746.4, "runs/figures-session/sb3-dqn-
 SB3_PPO_SPEED = Throughput(3 * 1_000_448 / 881.0, "runs/figures-session/sb3-ppo-s0..2: 1,000,448 experiences in "
                                                   "284-300 s each")
 THROUGHPUT: dict[tuple[str, str], Throughput] = {
-    ("paper", "apex-dqn"): Throughput(2_000_906 / 233.6, "runs/apex-probe-n3: 2,000,906 experiences in 234 s (3-step "
-                                      "double-Q, replay ratio 4; ratio 1 ran 6e6 in 1,086 s)"),
-    ("paper", "ppo"): Throughput(1_000_448 / 548.9, "runs/ppo-1m-s0: 1,000,448 experiences in 549 s"),
+    # measured 2026-12-25 by the paper-core tuning runs (issue 31; current code, 6e6 experiences, evaluations
+    # included; the machine shared with tests part of the time)
+    ("paper-core", "apex-dqn"): Throughput(6_000_640 / 495.4, "runs/figures-paper-core/tuning/apex-dqn-c1-s100: "
+                                           "6,000,640 experiences in 495 s (replay ratio 8)"),
+    ("paper-core", "ppo"): Throughput(6_000_640 / 887.9, "runs/figures-paper-core/tuning/ppo-c0-s100: 6,000,640 "
+                                      "experiences in 888 s (10 epochs)"),
+    ("paper-core", "fqi"): Throughput(60_416 / 166.1, "runs/figures-session/fqi-s0: 60,416 experiences in 166 s "
+                                      "(the same settings)"),
     ("paper", "fqi"): Throughput(60_416 / 580.1, "runs/fqi-paper4-s0: 60,416 experiences in 580 s (rounds of "
                                                  "30,000; the regressions grow with the data set, so rough)"),
     ("paper", "q-learning"): Throughput(6_000_640 / 271.2, "runs/qlearning-paper4-s0: 6,000,640 experiences in 271 s "
@@ -269,7 +274,9 @@ def estimate_run(profile: Profile, plan: AlgoPlan, seed: int, done_steps: int = 
     if measured is not None:
         return RunEstimate(plan.algo, seed, remaining, remaining / measured[0], measured[1])
     known = THROUGHPUT.get((profile.name, plan.algo))
-    if known is None and profile.name == "paper-core":  # the same learners and budgets as the paper profile
+    if known is None and profile.name == "paper":  # the same learners and settings as paper-core
+        known = THROUGHPUT.get(("paper-core", plan.algo))
+    if known is None and profile.name in ("paper", "paper-core"):
         known = THROUGHPUT.get(("paper", plan.algo))
     if known is None:
         return RunEstimate(plan.algo, seed, remaining, math.nan, "no measured throughput")
