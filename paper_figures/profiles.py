@@ -139,12 +139,12 @@ QUICK = Profile(
 )
 
 #: The outside peers' budget in paper-core: the largest that fits its 150 min beside 5 + 5 paper-budget runs
-PAPER_CORE_PEER_BUDGET = {"sb3-dqn": 2_000_000, "sb3-ppo": 1_000_000}
+PAPER_CORE_PEER_BUDGET = {"sb3-dqn": 2_000_000, "sb3-ppo": 500_000}
 PAPER_CORE = Profile(
     name="paper-core",
     description="the committed results: the paper's IV-D comparison at its budget, Ape-X DQN and PPO 5 seeds x "
                 "6e6 experiences each (epsilon over 2e6, a target copy every 8e5 experiences, as the paper), "
-                "the outside peers SB3 DQN (2e6) and SB3 PPO (1e6) 3 seeds each (the largest budgets that fit "
+                "the outside peers SB3 DQN (2e6) and SB3 PPO (5e5) 3 seeds each (the largest budgets that fit "
                 "150 min on 2 cores), one seed each of FQI (6e4 experiences, 2 collection rounds of 3e4, 20 "
                 "regressions), tabular Q-learning (6e6) and the autopilot (1e6)",
     algos=(
