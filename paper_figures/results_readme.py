@@ -51,9 +51,8 @@ def _schedule_lines(ctx: FigureContext) -> list[str]:
             continue
         cfg = resolve(ctx.profile, plan, plan.seeds[0]).algo_config
         budget = plan.budget()
-        copies = budget / cfg.target_update_every
-        if cfg.target_update_unit == "trained_samples":
-            copies *= cfg.replay_ratio if hasattr(cfg, "replay_ratio") else 1.0
+        counted = budget * (cfg.replay_ratio if cfg.target_update_unit == "trained_samples" else 1.0)
+        copies = counted / cfg.target_update_every
         lines.append(f"{algo_label(plan.algo)}: {budget:,} experiences per run; epsilon {cfg.epsilon_start:g} -> "
                      f"{cfg.epsilon_end:g} over {cfg.epsilon_decay_steps:,} experiences; target copy every "
                      f"{cfg.target_update_every:,} {cfg.target_update_unit.replace('_', ' ')} (about {copies:.1f} "
