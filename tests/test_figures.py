@@ -283,6 +283,9 @@ def test_claims_and_readme_from_synthetic_runs(tmp_path):
     assert "![fig15](fig15_eval_fraction.png)" in readme and "[fig17](fig17_margin_distance_E08.png)" in readme
     assert "**DIFFERS" in readme and "64 m at t = 1200 s" in readme
     assert readme.count("| apex-dqn-s0 (latest.pt, 20,000 experiences) |") >= 4
+    # the DQN schedules as the runs resolved them (quick: the learners' defaults, the paper's period)
+    assert "Ape-X DQN: 6,000 experiences per run; epsilon 1 -> 0.1 over 2,000,000 experiences; target copy every " \
+        "800,000 experiences (about 0.0 copies per run" in readme
 
 
 def test_claims_without_transits_are_not_available(tmp_path):
